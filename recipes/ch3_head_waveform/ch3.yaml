@@ -22,5 +22,8 @@ postfilter:
   moving_average: 11        # frames (classical baselines, same interface)
   gaussian_sigma: 3.0       # frames
   savgol_window: 21         # frames, 3rd-order polynomial
-eval: {cca_window: 300, cca_hop: 150}
+eval:
+  cca_window: 300
+  cca_hop: 150
+  tsne: {points_per_subject: 300, perplexity: 30, iterations: 1000, seed: 0}
 threads: {intra_op: 1, inter_op: 1}

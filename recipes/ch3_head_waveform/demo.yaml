@@ -22,5 +22,8 @@ postfilter:
   moving_average: 11
   gaussian_sigma: 3.0
   savgol_window: 21
-eval: {cca_window: 300, cca_hop: 150}
+eval:
+  cca_window: 300
+  cca_hop: 150
+  tsne: {points_per_subject: 250, perplexity: 30, iterations: 1000, seed: 0}
 threads: {intra_op: 1, inter_op: 1}

@@ -28,6 +28,7 @@
 #include "libmotion/eval/evaluate.h"
 #include "libmotion/eval/report.h"
 #include "libmotion/eval/metrics.h"
+#include "libmotion/eval/tsne.h"
 #include "libmotion/nn/cccae.h"
 #include "libmotion/nn/postfilter.h"
 #include "recipes/common/corpus.h"
@@ -223,8 +224,17 @@ int main(int argc, char** argv) {
     threads.apply();
     const double fps = cfg.required<double>("fps");
     auto ev = cfg.child("eval");
-    ev.check_keys({"cca_window", "cca_hop"});
+    ev.check_keys({"cca_window", "cca_hop", "tsne"});
     const int64_t cw = ev.required<int64_t>("cca_window"), ch = ev.required<int64_t>("cca_hop");
+    auto ts = ev.child("tsne");
+    ts.check_keys({"points_per_subject", "perplexity", "iterations", "seed"});
+    const int64_t tsne_points = ts.required<int64_t>("points_per_subject");
+    if (tsne_points < 2) ts.fail("points_per_subject", "must be at least 2");
+    motion::eval::TsneOptions tsne_opt;
+    tsne_opt.perplexity = ts.required<double>("perplexity");
+    tsne_opt.iterations = ts.required<int64_t>("iterations");
+    tsne_opt.seed = ts.required<uint64_t>("seed");
+    tsne_opt.validate();
     auto cc = cfg.child("cccae");
     cc.check_keys({"model", "widths", "width", "train"});
     auto rg = cfg.child("regressor");
@@ -320,7 +330,7 @@ int main(int argc, char** argv) {
     }
     // Embedded features back into the subjects (standardised on training frames).
     for (auto& s : subjects) {
-      for (const std::string name : {"ae" + std::to_string(width), "cccae" + std::to_string(width)}) {
+      for (const std::string& name : {"ae" + std::to_string(width), "cccae" + std::to_string(width)}) {
         const std::string kind = name.rfind("ae", 0) == 0 ? "wav_ae" : "wav_cccae";
         for (const auto& part : kParts) {
           s.parts[part][kind] = s.parts[part]["wave"];
@@ -448,6 +458,32 @@ int main(int argc, char** argv) {
         kl.push_back({label, subjects.size() > 1 ? ev_::mean_symmetric_kl(sets_) : std::nan("")});
       }
       rep.add_table("table_3_2", ev_::thesis_table_3_2(kl, "Table 3.2: symmetric KL divergence between subjects per feature"));
+      // The picture behind table 3.2: t-SNE of each feature's training frames, coloured by
+      // subject (the same number of frames from each subject, evenly spaced in time).
+      json tsne_json;
+      if (subjects.size() > 1) {
+        std::vector<std::string> names;
+        for (const auto& s : subjects) names.push_back(s.name);
+        for (const auto& [label, kind] : kl_rows) {
+          std::vector<torch::Tensor> xs;
+          std::vector<int64_t> labels;
+          for (size_t i = 0; i < subjects.size(); ++i) {
+            const auto x = mr::concat_x(subjects[i].parts["train"][kind]);
+            const int64_t n = std::min<int64_t>(tsne_points, x.size(0));
+            const auto rows = torch::linspace(0, static_cast<double>(x.size(0) - 1), n, torch::kFloat64)
+                                  .round().to(torch::kLong);
+            xs.push_back(x.index_select(0, rows).to(torch::kFloat64));
+            labels.insert(labels.end(), static_cast<size_t>(n), static_cast<int64_t>(i));
+          }
+          auto o = tsne_opt;
+          o.max_points = static_cast<int64_t>(labels.size());
+          const auto t = ev_::tsne(torch::cat(xs), o);
+          const std::string fig = "tsne_" + kind;
+          rep.add_figure(fig, ev_::tsne_figure(t.embedding, labels, names, "t-SNE of " + label + " frames by subject"),
+                         "t-SNE of " + label + " training frames, coloured by subject (table 3.2's picture)");
+          tsne_json[kind] = {{"points", labels.size()}, {"kl", t.kl}};
+        }
+      }
       std::vector<ev_::NamedValue> chance;
       for (const auto& s : subjects) chance.push_back({s.name, analysis["chance"][s.name].is_number() ? analysis["chance"][s.name].get<double>() : std::nan("")});
       rep.add_table("table_3_4", ev_::thesis_table_3_4(chance, "Table 3.4: local CCA of unsynchronised head motion (chance level)"));
@@ -516,7 +552,7 @@ int main(int argc, char** argv) {
         rep.add_text("Held-out recording " + q.id + " of subject " + s.name + ", M_CCCAE with the post-filter:");
         ev_::add_evaluation(rep, e, ref, pred, q.speaking, {"rx", "ry", "rz"}, "example_");
       }
-      rep.results() = {{"analysis", analysis}, {"embedding", embedding}, {"results", results}};
+      rep.results() = {{"analysis", analysis}, {"embedding", embedding}, {"results", results}, {"tsne", tsne_json}};
       rep.write(out);
       return json{{"markdown", out + "/results.md"}, {"json", out + "/results.json"}};
     });

@@ -20,5 +20,8 @@ postfilter:
   moving_average: 11
   gaussian_sigma: 3.0
   savgol_window: 21
-eval: {cca_window: 300, cca_hop: 150}
+eval:
+  cca_window: 300
+  cca_hop: 150
+  tsne: {points_per_subject: 40, perplexity: 10, iterations: 250, seed: 0}
 threads: {intra_op: 1, inter_op: 1}

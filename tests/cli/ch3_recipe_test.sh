@@ -20,6 +20,9 @@ for caption in "Table 3.1" "Table 3.2" "Table 3.3" "Table 3.4" "Table 3.5" "Post
   grep -q "$caption" out1.txt || fail "printed report lacks '$caption'"
 done
 ls run1/figures/*.svg > /dev/null || fail "no figures"
+for k in prosody fbank mfcc wave wav_ae wav_cccae; do
+  grep -q "<circle" "run1/figures/tsne_$k.svg" || fail "t-SNE figure of $k missing or empty"
+done
 model=$(sed -n 's/^model: *//p' out1.txt)
 motion=$(sed -n 's/^motion: *//p' out1.txt)
 [ -s "$model" ] || fail "model file '$model' missing"
