@@ -10,8 +10,12 @@ export CCACHE_BASEDIR=$root
 export CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime
 export CCACHE_MAXSIZE=${CCACHE_MAXSIZE:-5G}
 jobs=${MOTION_JOBS:-$(nproc)}
+# Configured every time (seconds when nothing changed): tools installed since the last run,
+# such as the reference Python after the main job's lighter set-up, are then found.
 if [ ! -f "$build/build.ninja" ]; then
   cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release "$@" >&2
+else
+  cmake -S "$root" -B "$build" "$@" > /dev/null
 fi
 # MOTION_TARGETS: build only these targets (the main job needs only the CLI and one recipe).
 targets=()

@@ -5,7 +5,9 @@
 # synthesised by that model from held-out audio.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-"$root/scripts/setup.sh"
+# The main job needs only the build dependencies: the reference tools (Python, SPTK, Blender,
+# ...) are for the tests.
+MOTION_SETUP_TOOLS=${MOTION_SETUP_TOOLS:-0} "$root/scripts/setup.sh"
 MOTION_TARGETS="motion_cli ch3_head_waveform" "$root/scripts/build.sh"
 build=${MOTION_BUILD_DIR:-$root/build}
 cd "$root"

@@ -19,8 +19,11 @@ test_pkgs=(
 # Optional: BVH import check in Blender (tests skip it, with a message, when absent).
 optional_pkgs=(blender)
 
-want=("${build_pkgs[@]}" "${test_pkgs[@]}")
-if [ "${MOTION_SETUP_OPTIONAL:-1}" = 1 ]; then want+=("${optional_pkgs[@]}"); fi
+# MOTION_SETUP_TOOLS=0 skips the reference tools (the main job needs none of them);
+# MOTION_SETUP_OPTIONAL=0 skips the optional ones.
+want=("${build_pkgs[@]}")
+if [ "${MOTION_SETUP_TOOLS:-1}" = 1 ]; then want+=("${test_pkgs[@]}"); fi
+if [ "${MOTION_SETUP_TOOLS:-1}" = 1 ] && [ "${MOTION_SETUP_OPTIONAL:-1}" = 1 ]; then want+=("${optional_pkgs[@]}"); fi
 
 missing=()
 for p in "${want[@]}"; do
