@@ -1,6 +1,6 @@
 # Benchmarks: bench/<name>_bench.cpp -> bench_<name> (Google Benchmark). A Python/PyTorch
-# counterpart, where one exists, sits beside it as <name>_bench.py; bench/run.sh runs both
-# in one go. Results are recorded in docs/performance.md.
+# counterpart, where one exists, sits beside it as <name>_bench.py; bench/<name>_bench.sh runs both
+# in one go, and bench/run_all.sh runs every script in turn. Results: docs/performance.md.
 file(GLOB MOTION_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
 foreach(src ${MOTION_BENCH_SOURCES})
   get_filename_component(name ${src} NAME_WE)
