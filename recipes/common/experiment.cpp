@@ -21,11 +21,11 @@ std::vector<train::Stream> to_streams(const std::vector<Sequence>& seqs) {
 }
 }  // namespace
 
-std::shared_ptr<nn::NetworkImpl> train_network(const core::ConfigNode& model,
-                                               const core::ConfigNode& train,
-                                               const std::vector<Sequence>& train_set,
-                                               const std::vector<Sequence>& valid_set,
-                                               const std::string& dir, const std::string& label) {
+std::shared_ptr<nn::NetworkImpl> train_network(
+    const core::ConfigNode& model, const core::ConfigNode& train,
+    const std::vector<Sequence>& train_set, const std::vector<Sequence>& valid_set,
+    const std::string& dir, const std::string& label,
+    const std::function<void(nn::NetworkImpl&)>& init) {
   auto options = train::TrainerOptions::from_config(train);
   // Initial weights from the run's seed alone, whatever ran before in this process.
   torch::manual_seed(options.seed);
@@ -39,6 +39,7 @@ std::shared_ptr<nn::NetworkImpl> train_network(const core::ConfigNode& model,
     net->eval();
     return net;
   }
+  if (init) init(*net);
   train::WindowDataset train_data(to_streams(train_set), net->layout());
   net->set_target_variance(train_data.target_variance());
   std::unique_ptr<train::WindowDataset> valid_data;

@@ -3,6 +3,7 @@
 // recordings and running it over whole recordings.
 #include <torch/types.h>
 
+#include <functional>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -25,13 +26,15 @@ struct Sequence {
 
 // Trains the network described by `model` (an architecture node, models/*.yaml) with the
 // trainer options `train` on `train_set` (items centred on speaking & valid frames) with
-// validation on `valid_set`; checkpoints live in `dir` (resumed when present).
+// validation on `valid_set`; checkpoints live in `dir` (resumed when present). `init`, when
+// given, runs on the freshly built network before training starts (e.g. to copy pre-trained
+// layers into it); it is not run when finished weights are loaded.
 // Returns the trained network in eval mode.
-std::shared_ptr<nn::NetworkImpl> train_network(const core::ConfigNode& model,
-                                               const core::ConfigNode& train,
-                                               const std::vector<Sequence>& train_set,
-                                               const std::vector<Sequence>& valid_set,
-                                               const std::string& dir, const std::string& label);
+std::shared_ptr<nn::NetworkImpl> train_network(
+    const core::ConfigNode& model, const core::ConfigNode& train,
+    const std::vector<Sequence>& train_set, const std::vector<Sequence>& valid_set,
+    const std::string& dir, const std::string& label,
+    const std::function<void(nn::NetworkImpl&)>& init = {});
 
 // Runs `net` on every frame of `x` [T, dx] (context frames clamp at the ends, as in training),
 // in batches: returns [T, out].

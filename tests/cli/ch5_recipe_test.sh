@@ -1,0 +1,138 @@
+#!/usr/bin/env bash
+# The chapter-5 recipe end to end on its tiny configuration: every row and column of tables 5.2
+# and 5.3 appears, the synthesised BVH is valid (an independent Python parser here, and
+# Blender's importer when Blender is installed), a rerun skips every stage, a second run with
+# the same seed in another folder gives the same numbers, and a bad key fails naming its path.
+set -euo pipefail
+: "${MOTION_BUILD_DIR:?}"
+recipe="$MOTION_BUILD_DIR/bin/ch5_body_ddcccae"
+cfg="$MOTION_SOURCE_DIR/recipes/ch5_body_ddcccae/tiny.yaml"
+rm -rf "$MOTION_SCRATCH"
+mkdir -p "$MOTION_SCRATCH"
+cd "$MOTION_SCRATCH"
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+"$recipe" --config "$cfg" --out run1 > out1.txt 2> log1.txt || { cat log1.txt >&2; fail "recipe failed"; }
+for caption in "Table 5.2 (valid)" "Table 5.2 (train)" "Table 5.3:" "Table 5.3, after the body post-filter" "Kinematics"; do
+  grep -q "$caption" run1/results.md || fail "results.md lacks '$caption'"
+  grep -q "$caption" out1.txt || fail "printed report lacks '$caption'"
+done
+ls run1/figures/*.svg > /dev/null || fail "no figures"
+
+# Every row and column of both tables, with numbers where the layout has them.
+"$MOTION_PYTHON" - run1/results.json <<'PY'
+import json, math, sys
+r = json.load(open(sys.argv[1]))
+def table(name):
+    if name not in r["tables"]: sys.exit("results.json lacks table %s" % name)
+    return r["tables"][name]
+for part in ("valid", "train"):
+    tb = table("table_5_2_" + part)
+    assert tb["header"] == ["Feature", "width 1", "width 3", "width 5", "width 7"], tb["header"]
+    rows = {row[0]: row[1:] for row in tb["rows"]}
+    assert list(rows) == ["Waveform", "MFCC", "DCCCAE", "D-DCCCAE", "D-DCCCAE+emb"], list(rows)
+    for f in ("Waveform", "MFCC"):
+        assert all(c != "–" for c in rows[f]), (part, f, rows[f])
+    assert rows["DCCCAE"][0] != "–" and rows["DCCCAE"][3] != "–", rows["DCCCAE"]
+    for f in ("D-DCCCAE", "D-DCCCAE+emb"):
+        assert rows[f][3] != "–", rows[f]
+for name in ("table_5_3", "table_5_3_postfilter"):
+    tb = table(name)
+    assert tb["header"] == ["System", "MSE train", "MSE valid", "CCA train", "CCA valid"], tb["header"]
+    systems = [row[0] for row in tb["rows"]]
+    assert systems == ["M_MFCC", "M_DCCCAE", "M_D-DCCCAE (7to7)", "M_D-DCCCAE+emb (7to7)"], systems
+    for row in tb["rows"]:
+        for c in row[1:]:
+            v = float(c)
+            assert math.isfinite(v), row
+# Local CCA is a mean of correlations; MSE of standardised motion is >= 0.
+res = r["results"]
+for sys_, by_filter in res.items():
+    for f, parts in by_filter.items():
+        for p, m in parts.items():
+            assert -1 <= m["local_cca"] <= 1 and m["mse"] >= 0 and m["hellinger_speed"] >= 0, (sys_, f, p, m)
+PY
+
+# The synthesised BVH: 20 fps, one frame per 50 ms of audio, the corpus skeleton.
+bvh=$(sed -n 's/^motion: *//p' out1.txt | head -1)
+[ -s "$bvh" ] || fail "BVH '$bvh' missing"
+"$MOTION_PYTHON" - "$bvh" run1/corpus/Motion/Recording_001.bvh run1/corpus/Audio/Recording_003.wav <<'PY'
+import sys, wave
+def parse(path):
+    lines = open(path).read().split("\n")
+    i = lines.index("MOTION")
+    joints, channels = [], 0
+    for l in lines[:i]:
+        w = l.split()
+        if w and w[0] in ("ROOT", "JOINT"): joints.append(w[1])
+        if w and w[0] == "CHANNELS": channels += int(w[1])
+    frames = int(lines[i + 1].split()[1])
+    ft = float(lines[i + 2].split()[2])
+    data = [l for l in lines[i + 3:] if l.strip()]
+    assert len(data) == frames, (len(data), frames)
+    for l in data:
+        vals = [float(v) for v in l.split()]
+        assert len(vals) == channels
+    return joints, frames, ft
+j, n, ft = parse(sys.argv[1])
+jr, _, _ = parse(sys.argv[2])
+assert j == jr, "skeleton differs from the corpus's"
+assert abs(ft - 0.05) < 1e-9, ft
+w = wave.open(sys.argv[3])
+secs = w.getnframes() / w.getframerate()
+assert abs(n - secs * 20) <= 1, (n, secs)
+PY
+frames=$(sed -n 's/^Frames: *//p' "$bvh")
+if command -v blender > /dev/null; then
+  # Debian's Blender 3.4 importer opens files with mode 'rU', which its Python 3.11 rejects:
+  # strip the 'U' (as tests/cli/export_test.sh does; no other change to the importer).
+  timeout 300 blender -b --factory-startup --python-exit-code 1 --python-expr "
+import builtins, bpy
+_o = builtins.open
+builtins.open = lambda f, mode='r', *a, **k: _o(f, mode.replace('U', ''), *a, **k)
+bpy.ops.import_anim.bvh(filepath='$PWD/$bvh', update_scene_fps=True, update_scene_duration=True)
+arm = [o for o in bpy.data.objects if o.type == 'ARMATURE']
+assert len(arm) == 1, arm
+r = arm[0].animation_data.action.frame_range
+print('BLENDER_BVH', len(arm[0].data.bones), int(round(r[1] - r[0] + 1)), bpy.context.scene.render.fps)
+" > blender.txt 2>&1 || { tail -5 blender.txt >&2; fail "blender could not import the BVH"; }
+  grep -q "BLENDER_BVH 64 $frames 20\$" blender.txt || fail "blender import: $(grep BLENDER blender.txt)"
+else
+  echo "skipped: blender is not installed (BVH import check)"
+fi
+
+# A rerun skips every stage.
+"$recipe" --config "$cfg" --out run1 > out1b.txt 2> log1b.txt || fail "rerun failed"
+if grep -q "running" log1b.txt; then fail "rerun ran stages: $(grep running log1b.txt)"; fi
+# One stage alone, forced, runs just that stage.
+"$recipe" --config "$cfg" --out run1 --stage report --force > /dev/null 2> log1c.txt || fail "--stage report failed"
+[ "$(grep -c 'running' log1c.txt)" = 1 ] || fail "--stage report ran: $(grep running log1c.txt)"
+
+# Same seed, another folder: the same numbers.
+"$recipe" --config "$cfg" --out run2 > out2.txt 2> log2.txt || { cat log2.txt >&2; fail "second run failed"; }
+"$MOTION_PYTHON" - run1/results.json run2/results.json <<'PY'
+import json, math, sys
+a, b = (json.load(open(p)) for p in sys.argv[1:3])
+def walk(x, y, path):
+    if isinstance(x, dict):
+        assert x.keys() == y.keys(), path
+        for k in x: walk(x[k], y[k], path + "." + k)
+    elif isinstance(x, list):
+        assert len(x) == len(y), path
+        for i, (u, v) in enumerate(zip(x, y)): walk(u, v, "%s[%d]" % (path, i))
+    elif isinstance(x, float):
+        assert (math.isnan(x) and math.isnan(y)) or abs(x - y) <= 1e-9 * max(1, abs(x)), (path, x, y)
+for k in ("stacking", "dcccae", "ddcccae", "results"):
+    walk(a[k], b[k], k)
+PY
+cmp <(sed 1,/MOTION/d run1/synth/Recording_003.bvh) <(sed 1,/MOTION/d run2/synth/Recording_003.bvh) \
+  || fail "the synthesised motion differs between runs"
+
+# Bad input: an unknown key fails with its path, no report.
+set +e
+"$recipe" --config "$cfg" --out run3 --set ddcccae.beta_varaint=2 > /dev/null 2> err.txt; rc=$?
+set -e
+[ $rc -ne 0 ] || fail "unknown key accepted"
+grep -q "ddcccae.beta_varaint: unknown key" err.txt || fail "error does not name the key: $(cat err.txt)"
+[ ! -e run3/results.md ] || fail "a report was written for a bad config"
+echo "ch5 recipe: ok"
