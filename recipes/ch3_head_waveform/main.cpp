@@ -35,6 +35,7 @@
 #include "recipes/common/experiment.h"
 #include "recipes/common/export.h"
 #include "recipes/common/stages.h"
+#include "recipes/common/subjects.h"
 
 namespace fs = std::filesystem;
 using motion::core::ConfigNode;
@@ -44,152 +45,10 @@ namespace mr = motion::recipes;
 namespace {
 
 const std::vector<std::string> kFeatureKinds = {"wave", "mfcc", "fbank", "prosody"};
-const std::vector<std::string> kParts = {"train", "valid", "test"};
-
-struct Subject {
-  std::string name;
-  // part -> feature kind -> sequences (features standardised with this subject's training
-  // statistics; motion standardised likewise).
-  std::map<std::string, std::map<std::string, std::vector<mr::Sequence>>> parts;
-  std::map<std::string, motion::train::Standardizer> feature_norm;
-  motion::train::Standardizer motion_norm;
-  std::vector<std::string> test_audio;  // audio files of the test recordings
-};
+const std::vector<std::string>& kParts = mr::split_parts();
 
 std::string default_config() {
   return std::string(MOTION_RECIPE_SOURCE_DIR) + "/ch3_head_waveform/ch3.yaml";
-}
-std::string models_dir() { return std::string(MOTION_RECIPE_SOURCE_DIR) + "/../models"; }
-
-ConfigNode model_node(const ConfigNode& section) {
-  std::string file = section.required<std::string>("model");
-  if (!fs::path(file).is_absolute()) file = models_dir() + "/" + file;
-  return ConfigNode::load_file(file);
-}
-
-// Loads all four feature kinds, splits per subject, standardises.
-std::vector<Subject> load_subjects(const mr::CorpusSpec& spec, const std::string& root,
-                                   const ConfigNode& cfg, double fps, const std::string& cache) {
-  std::map<std::string, std::vector<motion::data::Recording>> by_kind;
-  for (const auto& kind : kFeatureKinds) {
-    motion::audio::FeatureConfig fc;
-    fc.kind = motion::audio::parse_feature_kind(kind);
-    fc.fps = fps;
-    by_kind[kind] = mr::load_recordings(spec, root, fc, cache);
-  }
-  const auto& ref = by_kind["wave"];
-  std::vector<motion::data::RecordingKey> keys;
-  for (const auto& r : ref) keys.push_back({r.subject, r.id, r.frames(), r.fps});
-  auto split = motion::data::make_split(keys, motion::data::SplitConfig::from_config(cfg.child("split")));
-
-  std::map<std::string, Subject> subjects;
-  for (size_t p = 0; p < kParts.size(); ++p) {
-    const auto& segs = split.part(motion::data::split_part_from_string(kParts[p]));
-    for (const auto& seg : segs) {
-      const auto& base = ref.at(seg.recording);
-      Subject& s = subjects[base.subject];
-      s.name = base.subject;
-      for (const auto& kind : kFeatureKinds) {
-        const auto& r = by_kind[kind].at(seg.recording);
-        if (r.id != base.id || r.frames() != base.frames())
-          throw motion::ShapeError("recording " + base.id + ": feature kinds disagree on frames");
-        mr::Sequence q;
-        q.subject = r.subject;
-        q.id = r.id;
-        q.x = r.features.slice(0, seg.begin, seg.end);
-        q.y = r.motion.slice(0, seg.begin, seg.end);
-        q.speaking = r.speaking.slice(0, seg.begin, seg.end);
-        q.valid = r.valid.slice(0, seg.begin, seg.end);
-        s.parts[kParts[p]][kind].push_back(q);
-      }
-      if (kParts[p] == "test") s.test_audio.push_back(base.id);
-    }
-  }
-  std::vector<Subject> out;
-  for (auto& [name, s] : subjects) {
-    if (s.parts["train"]["wave"].empty() || s.parts["test"]["wave"].empty())
-      throw motion::ConfigError(cfg.child("split").file(), cfg.child("split").line(), "split",
-                                "subject " + name + " has no training or no test recordings");
-    for (const auto& kind : kFeatureKinds) {
-      std::vector<torch::Tensor> xs, masks;
-      for (const auto& q : s.parts["train"][kind]) xs.push_back(q.x);
-      s.feature_norm[kind] = motion::train::Standardizer::fit(xs);
-    }
-    std::vector<torch::Tensor> ys, vs;
-    for (const auto& q : s.parts["train"]["wave"]) {
-      ys.push_back(q.y);
-      vs.push_back(q.valid);
-    }
-    s.motion_norm = motion::train::Standardizer::fit(ys, vs);
-    for (auto& [part, kinds] : s.parts)
-      for (auto& [kind, seqs] : kinds)
-        for (auto& q : seqs) {
-          q.x = s.feature_norm[kind].apply(q.x);
-          q.y = s.motion_norm.apply(q.y);
-        }
-    out.push_back(std::move(s));
-  }
-  return out;
-}
-
-// Replaces the features of every sequence of a subject's parts by net(features of `from`).
-std::map<std::string, std::vector<mr::Sequence>> embed(Subject& s, motion::nn::NetworkImpl& net,
-                                                       const std::string& from) {
-  std::map<std::string, std::vector<mr::Sequence>> out;
-  for (const auto& part : kParts)
-    for (const auto& q : s.parts[part][from]) {
-      mr::Sequence e = q;
-      e.x = mr::run_frames(net, q.x);
-      out[part].push_back(e);
-    }
-  return out;
-}
-
-// Local CCA (bottleneck or feature vs motion) averaged over sequences.
-double feature_cca(const std::vector<mr::Sequence>& seqs, int64_t window, int64_t hop) {
-  std::vector<double> v;
-  motion::eval::LocalCcaOptions o;
-  o.window = window;
-  o.hop = hop;
-  o.reg = 1e-6;
-  for (const auto& q : seqs) {
-    if (q.x.size(0) < window) continue;
-    v.push_back(motion::eval::local_cca(q.x.to(torch::kFloat64), q.y.to(torch::kFloat64), o).score);
-  }
-  return mr::mean_of(v);
-}
-
-// Reconstruction NMSE of an autoencoder over sequences.
-double recon_nmse(motion::nn::NetworkImpl& ae, const std::vector<mr::Sequence>& seqs) {
-  auto& cccae = dynamic_cast<motion::nn::CccaeImpl&>(ae);
-  torch::NoGradGuard ng;
-  std::vector<double> v;
-  for (const auto& q : seqs) v.push_back(motion::eval::nmse(q.x, cccae.forward(q.x)).nmse);
-  return mr::mean_of(v);
-}
-
-// Metrics of a system over several recordings: NMSE and local CCA averaged over recordings,
-// TWV from the pooled peak counts (libmotion/eval).
-json aggregate(const std::vector<motion::eval::Evaluation>& evals) {
-  std::vector<double> nmse, cca, jerk_ref, jerk_pred, hell;
-  std::vector<motion::eval::TwvResult> twvs;
-  for (const auto& e : evals) {
-    nmse.push_back(e.nmse.nmse);
-    if (e.local_cca) cca.push_back(e.local_cca->score);
-    twvs.push_back(e.twv);
-    jerk_ref.push_back(e.kinematics.ref.jerk.mean);
-    jerk_pred.push_back(e.kinematics.pred.jerk.mean);
-    hell.push_back(e.kinematics.hellinger_speed);
-  }
-  const auto tw = motion::eval::pool_twv(twvs);
-  return {{"nmse", mr::mean_of(nmse)},
-          {"local_cca", mr::mean_of(cca)},
-          {"recordings", evals.size()},
-          {"twv", {{"p_miss", tw.p_miss}, {"p_fa", tw.p_fa}, {"twv", tw.twv}, {"n_true", tw.n_true},
-                   {"n_correct", tw.n_correct}, {"n_spurious", tw.n_spurious}}},
-          {"jerk_ref", mr::mean_of(jerk_ref)},
-          {"jerk_pred", mr::mean_of(jerk_pred)},
-          {"hellinger_speed", mr::mean_of(hell)}};
 }
 
 }  // namespace
@@ -258,7 +117,7 @@ int main(int argc, char** argv) {
     });
     const std::string corpus_root = corpus["root"];
     const std::string data_key = mr::stage_key({spec.key(), cfg.child("split").dump(), std::to_string(fps)});
-    auto subjects = load_subjects(spec, corpus_root, cfg, fps, out + "/cache");
+    auto subjects = mr::load_subjects(spec, corpus_root, cfg.child("split"), fps, out + "/cache", kFeatureKinds);
     spdlog::info("{} subjects: {}", subjects.size(), [&] {
       std::string s;
       for (const auto& x : subjects) s += (s.empty() ? "" : ", ") + x.name;
@@ -275,7 +134,7 @@ int main(int argc, char** argv) {
           std::vector<mr::Sequence> all;
           for (const auto& part : kParts)
             for (const auto& q : s.parts[part][kind]) all.push_back(q);
-          j["feature_cca"][s.name][kind] = feature_cca(all, cw, ch);
+          j["feature_cca"][s.name][kind] = mr::feature_cca(all, cw, ch);
         }
       }
       // Chance: ground truth of subject s against the motion of the next subject (unsynchronised).
@@ -302,47 +161,16 @@ int main(int argc, char** argv) {
     for (auto& s : subjects) {
       embedding[s.name] = runner.run("embedding." + s.name,
                                      mr::stage_key({"embedding", data_key, cc.dump(), s.name}), [&] {
-        json j;
-        std::vector<std::pair<std::string, double>> systems;
-        for (auto w : widths) systems.push_back({"cccae" + std::to_string(w), 1.0});
-        systems.push_back({"ae" + std::to_string(width), 0.0});
-        for (const auto& [name, alpha] : systems) {
-          auto model = model_node(cc);
-          const int64_t w = name.rfind("ae", 0) == 0 ? width : std::stoll(name.substr(5));
-          model.apply_override("bottleneck=" + std::to_string(w));
-          model.apply_override("alpha=" + std::to_string(alpha));
-          model.apply_override("input_dim=" + std::to_string(s.parts["train"]["wave"].front().x.size(1)));
-          auto net = mr::train_network(model, cc.child("train"), s.parts["train"]["wave"],
-                                       s.parts["valid"]["wave"], out + "/models/" + s.name + "/" + name,
-                                       s.name + "/" + name);
-          auto emb = embed(s, *net, "wave");
-          for (const auto& part : kParts) {
-            j["table"][name][part] = {{"nmse", recon_nmse(*net, s.parts[part]["wave"])},
-                                      {"cca", feature_cca(emb[part], cw, ch)}};
-            for (size_t i = 0; i < emb[part].size(); ++i)
-              motion::core::write_npy(runner.path("embeddings/" + s.name + "/" + name + "/" +
-                                                  emb[part][i].id + ".npy"),
-                                      emb[part][i].x);
-          }
-        }
-        return j;
+        std::vector<mr::EmbeddingSpec> specs;
+        for (auto w : widths) specs.push_back({"cccae" + std::to_string(w), w, 1.0});
+        specs.push_back({"ae" + std::to_string(width), width, 0.0});
+        return mr::train_embeddings(s, specs, cc, runner, cw, ch);
       });
     }
     // Embedded features back into the subjects (standardised on training frames).
     for (auto& s : subjects) {
-      for (const std::string& name : {"ae" + std::to_string(width), "cccae" + std::to_string(width)}) {
-        const std::string kind = name.rfind("ae", 0) == 0 ? "wav_ae" : "wav_cccae";
-        for (const auto& part : kParts) {
-          s.parts[part][kind] = s.parts[part]["wave"];
-          for (auto& q : s.parts[part][kind])
-            q.x = motion::core::read_npy(runner.path("embeddings/" + s.name + "/" + name + "/" + q.id + ".npy"));
-        }
-        std::vector<torch::Tensor> xs;
-        for (const auto& q : s.parts["train"][kind]) xs.push_back(q.x);
-        s.feature_norm[kind] = motion::train::Standardizer::fit(xs);
-        for (const auto& part : kParts)
-          for (auto& q : s.parts[part][kind]) q.x = s.feature_norm[kind].apply(q.x);
-      }
+      mr::attach_embedding(s, "ae" + std::to_string(width), "wav_ae", runner);
+      mr::attach_embedding(s, "cccae" + std::to_string(width), "wav_cccae", runner);
     }
 
     // Stage regression: M on each feature (table 3.3 before post-filtering); predictions of
@@ -354,11 +182,9 @@ int main(int argc, char** argv) {
                  mr::stage_key({"regression", data_key, cc.dump(), rg.dump(), s.name}), [&] {
         json j;
         for (const auto& [sys, kind] : systems) {
-          auto model = model_node(rg);
+          auto model = mr::model_node(rg);
           model.apply_override("feature_dim=" + std::to_string(s.parts["train"][kind].front().x.size(1)));
-          std::string hidden = "[";
-          for (size_t i = 0; i < reg_hidden.size(); ++i) hidden += (i ? "," : "") + std::to_string(reg_hidden[i]);
-          model.apply_override("hidden=" + hidden + "]");
+          model.apply_override("hidden=" + mr::list_text(reg_hidden));
           auto net = mr::train_network(model, rg.child("train"), s.parts["train"][kind],
                                        s.parts["valid"][kind], out + "/models/" + s.name + "/" + sys,
                                        s.name + "/" + sys);
@@ -379,7 +205,7 @@ int main(int argc, char** argv) {
     for (auto& s : subjects) {
       results[s.name] = runner.run("postfilter." + s.name,
                                    mr::stage_key({"postfilter", data_key, cc.dump(), rg.dump(), pf.dump(), ev.dump(), s.name}), [&] {
-        auto model = model_node(pf);
+        auto model = mr::model_node(pf);
         auto net = mr::train_network(model, pf.child("train"), s.parts["train"]["wave"],
                                      s.parts["valid"]["wave"], out + "/models/" + s.name + "/postfilter",
                                      s.name + "/postfilter");
@@ -414,7 +240,7 @@ int main(int argc, char** argv) {
                     motion::eval::evaluate(ref, out_pred, {"rx", "ry", "rz"}, q.speaking, eo));
               }
             }
-            for (const auto& [fname, v] : per_filter) j[sys][fname][part] = aggregate(v);
+            for (const auto& [fname, v] : per_filter) j[sys][fname][part] = mr::aggregate(v);
           }
         }
         return j;
@@ -568,17 +394,13 @@ int main(int argc, char** argv) {
       in.cccae_dir = dir + "/cccae" + std::to_string(width);
       in.regressor_dir = dir + "/M_CCCAE";
       in.postfilter_dir = dir + "/postfilter";
-      in.cccae_model = model_node(cc);
+      in.cccae_model = mr::model_node(cc);
       in.cccae_model.apply_override("bottleneck=" + std::to_string(width));
       in.cccae_model.apply_override("input_dim=" + std::to_string(s.parts.at("train").at("wave").front().x.size(1)));
-      in.regressor_model = model_node(rg);
+      in.regressor_model = mr::model_node(rg);
       in.regressor_model.apply_override("feature_dim=" + std::to_string(width));
-      {
-        std::string hidden = "[";
-        for (size_t i = 0; i < reg_hidden.size(); ++i) hidden += (i ? "," : "") + std::to_string(reg_hidden[i]);
-        in.regressor_model.apply_override("hidden=" + hidden + "]");
-      }
-      in.postfilter_model = model_node(pf);
+      in.regressor_model.apply_override("hidden=" + mr::list_text(reg_hidden));
+      in.postfilter_model = mr::model_node(pf);
       in.wave_norm = s.feature_norm.at("wave");
       in.embedding_norm = s.feature_norm.at("wav_cccae");
       in.motion_norm = s.motion_norm;

@@ -9,6 +9,7 @@
 
 #include "libmotion/core/error.h"
 #include "libmotion/nn/factory.h"
+#include "libmotion/nn/regressor.h"
 
 namespace motion::recipes {
 namespace fs = std::filesystem;
@@ -69,11 +70,26 @@ torch::Tensor run_frames(nn::NetworkImpl& net, const torch::Tensor& x, int64_t b
   nn::DataLayout input_only = layout;
   input_only.target_before = input_only.target_after = 0;
   input_only.target_is_input = false;
+  input_only.sequence_length = 0;  // one item per frame; recurrent networks get them in order
   train::WindowDataset all({s}, input_only);
   if (all.size() != t)
     throw ShapeError("run_frames: expected " + std::to_string(t) + " items, got " +
                      std::to_string(all.size()));
   std::vector<torch::Tensor> out;
+  if (layout.sequence_length > 0) {
+    auto* reg = dynamic_cast<nn::RegressorImpl*>(&net);
+    if (!reg)
+      throw ShapeError("run_frames: sequence network of kind '" + net.kind() +
+                       "' (only recurrent regressors run over whole sequences)");
+    nn::RecurrentState state;
+    for (int64_t b = 0; b < t; b += batch) {
+      auto idx = torch::arange(b, std::min(t, b + batch), torch::kLong);
+      auto r = reg->forward_with_state(all.get(idx).input.unsqueeze(0), state);
+      out.push_back(r.first.squeeze(0));
+      state = std::move(r.second);
+    }
+    return torch::cat(out, 0);
+  }
   for (int64_t b = 0; b < t; b += batch) {
     auto idx = torch::arange(b, std::min(t, b + batch), torch::kLong);
     out.push_back(net.predict(all.get(idx).input));

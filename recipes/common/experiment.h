@@ -18,10 +18,12 @@
 namespace motion::recipes {
 
 // Per-frame features X [T, dx], motion Y [T, dy], training mask [T] (speaking frames) and the
-// mask of valid motion frames [T] of one recording.
+// mask of valid motion frames [T] of one recording (or of a segment of it starting at frame
+// `begin` of the recording).
 struct Sequence {
   std::string subject, id;
   torch::Tensor x, y, speaking, valid;
+  int64_t begin = 0;
 };
 
 // Trains the network described by `model` (an architecture node, models/*.yaml) with the
@@ -37,7 +39,9 @@ std::shared_ptr<nn::NetworkImpl> train_network(
     const std::function<void(nn::NetworkImpl&)>& init = {});
 
 // Runs `net` on every frame of `x` [T, dx] (context frames clamp at the ends, as in training),
-// in batches: returns [T, out].
+// in batches: returns [T, out]. A recurrent regressor (layout().sequence_length > 0) runs over
+// the frames in order in chunks of `batch` frames, its LSTM state carried from chunk to chunk
+// (one pass over the whole sequence from a zero state).
 torch::Tensor run_frames(nn::NetworkImpl& net, const torch::Tensor& x, int64_t batch = 1024);
 
 // Concatenates frames of several sequences ([sum T, D]).

@@ -44,7 +44,10 @@ bool StageRunner::done(const std::string& name, const std::string& key) const {
 
 nlohmann::json StageRunner::run(const std::string& name, const std::string& key,
                                 const std::function<nlohmann::json()>& fn) {
-  const bool selected = only_.empty() || only_.count(name);
+  bool selected = only_.empty() || only_.count(name);
+  // A group name selects its members: "embedding" selects "embedding.A", "embedding.B", ...
+  for (const auto& o : only_)
+    selected = selected || (name.size() > o.size() && name.compare(0, o.size(), o) == 0 && name[o.size()] == '.');
   if (!(force_ && selected) && done(name, key)) {
     spdlog::info("stage {}: up to date, skipped", name);
     std::ifstream in(marker(name));

@@ -15,8 +15,9 @@ namespace motion::recipes {
 
 class StageRunner {
  public:
-  // only: stage names to run (empty = all); others are skipped if done, else an error when a
-  // later stage needs them. force: rerun even when the key matches.
+  // only: stage names to run (empty = all); a name also selects the stages it prefixes up to a
+  // '.' ("regression" selects "regression.A" and "regression.A.MR"). Others are skipped if
+  // done, else an error when a later stage needs them. force: rerun even when the key matches.
   StageRunner(std::string run_dir, std::set<std::string> only = {}, bool force = false);
 
   // Runs `fn` for stage `name` unless done with the same key. Returns the stage's result (the

@@ -42,21 +42,8 @@ if grep -q "running" log1b.txt; then fail "rerun ran stages: $(grep running log1
 
 # Same seed, another folder: the same numbers.
 "$recipe" --config "$cfg" --out run2 > out2.txt 2> log2.txt || { cat log2.txt >&2; fail "second run failed"; }
-"$MOTION_PYTHON" - run1/results.json run2/results.json <<'PY'
-import json, math, sys
-a, b = (json.load(open(p)) for p in sys.argv[1:3])
-def walk(x, y, path):
-    if isinstance(x, dict):
-        assert x.keys() == y.keys(), path
-        for k in x: walk(x[k], y[k], path + "." + k)
-    elif isinstance(x, list):
-        assert len(x) == len(y), path
-        for i, (u, v) in enumerate(zip(x, y)): walk(u, v, "%s[%d]" % (path, i))
-    elif isinstance(x, float):
-        assert (math.isnan(x) and math.isnan(y)) or abs(x - y) <= 1e-9 * max(1, abs(x)), (path, x, y)
-walk(a["results"], b["results"], "results")
-walk(a["embedding"], b["embedding"], "embedding")
-PY
+"$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/same_numbers.py" run1/results.json run2/results.json results embedding \
+  || fail "second run gave other numbers"
 
 # Bad input: an unknown key fails with its path, exit 1, no report.
 set +e
