@@ -1,0 +1,147 @@
+#!/usr/bin/env bash
+# The chapter-4 recipe end to end on its tiny configuration (a UoE-style and an IEMOCAP-style
+# synthetic corpus): every row and column of the chapter-4 tables, the figures 4.3/4.4 and their
+# data, the stimuli (audio checked against the corpus's own WAV, ground-truth motion against the
+# generator's head rotations), a rerun that skips every stage, a second run with the same numbers,
+# and a bad key that fails with its path.
+set -euo pipefail
+: "${MOTION_BUILD_DIR:?}"
+recipe="$MOTION_BUILD_DIR/bin/ch4_head_lstm"
+cfg="$MOTION_SOURCE_DIR/recipes/ch4_head_lstm/tiny.yaml"
+rm -rf "$MOTION_SCRATCH"
+mkdir -p "$MOTION_SCRATCH"
+cd "$MOTION_SCRATCH"
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+"$recipe" --config "$cfg" --out run1 > out1.txt 2> log1.txt || { cat log1.txt >&2; fail "recipe failed"; }
+for caption in "Chapter 4 (uoe)" "Chapter 4 (iemocap)" "Chapter 4 summary" "Fig. 4.3" "Fig. 4.4"; do
+  grep -q "$caption" run1/results.md || fail "results.md lacks '$caption'"
+  grep -q "$caption" out1.txt || fail "printed report lacks '$caption'"
+done
+grep -q "^stimuli: " out1.txt || fail "no stimuli line printed"
+
+"$MOTION_PYTHON" - run1 <<'PY'
+import csv, json, math, os, sys, wave
+import xml.etree.ElementTree as ET
+import numpy as np
+
+run = sys.argv[1]
+r = json.load(open(os.path.join(run, "results.json")))
+systems = [f"{m}_{f}" for m in ("M", "MR", "MR2") for f in ("AE", "CCCAE", "MFCC")]
+subjects = {"uoe": ["A", "B"], "iemocap": ["Ses01F"]}
+
+# Tables: every row and column, numbers where numbers belong.
+header = ["Subject", "System", "NMSE train", "NMSE test", "Local CCA train", "Local CCA test",
+          "P_miss", "P_FA", "TWV"]
+for corpus, subs in subjects.items():
+    t = r["tables"]["table_4_" + corpus]
+    assert t["header"] == header, t["header"]
+    rows = {(row[0], row[1]): row for row in t["rows"]}
+    assert len(rows) == len(t["rows"]) == len(subs) * (len(systems) + 1), (corpus, len(t["rows"]))
+    for s in subs:
+        for name in systems + ["Anchor"]:
+            row = rows[(s, name)]
+            cells = row[2:] if name != "Anchor" else [row[3]] + row[5:]
+            for c in cells:
+                float(c)  # a number, never the missing mark
+            if name == "Anchor":
+                assert row[2] == "–" and row[4] == "–", row
+summary = r["tables"]["table_4_summary"]
+assert summary["header"] == ["System"] + [f"{c} {m}" for c in ("uoe", "iemocap")
+                                          for m in ("NMSE", "Local CCA", "TWV")], summary["header"]
+assert [row[0] for row in summary["rows"]] == systems + ["Anchor"], summary["rows"]
+for row in summary["rows"]:
+    for c in row[1:]:
+        float(c)
+
+# The summary is the mean over subjects of the per-subject tables (3 decimals).
+ev = r["evaluation"]
+for i, name in enumerate(systems):
+    for j, corpus in enumerate(subjects):
+        vals = [ev[corpus][s]["systems"][name]["test"]["nmse"] for s in subjects[corpus]]
+        assert abs(float(summary["rows"][i][1 + 3 * j]) - sum(vals) / len(vals)) < 6e-4, (name, corpus)
+
+# Figure data: fig 4.3 per subject and system; fig 4.4 histograms on shared edges summing to 1.
+f43 = r["figures"]["fig_4_3"]
+f44 = r["figures"]["fig_4_4"]
+for corpus, subs in subjects.items():
+    for s in subs:
+        for name in systems:
+            assert f43[corpus][s][name]["nmse"] == ev[corpus][s]["systems"][name]["test"]["nmse"]
+    for q in ("speed", "acceleration"):
+        d = f44[corpus][q]
+        assert len(d["edges"]) == 21, len(d["edges"])
+        assert sorted(d["p"]) == sorted(systems + ["ground_truth"]), sorted(d["p"])
+        for k, p in d["p"].items():
+            assert len(p) == 20 and abs(sum(p) - 1) < 1e-9, (corpus, q, k, sum(p))
+for fig in ("fig_4_3", "fig_4_4"):
+    root = ET.parse(os.path.join(run, "figures", fig + ".svg")).getroot()
+    assert root.tag.endswith("svg"), root.tag
+
+# Stimuli: the manifest, every file, the audio against the corpus WAV, the ground truth against
+# the generator's head rotations (rec*_head.csv, rad), the systems against their predictions.
+sdir = os.path.join(run, "stimuli")
+m = json.load(open(os.path.join(sdir, "manifest.json")))
+conditions = ["ground_truth", "anchor"] + systems
+assert m["conditions"] == conditions, m["conditions"]
+assert len(m["stimuli"]) == 3, len(m["stimuli"])
+page = open(os.path.join(sdir, "index.html")).read()
+for st in m["stimuli"]:
+    n = st["frames"]
+    assert n == 300, st
+    w = wave.open(os.path.join(sdir, st["audio"]))
+    rate, got = w.getframerate(), np.frombuffer(w.readframes(w.getnframes()), dtype="<i2")
+    assert w.getnchannels() == 1 and w.getsampwidth() == 2
+    assert abs(len(got) / rate - n / m["fps"]) < 1.0 / rate + 1e-9, (len(got), rate)
+    assert st["audio"] in page
+    if st["corpus"] == "uoe":
+        src = wave.open(os.path.join(run, "uoe", "corpus", st["subject"], st["recording"] + ".wav"))
+        chans = src.getnchannels()
+        allf = np.frombuffer(src.readframes(src.getnframes()), dtype="<i2").reshape(-1, chans)
+        s0 = round(st["start_s"] * src.getframerate())
+        assert np.array_equal(got, allf[s0:s0 + len(got), 0]), "audio is not the target channel"
+    motions = {}
+    for cond in conditions:
+        rows = list(csv.reader(open(os.path.join(sdir, st["motion"][cond]["csv"]))))
+        assert rows[0] == ["time", "rx", "ry", "rz"], rows[0]
+        a = np.array(rows[1:], dtype=float)
+        assert a.shape == (n, 4) and np.isfinite(a).all(), (cond, a.shape)
+        motions[cond] = a[:, 1:]
+        bvh = open(os.path.join(sdir, st["motion"][cond]["bvh"])).read().split("\n")
+        assert bvh[0].strip() == "HIERARCHY"
+        frames = [l for l in bvh if l.startswith("Frames:")]
+        assert frames and int(frames[0].split()[1]) == n, frames
+        assert st["motion"][cond]["bvh"] in page
+    assert not np.allclose(motions["anchor"], motions["ground_truth"]), "anchor equals the ground truth"
+    if st["corpus"] == "uoe":
+        head = np.loadtxt(os.path.join(run, "uoe", "corpus", st["subject"], st["recording"] + "_head.csv"),
+                          delimiter=",", skiprows=1)[:, 1:]
+        f0 = round(st["start_s"] * m["fps"])
+        err = np.abs(head[f0:f0 + n] - motions["ground_truth"]).max()
+        assert err < 0.01, ("ground truth vs generator head rotation", err)
+    for name in systems:
+        pred = [p for p in os.listdir(os.path.join(run, st["corpus"], "predictions", st["subject"], name))
+                if p.startswith(st["recording"] + "_")]
+        assert len(pred) == 1, pred
+PY
+
+# A rerun skips every stage.
+"$recipe" --config "$cfg" --out run1 > out1b.txt 2> log1b.txt || fail "rerun failed"
+if grep -q "running" log1b.txt; then fail "rerun ran stages: $(grep running log1b.txt)"; fi
+# One stage group alone, forced, reruns only its own stages.
+"$recipe" --config "$cfg" --out run1 --stage evaluation --force > /dev/null 2> log1c.txt || fail "--stage evaluation failed"
+[ "$(grep -c 'running' log1c.txt)" -eq 3 ] || fail "--stage evaluation ran: $(grep running log1c.txt)"
+
+# Same seed, another folder: the same numbers.
+"$recipe" --config "$cfg" --out run2 > out2.txt 2> log2.txt || { cat log2.txt >&2; fail "second run failed"; }
+"$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/same_numbers.py" run1/results.json run2/results.json evaluation embedding figures \
+  || fail "second run gave other numbers"
+
+# Bad input: an unknown key fails with its path, exit 1, no report.
+set +e
+"$recipe" --config "$cfg" --out run3 --set regressors.MR.hiden=3 > /dev/null 2> err.txt; rc=$?
+set -e
+[ $rc -ne 0 ] || fail "unknown key accepted"
+grep -q "regressors.MR.hiden: unknown key" err.txt || fail "error does not name the key: $(cat err.txt)"
+[ ! -e run3/results.md ] || fail "a report was written for a bad config"
+echo "ch4 recipe: ok"
