@@ -65,4 +65,27 @@ void FrameToSequenceImpl::load_decoder(DoubleDcccaeImpl& model) {
   copy_parameters(*model.motion()->decoder(), *decoder_);
 }
 
+torch::Tensor overlap_blocks(const torch::Tensor& blocks, int64_t length, int64_t dim,
+                             int64_t before) {
+  if (length < 1 || dim < 1 || blocks.dim() != 2 || blocks.size(1) != length * dim)
+    throw ShapeError("overlap_blocks: expected blocks [T, " + std::to_string(length) + "·" +
+                     std::to_string(dim) + "], got " + c10::str(blocks.sizes()));
+  if (before < 0 || before >= length)
+    throw ShapeError("overlap_blocks: before must be in [0, " + std::to_string(length) + "), got " +
+                     std::to_string(before));
+  const int64_t t = blocks.size(0);
+  const auto b = blocks.reshape({t, length, dim}).to(torch::kFloat64);
+  auto sum = torch::zeros({t, dim}, torch::kFloat64);
+  auto count = torch::zeros({t, 1}, torch::kFloat64);
+  for (int64_t j = 0; j < length; ++j) {
+    // Frame j of block s lands on output frame s + shift.
+    const int64_t shift = j - before;
+    const int64_t lo = std::max<int64_t>(0, -shift), hi = std::min<int64_t>(t, t - shift);
+    if (hi <= lo) continue;
+    sum.slice(0, lo + shift, hi + shift) += b.slice(0, lo, hi).select(1, j);
+    count.slice(0, lo + shift, hi + shift) += 1;
+  }
+  return (sum / count).to(torch::kFloat32);
+}
+
 }  // namespace motion::nn

@@ -54,4 +54,14 @@ class FrameToSequenceImpl : public NetworkImpl {
 };
 TORCH_MODULE(FrameToSequence);
 
+// Overlap-add of per-frame motion blocks (SPEC §5 synthesis: "decode to 30-frame blocks,
+// overlap-add"). blocks [T, length·dim] (a frame-to-sequence network's output for every frame
+// t, frame-major), block t holding frames t − before .. t − before + length − 1 (before =
+// layout().target_before); returns [T, dim] float32, each frame the mean of the block frames
+// that fall on it (block frames outside 0..T−1 are dropped; frame t is always covered by block
+// t when 0 ≤ before < length). ShapeError for blocks not [T, length·dim] or before outside
+// [0, length).
+torch::Tensor overlap_blocks(const torch::Tensor& blocks, int64_t length, int64_t dim,
+                             int64_t before);
+
 }  // namespace motion::nn

@@ -204,25 +204,6 @@ torch::Tensor stack_frames(const torch::Tensor& x, int64_t c) {
       .reshape({x.size(0), -1});
 }
 
-// Overlap-add of per-frame blocks: blocks [T, L·D] where block t holds frames
-// t−before .. t−before+L−1; each output frame is the mean of the blocks covering it.
-torch::Tensor overlap_blocks(const torch::Tensor& blocks, int64_t length, int64_t dim,
-                             int64_t before) {
-  const int64_t t = blocks.size(0);
-  auto b = blocks.reshape({t, length, dim}).to(torch::kFloat64);
-  auto sum = torch::zeros({t, dim}, torch::kFloat64);
-  auto count = torch::zeros({t, 1}, torch::kFloat64);
-  for (int64_t j = 0; j < length; ++j) {
-    // Block t contributes its frame j to output frame t − before + j.
-    const int64_t shift = j - before;
-    const int64_t lo = std::max<int64_t>(0, -shift), hi = std::min<int64_t>(t, t - shift);
-    if (hi <= lo) continue;
-    sum.slice(0, lo + shift, hi + shift) += b.slice(0, lo, hi).select(1, j);
-    count.slice(0, lo + shift, hi + shift) += 1;
-  }
-  return (sum / count.clamp_min(1)).to(torch::kFloat32);
-}
-
 struct CcaOptions {
   int64_t window = 60, hop = 30, fit_frames = 20000;
   double reg = 1e-3;
@@ -380,7 +361,7 @@ DdSystem train_dd_system(const Context& c, BodyData& d, double beta, const std::
 // Standardised wave features [T, W] -> standardised motion [T, D] through a D-DCCCAE system.
 torch::Tensor dd_predict(DdSystem& s, const torch::Tensor& wave, int64_t dim) {
   auto emb = s.embedding_norm.apply(mr::run_frames(*s.encoder, wave));
-  return overlap_blocks(mr::run_frames(*s.regressor, emb), s.frames, dim, s.before);
+  return motion::nn::overlap_blocks(mr::run_frames(*s.regressor, emb), s.frames, dim, s.before);
 }
 
 std::shared_ptr<motion::nn::NetworkImpl> train_postfilter(const Context& c, BodyData& d) {

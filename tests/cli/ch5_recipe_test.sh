@@ -2,7 +2,8 @@
 # The chapter-5 recipe end to end on its tiny configuration: every row and column of tables 5.2
 # and 5.3 appears, the synthesised BVH is valid (an independent Python parser here, and
 # Blender's importer when Blender is installed), a rerun skips every stage, a second run with
-# the same seed in another folder gives the same numbers, and a bad key fails naming its path.
+# the same seed in another folder gives the same numbers, a run on an existing corpus root with
+# an audio-only take gives them too, and a bad key fails naming its path.
 set -euo pipefail
 : "${MOTION_BUILD_DIR:?}"
 recipe="$MOTION_BUILD_DIR/bin/ch5_body_ddcccae"
@@ -127,6 +128,23 @@ for k in ("stacking", "dcccae", "ddcccae", "results"):
 PY
 cmp <(sed 1,/MOTION/d run1/synth/Recording_003.bvh) <(sed 1,/MOTION/d run2/synth/Recording_003.bvh) \
   || fail "the synthesised motion differs between runs"
+
+# The same recipe on an existing Trinity root (corpus.root): run1's corpus with the held-out
+# take's motion removed, as GENEA's test takes have audio only. The scored takes and the seeds
+# are run1's, so every number and the BVH synthesised from the audio-only take are run1's too.
+cp -r run1/corpus real
+rm real/Motion/Recording_003.bvh
+"$recipe" --config "$cfg" --out run4 --root real --set 'split.test=[]' > out4.txt 2> log4.txt \
+  || { cat log4.txt >&2; fail "run on a corpus root failed"; }
+grep -q "real/Audio/Recording_003.wav" run4/stages/synthesis.json || fail "the audio-only take was not synthesised"
+"$MOTION_PYTHON" - run1/results.json run4/results.json <<'PY'
+import json, sys
+a, b = (json.load(open(p)) for p in sys.argv[1:3])
+for k in ("stacking", "dcccae", "ddcccae", "results"):
+    assert json.dumps(a[k], sort_keys=True) == json.dumps(b[k], sort_keys=True), k
+PY
+cmp <(sed 1,/MOTION/d run1/synth/Recording_003.bvh) <(sed 1,/MOTION/d run4/synth/Recording_003.bvh) \
+  || fail "the BVH from the corpus root differs from run1's"
 
 # Bad input: an unknown key fails with its path, no report.
 set +e
