@@ -37,6 +37,7 @@
 #include "recipes/common/corpus.h"
 #include "recipes/common/experiment.h"
 #include "recipes/common/stages.h"
+#include "recipes/common/subjects.h"
 
 namespace fs = std::filesystem;
 using motion::core::ConfigNode;
@@ -51,16 +52,12 @@ const std::vector<std::string> kParts = {"train", "valid"};
 std::string default_config() {
   return std::string(MOTION_RECIPE_SOURCE_DIR) + "/ch5_body_ddcccae/ch5.yaml";
 }
-std::string models_dir() { return std::string(MOTION_RECIPE_SOURCE_DIR) + "/../models"; }
 
-// A model node (models/*.yaml named by `section.model`) with the section's `set` entries and
-// then `fixed` (sizes that follow from the data) applied on top.
+// The model named by `section.model` (mr::model_node) with the section's `set` entries and then
+// `fixed` (sizes that follow from the data) applied on top.
 ConfigNode model_node(const ConfigNode& section,
                       const std::vector<std::pair<std::string, std::string>>& fixed = {}) {
-  std::string file = section.required<std::string>("model");
-  if (!fs::path(file).is_absolute()) file = models_dir() + "/" + file;
-  if (!fs::exists(file)) section.fail("model", "model file '" + file + "' does not exist");
-  auto m = ConfigNode::load_file(file);
+  auto m = mr::model_node(section);
   const auto set = section.child("set");
   if (set.defined()) {
     if (!set.is_map()) section.fail("set", "expected a map of model keys");
@@ -68,12 +65,6 @@ ConfigNode model_node(const ConfigNode& section,
   }
   for (const auto& [k, v] : fixed) m.apply_override(k + "=" + v);
   return m;
-}
-
-std::string list_text(const std::vector<int64_t>& v) {
-  std::string s = "[";
-  for (size_t i = 0; i < v.size(); ++i) s += (i ? "," : "") + std::to_string(v[i]);
-  return s + "]";
 }
 
 // The corpus split and standardised, one representation of the motion.
@@ -241,7 +232,7 @@ json fitted_local_cca(const std::vector<torch::Tensor>& train_x, const std::vect
 }
 
 // Local CCA of per-sequence features (already computed) with the motion of the same sequences.
-json feature_cca(const std::map<std::string, std::vector<torch::Tensor>>& feats, const BodyData& d,
+json fitted_feature_cca(const std::map<std::string, std::vector<torch::Tensor>>& feats, const BodyData& d,
                  const CcaOptions& o) {
   std::vector<torch::Tensor> tx, ty;
   std::map<std::string, std::vector<std::pair<torch::Tensor, torch::Tensor>>> parts;
@@ -343,7 +334,7 @@ DdSystem train_dd_system(const Context& c, BodyData& d, double beta, const std::
   auto seqs = with_features(d, embed_all(*s.encoder, d), s.embedding_norm);
   auto m = model_node(c.fs_, {{"wave_embedding", std::to_string(o.wave_embedding())},
                               {"motion_embedding", std::to_string(o.motion_embedding())},
-                              {"decoder_hidden", list_text(o.motion_hidden())},
+                              {"decoder_hidden", mr::list_text(o.motion_hidden())},
                               {"motion_dim", std::to_string(o.motion_dim())},
                               {"motion_frames", std::to_string(o.motion_frames())}});
   const std::string rname = "M_" + name;
@@ -506,7 +497,7 @@ int main(int argc, char** argv) {
           std::map<std::string, std::vector<torch::Tensor>> feats;
           for (const auto& p : kParts)
             for (const auto& q : data.parts[p][kind]) feats[p].push_back(stack_frames(q.x, (w - 1) / 2));
-          j[kind][std::to_string(w)] = feature_cca(feats, data, co);
+          j[kind][std::to_string(w)] = fitted_feature_cca(feats, data, co);
           spdlog::info("stacking {} x{}: valid local CCA {}", kind, w,
                        j[kind][std::to_string(w)].value("valid", std::nan("")));
         }
@@ -518,7 +509,7 @@ int main(int argc, char** argv) {
       json j;
       for (auto w : dc_widths) {
         auto net = train_dcccae(c, data, w);
-        j[std::to_string(w)] = feature_cca(embed_all(*net, data), data, co);
+        j[std::to_string(w)] = fitted_feature_cca(embed_all(*net, data), data, co);
       }
       return j;
     });
@@ -530,7 +521,7 @@ int main(int argc, char** argv) {
       json j;
       for (const auto& [name, beta] : dd_variants) {
         auto net = train_ddcccae(c, data, beta, name);
-        j[name] = feature_cca(embed_all(*net, data), data, co);
+        j[name] = fitted_feature_cca(embed_all(*net, data), data, co);
         j[name]["width"] = 2 * dynamic_cast<motion::nn::DoubleDcccaeImpl&>(*net).options().wave_context() + 1;
       }
       return j;

@@ -111,21 +111,8 @@ if grep -q "running" log1b.txt; then fail "rerun ran stages: $(grep running log1
 
 # Same seed, another folder: the same numbers.
 "$recipe" --config "$cfg" --out run2 > out2.txt 2> log2.txt || { cat log2.txt >&2; fail "second run failed"; }
-"$MOTION_PYTHON" - run1/results.json run2/results.json <<'PY'
-import json, math, sys
-a, b = (json.load(open(p)) for p in sys.argv[1:3])
-def walk(x, y, path):
-    if isinstance(x, dict):
-        assert x.keys() == y.keys(), path
-        for k in x: walk(x[k], y[k], path + "." + k)
-    elif isinstance(x, list):
-        assert len(x) == len(y), path
-        for i, (u, v) in enumerate(zip(x, y)): walk(u, v, "%s[%d]" % (path, i))
-    elif isinstance(x, float):
-        assert (math.isnan(x) and math.isnan(y)) or abs(x - y) <= 1e-9 * max(1, abs(x)), (path, x, y)
-for k in ("stacking", "dcccae", "ddcccae", "results"):
-    walk(a[k], b[k], k)
-PY
+"$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/same_numbers.py" run1/results.json run2/results.json \
+  stacking dcccae ddcccae results || fail "the second run's numbers differ"
 cmp <(sed 1,/MOTION/d run1/synth/Recording_003.bvh) <(sed 1,/MOTION/d run2/synth/Recording_003.bvh) \
   || fail "the synthesised motion differs between runs"
 
@@ -137,12 +124,8 @@ rm real/Motion/Recording_003.bvh
 "$recipe" --config "$cfg" --out run4 --root real --set 'split.test=[]' > out4.txt 2> log4.txt \
   || { cat log4.txt >&2; fail "run on a corpus root failed"; }
 grep -q "real/Audio/Recording_003.wav" run4/stages/synthesis.json || fail "the audio-only take was not synthesised"
-"$MOTION_PYTHON" - run1/results.json run4/results.json <<'PY'
-import json, sys
-a, b = (json.load(open(p)) for p in sys.argv[1:3])
-for k in ("stacking", "dcccae", "ddcccae", "results"):
-    assert json.dumps(a[k], sort_keys=True) == json.dumps(b[k], sort_keys=True), k
-PY
+"$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/same_numbers.py" run1/results.json run4/results.json \
+  stacking dcccae ddcccae results || fail "the numbers from the corpus root differ"
 cmp <(sed 1,/MOTION/d run1/synth/Recording_003.bvh) <(sed 1,/MOTION/d run4/synth/Recording_003.bvh) \
   || fail "the BVH from the corpus root differs from run1's"
 
