@@ -15,6 +15,7 @@ struct Opts {
   std::string config;
   double fps = 0;
   bool skip_incomplete = false;
+  bool skip_unreadable = false;
 };
 
 motion::app::Registrar reg(
@@ -30,6 +31,9 @@ motion::app::Registrar reg(
       s->add_option("--fps", opts->fps, "Motion frame rate (default: 100, Trinity 20)");
       s->add_flag("--skip-incomplete", opts->skip_incomplete,
                   "Skip recordings with a missing file (listed under \"skipped\") instead of failing");
+      s->add_flag("--skip-unreadable", opts->skip_unreadable,
+                  "Skip recordings that do not load (a file that does not parse, lengths that "
+                  "disagree; listed under \"skipped\") instead of failing");
       return motion::app::Runner([opts]() {
         using namespace motion::data;
         const Layout layout = layout_from_string(opts->layout);
@@ -40,6 +44,7 @@ motion::app::Registrar reg(
         cfg.compute_features = false;
         ScanOptions so;
         so.skip_incomplete = opts->skip_incomplete;
+        so.skip_unreadable = opts->skip_unreadable;
         Corpus c = load_corpus(layout, opts->root, cfg, so);
         nlohmann::json j;
         j["layout"] = to_string(layout);
@@ -66,7 +71,9 @@ motion::app::Registrar reg(
         j["gaps"] = {{"gaps", c.gaps.gaps},
                      {"missing_frames", c.gaps.missing_frames},
                      {"filled_frames", c.gaps.filled_frames},
-                     {"masked_frames", c.gaps.masked_frames}};
+                     {"masked_frames", c.gaps.masked_frames},
+                     {"before_start_frames", c.gaps.before_start_frames}};
+        j["skipped_count"] = c.scan.skipped.size();
         j["skipped"] = nlohmann::json::array();
         for (const auto& [file, reason] : c.scan.skipped)
           j["skipped"].push_back({{"file", file}, {"reason", reason}});

@@ -17,6 +17,7 @@
 #include "libmotion/motion/clip.h"
 #include "libmotion/motion/kabsch.h"
 #include "libmotion/motion/readers.h"
+#include "libmotion/motion/rotations.h"
 
 namespace motion::data {
 namespace fs = std::filesystem;
@@ -300,8 +301,46 @@ torch::Tensor resample_valid(const torch::Tensor& valid, double from, double to,
   return out;
 }
 
+// Resamples [T, D] frames sampled at `from` fps, frame 0 at time `t0` s, to frames t at time
+// t / `to` (rotation vectors by slerp, 3 columns each, or linearly per column), and the
+// validity mask with them: an output frame is valid when both input frames it interpolates
+// between are. Output frames: t / to < t0 + T / from (the floor rule of motion::resample,
+// which this equals for t0 = 0); past the last input frame it is held. Frames more than one
+// input frame before the first input frame are zero and invalid (counted in `before_start`);
+// within one input frame the first frame is held.
+void resample_from(const torch::Tensor& x, const torch::Tensor& valid, double from, double t0, double to,
+                   GapInterpolation interp, torch::Tensor& out, torch::Tensor& out_valid,
+                   int64_t& before_start) {
+  const int64_t T = x.size(0), D = x.size(1);
+  const int64_t T2 = std::max<int64_t>(
+      0, static_cast<int64_t>(std::floor((t0 + double(T) / from) * to + 1e-9)));
+  auto u = torch::arange(T2, torch::kFloat64) * (from / to) - t0 * from;  // input position
+  auto early = u < -1.0 - 1e-9;
+  before_start = early.sum().item<int64_t>();
+  u = u.clamp(0.0, static_cast<double>(T - 1));
+  auto i0 = (u + 1e-9).floor().to(torch::kInt64).clamp_max(T - 1);
+  auto i1 = (i0 + 1).clamp_max(T - 1);
+  auto alpha = (u - i0.to(torch::kFloat64)).clamp(0.0, 1.0);
+  auto xd = x.to(torch::kFloat64);
+  auto a = xd.index_select(0, i0), b = xd.index_select(0, i1);
+  if (interp == GapInterpolation::kRotvec) {
+    auto qa = motion::rotvec_to_quat(a.reshape({T2, D / 3, 3}));
+    auto qb = motion::rotvec_to_quat(b.reshape({T2, D / 3, 3}));
+    auto q = motion::quat_slerp(qa, qb, alpha.unsqueeze(1).expand({T2, D / 3}));
+    out = motion::quat_to_rotvec(q).reshape({T2, D});
+  } else {
+    out = a + (b - a) * alpha.unsqueeze(1);
+  }
+  // An input frame with zero weight does not matter for validity.
+  auto vb = valid.index_select(0, i1) | (alpha < 1e-9);
+  auto va = valid.index_select(0, i0) | (alpha > 1.0 - 1e-9);
+  out_valid = va & vb & early.logical_not();
+  out.index_put_({early}, 0.0);
+}
+
 MotionData read_motion(const RecordingFiles& f, const LoadConfig& config, double fps) {
   motion::Clip clip;
+  double t0 = 0;  // time of the first motion frame relative to the audio (IEMOCAP Time column)
   GapInterpolation interp = GapInterpolation::kRotvec;
   bool bvh = false;
   switch (f.motion_source) {
@@ -311,7 +350,19 @@ MotionData read_motion(const RecordingFiles& f, const LoadConfig& config, double
       break;
     }
     case MotionSource::kUoeHead: clip = motion::read_uoe_head(f.motion); break;
-    case MotionSource::kIemocapHead: clip = motion::read_iemocap_head(f.motion).rotation; break;
+    case MotionSource::kIemocapHead: {
+      // Row k is at its Time column's time (Frame# / 120 in the corpus: the first row at
+      // 1/120 s); the rows are equally spaced (the reader checks), so the first time is the offset.
+      motion::IemocapHead h = motion::read_iemocap_head(f.motion);
+      clip = h.rotation;
+      // The offset is fitted over all rows (time[k] - k / fps averaged), so the file's
+      // 4-decimal times (0.0083 for 1/120) do not bias it.
+      if (h.time.numel() > 0)
+        t0 = (h.time.to(torch::kFloat64) - torch::arange(h.time.numel(), torch::kFloat64) / clip.fps)
+                 .mean()
+                 .item<double>();
+      break;
+    }
     case MotionSource::kBvh: {
       bvh = true;
       motion::Bvh b = motion::read_bvh(f.motion);
@@ -339,7 +390,11 @@ MotionData read_motion(const RecordingFiles& f, const LoadConfig& config, double
   MotionData m;
   m.gaps = g.stats;
   m.channels = clip.channels;
-  if (!bvh && std::abs(clip.fps - fps) > 1e-9) {
+  if (std::abs(t0) > 1e-9) {
+    int64_t before = 0;
+    resample_from(g.data, g.valid, clip.fps, t0, fps, interp, m.data, m.valid, before);
+    m.gaps.before_start_frames = before;
+  } else if (!bvh && std::abs(clip.fps - fps) > 1e-9) {
     motion::Clip filled = clip;
     filled.data = g.data;
     motion::Clip r = motion::resample(filled, fps);
@@ -448,10 +503,29 @@ Corpus load_corpus(Layout layout, const std::string& root, const LoadConfig& con
   std::unique_ptr<FeatureCache> cache;
   if (!config.cache_dir.empty() && config.compute_features)
     cache = std::make_unique<FeatureCache>(config.cache_dir);
+  config.validate();  // a bad configuration is never a per-recording skip
+  std::vector<RecordingFiles> loaded;
   for (const auto& f : c.scan.recordings) {
-    c.recordings.push_back(load_recording(f, layout, config, cache.get()));
+    try {
+      c.recordings.push_back(load_recording(f, layout, config, cache.get()));
+    } catch (const Error& e) {
+      if (!options.skip_unreadable) throw;
+      std::string file = f.audio;
+      if (auto* io = dynamic_cast<const IoError*>(&e)) file = io->file();
+      if (auto* pe = dynamic_cast<const ParseError*>(&e)) file = pe->file();
+      c.scan.skipped.emplace_back(file, "recording " + f.subject + "/" + f.id + " not loaded: " + e.what());
+      continue;
+    }
+    loaded.push_back(f);
     c.gaps += c.recordings.back().gaps;
   }
+  if (c.recordings.empty())
+    throw IoError(root, "no recording could be loaded (" + std::to_string(c.scan.skipped.size()) +
+                            " skipped; the first: " + c.scan.skipped.front().second + ")");
+  c.scan.recordings = std::move(loaded);
+  c.scan.subjects.clear();
+  for (const auto& r : c.scan.recordings)
+    if (c.scan.subjects.empty() || c.scan.subjects.back() != r.subject) c.scan.subjects.push_back(r.subject);
   if (cache) {
     c.cache_hits = cache->hits();
     c.cache_misses = cache->misses();

@@ -14,8 +14,11 @@
 //              subject = "trinity" (one actor)
 //
 // Alignment: motion is resampled to `fps` (rotations as rotations), audio features are
-// computed at `fps` with the audio front-end's frame-count rule; motion row 0 is taken to be at
-// audio time 0. When the audio and motion frame counts differ by at most
+// computed at `fps` with the audio front-end's frame-count rule. Motion row 0 is at audio
+// time 0, except for IEMOCAP, whose MOCAP_head rows are at their Time column's times (the
+// first at 1/120 s): the motion is resampled at the frame times t / fps from those times (a
+// frame less than one motion row before the first row holds it; earlier frames are masked and
+// counted in GapStats::before_start_frames). When the audio and motion frame counts differ by at most
 // `max_length_mismatch_s` both are trimmed to the shorter; beyond, a ShapeError names both
 // lengths and both files.
 #include <torch/types.h>
@@ -58,6 +61,12 @@ struct ScanOptions {
   // false (default): a recording with a missing file is an IoError naming the file.
   // true: it is skipped and listed in CorpusScan::skipped.
   bool skip_incomplete = false;
+  // false (default): a recording that does not load (an annotation or motion file that does
+  // not parse, audio and motion lengths beyond the tolerance, an unreadable file) stops
+  // load_corpus with that error, which names the file. true: load_corpus skips it and lists
+  // it in CorpusScan::skipped (the file named by the error, and the error); the configuration
+  // itself must still be valid.
+  bool skip_unreadable = false;
 };
 
 struct CorpusScan {
@@ -65,7 +74,7 @@ struct CorpusScan {
   std::string root;
   std::vector<RecordingFiles> recordings;  // sorted by (subject, id)
   std::vector<std::string> subjects;       // sorted, unique
-  std::vector<std::pair<std::string, std::string>> skipped;  // (file, reason)
+  std::vector<std::pair<std::string, std::string>> skipped;  // (file, reason), as skipped
 };
 
 // Scans ROOT. IoError naming the root when it is not a folder, the expected sub-folder is
@@ -118,6 +127,9 @@ struct Corpus {
 };
 
 // scan_corpus + load_recording of every recording (with a cache when config.cache_dir is set).
+// With options.skip_unreadable, recordings that fail to load are skipped and appended to
+// Corpus::scan.skipped (and removed from scan.recordings, so recordings[i] stays the load of
+// scan.recordings[i]); an IoError naming the root when none is left.
 Corpus load_corpus(Layout layout, const std::string& root, const LoadConfig& config,
                    const ScanOptions& options = {});
 

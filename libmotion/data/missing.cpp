@@ -35,6 +35,7 @@ GapStats& GapStats::operator+=(const GapStats& o) {
   filled_frames += o.filled_frames;
   masked_gaps += o.masked_gaps;
   masked_frames += o.masked_frames;
+  before_start_frames += o.before_start_frames;
   return *this;
 }
 

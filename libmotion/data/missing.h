@@ -29,6 +29,9 @@ struct GapStats {
   int64_t gaps = 0;            // runs of consecutive missing frames
   int64_t filled_gaps = 0, filled_frames = 0;
   int64_t masked_gaps = 0, masked_frames = 0;
+  // Frames of the recording before its first motion sample (a motion file starting more than
+  // one of its frames after the audio, e.g. by IEMOCAP's Time column): zero and invalid.
+  int64_t before_start_frames = 0;
   double missing_ratio() const { return frames ? double(missing_frames) / double(frames) : 0.0; }
   double masked_ratio() const { return frames ? double(masked_frames) / double(frames) : 0.0; }
   GapStats& operator+=(const GapStats& o);

@@ -139,3 +139,68 @@ TEST_CASE("feature cache is reused across loads", "[corpus][cache]") {
   CHECK(d.cache_misses == 2);
   CHECK(d.recordings[0].features.size(1) == 200);
 }
+
+namespace {
+
+// An IEMOCAP-layout dialog by hand: mono 16 kHz audio of `seconds`, MOCAP_head rows at
+// Time = first_time + k / 120 (4 decimals, as in the corpus) with pitch = 10 * Time degrees
+// (a pure rotation about x: slerp between rows is exactly linear in the angle), and one
+// utterance of the F actor in [0.5, 1.5).
+void write_iemocap(const fs::path& root, double seconds, double first_time) {
+  const fs::path d = root / "Session1" / "dialog";
+  for (const char* s : {"wav", "MOCAP_head", "transcriptions"}) fs::create_directories(d / s);
+  motion::audio::Audio a;
+  a.sample_rate = 16000;
+  a.samples = torch::zeros({1, std::llround(seconds * 16000)});
+  a.samples.normal_(0, 0.01);
+  motion::audio::write_audio((d / "wav" / "Ses01F_impro01.wav").string(), a);
+  std::ofstream m(d / "MOCAP_head" / "Ses01F_impro01.txt");
+  m << "Frame# Time pitch roll yaw tra_x tra_y tra_z\n";
+  char line[160];
+  for (int64_t k = 0; first_time + k / 120.0 < seconds - 1e-9; ++k) {
+    const double t = first_time + k / 120.0;
+    std::snprintf(line, sizeof line, "%lld %.4f %.4f 0 0 0 0 0\n",
+                  static_cast<long long>(std::llround(t * 120)), t, 10.0 * t);
+    m << line;
+  }
+  std::ofstream(d / "transcriptions" / "Ses01F_impro01.txt")
+      << "Ses01F_impro01_F000 [000.5000-001.5000]: Hello there.\n"
+      << "Ses01F_impro01_M000 [001.6000-002.4000]: Yes.\n";
+}
+
+}  // namespace
+
+TEST_CASE("IEMOCAP: motion is aligned to the audio by the MOCAP_head Time column", "[corpus]") {
+  const double kDegToRad = M_PI / 180.0;
+  LoadConfig cfg;
+  cfg.compute_features = false;
+  SECTION("Time = Frame# / 120 (first row at 1/120 s)") {
+    auto root = fresh("iemocap_time");
+    write_iemocap(root, 3.0, 1.0 / 120);
+    Corpus c = load_corpus(Layout::kIemocap, root.string(), cfg);
+    const Recording& r = c.recordings[0];
+    REQUIRE(r.frames() == 300);
+    CHECK(r.subject == "Ses01F");
+    // Frame t at t / 100 s has pitch 10 t / 100 degrees; frame 0 (8.3 ms before the first row)
+    // holds the first row. Taking row 0 to be at time 0 would add 10 / 120 degrees everywhere.
+    for (int64_t t = 1; t < 300; ++t)
+      CHECK(r.motion[t][0].item<double>() == Approx(10.0 * t / 100.0 * kDegToRad).margin(2e-6));
+    CHECK(r.motion[0][0].item<double>() == Approx(10.0 / 120.0 * kDegToRad).margin(2e-6));
+    CHECK(r.valid.all().item<bool>());
+    CHECK(c.gaps.before_start_frames == 0);
+    CHECK(r.speaking.sum().item<int64_t>() == 100);  // the F actor's [0.5, 1.5)
+  }
+  SECTION("motion starting 0.5 s after the audio: the frames before it are masked") {
+    auto root = fresh("iemocap_late");
+    write_iemocap(root, 3.0, 0.5);
+    Corpus c = load_corpus(Layout::kIemocap, root.string(), cfg);
+    const Recording& r = c.recordings[0];
+    REQUIRE(r.frames() == 300);
+    CHECK(c.gaps.before_start_frames == 50);  // t / 100 < 0.5 - 1/120: t = 0..49
+    CHECK(r.valid.slice(0, 0, 50).any().item<bool>() == false);
+    CHECK(r.valid.slice(0, 50).all().item<bool>());
+    CHECK(r.motion.slice(0, 0, 50).abs().max().item<float>() == 0.0f);
+    for (int64_t t = 50; t < 300; t += 7)
+      CHECK(r.motion[t][0].item<double>() == Approx(10.0 * t / 100.0 * kDegToRad).margin(2e-6));
+  }
+}

@@ -79,14 +79,16 @@ TEST_CASE("iemocap MOCAP_head reads back as the generated rotation", "[synth][re
   write_corpus(root.string(), o);
   const auto h = mm::read_iemocap_head((root / "Session1/dialog/MOCAP_head/Ses01F_impro01.txt").string());
   CHECK(h.rotation.fps == 120);
-  REQUIRE(h.rotation.frames() == 3600);
+  // Frame# 1..3599 at Time = Frame# / 120: the generated poses at those times.
+  REQUIRE(h.rotation.frames() == 3599);
+  CHECK(h.time[0].item<double>() == Approx(1.0 / 120).margin(1e-4));
   // The same head motion, regenerated in memory with the corpus's per-recording seed.
   const uint64_t seed = recording_seed(o, 0, 0);
   const auto conv = generate_conversation(make_subject(22, 0, 1), make_subject(22, 1, 0), 30, seed);
   const auto gen = generate_head(conv, 120, seed);
   // 4-decimal degrees in the file: ~1e-6 rad.
-  CHECK((h.rotation.data - gen.rotvec).abs().max().item<double>() < 1e-5);
-  CHECK((h.translation.data - gen.translation).abs().max().item<double>() < 1e-3);
+  CHECK((h.rotation.data - gen.rotvec.slice(0, 1)).abs().max().item<double>() < 1e-5);
+  CHECK((h.translation.data - gen.translation.slice(0, 1)).abs().max().item<double>() < 1e-3);
   fs::remove_all(root);
 }
 

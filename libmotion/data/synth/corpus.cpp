@@ -18,6 +18,7 @@
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/error.h"
 #include "libmotion/data/synth/body.h"
+#include "libmotion/data/synth/fixed.h"
 #include "libmotion/data/synth/rng.h"
 #include "libmotion/motion/rotations.h"
 
@@ -29,9 +30,7 @@ namespace {
 class Text {
  public:
   Text& num(double v, int precision) {
-    char buf[64];
-    auto res = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, precision);
-    s_.append(buf, res.ptr);
+    append_fixed(s_, v, precision);  // = std::to_chars fixed, faster
     return *this;
   }
   Text& integer(int64_t v) {
@@ -317,8 +316,10 @@ CorpusSummary write_corpus(const std::string& root_path, const CorpusOptions& o)
             Text t;
             t.str("Frame# Time pitch roll yaw tra_x tra_y tra_z\n");
             t.raw().reserve(static_cast<size_t>(T) * 70);
-            for (int64_t f = 0; f < T; ++f) {
-              t.integer(f + 1).ch(' ').num((f + 1) / fps, 4);  // Time = Frame# / fps, as in the corpus
+            // Frame# from 1 with Time = Frame# / fps, as in the corpus: the row of Frame# f
+            // carries the generated pose at time f / fps (generated frame 0, at time 0, has no row).
+            for (int64_t f = 1; f < T; ++f) {
+              t.integer(f).ch(' ').num(f / fps, 4);
               for (int a = 0; a < 3; ++a) t.ch(' ').num(an[3 * f + a], 4);
               for (int a = 0; a < 3; ++a) t.ch(' ').num(tr[3 * f + a], 3);
               t.ch('\n');
