@@ -4,6 +4,7 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cctype>
 #include <filesystem>
 #include <sstream>
@@ -105,8 +106,6 @@ void write_audio(const std::string& path, const Audio& audio, const WriteOptions
                      std::to_string(audio.sample_rate));
   torch::Tensor s = audio.samples.dim() == 1 ? audio.samples.unsqueeze(0) : audio.samples;
   if (s.size(0) < 1 || s.size(0) > 1024) throw ShapeError(path + ": bad channel count");
-  if (!torch::isfinite(s).all().item<bool>())
-    throw ShapeError(path + ": audio samples contain NaN or infinity");
   const std::string ext = lower_extension(path);
   int major = 0;
   if (ext == ".wav") major = SF_FORMAT_WAV;
@@ -129,6 +128,13 @@ void write_audio(const std::string& path, const Audio& audio, const WriteOptions
   // Interleave [n, channels] float32.
   torch::Tensor inter = s.to(torch::kFloat32).t().contiguous();
   const int64_t n = inter.size(0), c = inter.size(1);
+  {
+    // One pass over the float buffer (torch::isfinite on [C, n] made several).
+    const float* v = inter.data_ptr<float>();
+    bool finite = true;
+    for (int64_t i = 0; i < n * c; ++i) finite &= std::isfinite(v[i]);
+    if (!finite) throw ShapeError(path + ": audio samples contain NaN or infinity");
+  }
 
   core::AtomicOutput out(path);
   SF_INFO info{};

@@ -129,6 +129,11 @@ TEST_CASE("write_audio is atomic and rejects bad input", "[audio][io]") {
   std::remove(p.c_str());
   CHECK_THROWS_AS(audio::write_audio(p, {torch::zeros({1, 10}), 0}), ShapeError);
   CHECK_THROWS_AS(audio::write_audio(p, {torch::full({1, 10}, NAN), 16000}), ShapeError);
+  {
+    auto one_bad = torch::zeros({2, 1000}, torch::kFloat64);
+    one_bad[1][999] = 1e300;  // finite as a double, infinite as the float32 that is written
+    CHECK_THROWS_WITH(audio::write_audio(p, {one_bad, 16000}), Catch::Contains("NaN or infinity"));
+  }
   CHECK_THROWS_AS(audio::write_audio(scratch("x.mp3"), {torch::zeros({1, 10}), 16000}), IoError);
   CHECK_THROWS_AS(audio::write_audio("/nonexistent/dir/x.wav", {torch::zeros({1, 10}), 16000}), IoError);
   CHECK(!fs::exists(p));

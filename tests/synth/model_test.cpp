@@ -2,6 +2,8 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <charconv>
+#include <limits>
 #include <cmath>
 #include <filesystem>
 
@@ -10,6 +12,7 @@
 #include "libmotion/core/tensor_io.h"
 #include "libmotion/data/synth/body.h"
 #include "libmotion/data/synth/corpus.h"
+#include "libmotion/data/synth/fixed.h"
 #include "libmotion/data/synth/model.h"
 #include "libmotion/data/synth/rng.h"
 
@@ -288,4 +291,34 @@ TEST_CASE("a corpus is byte-identical for a seed and complete in every layout", 
   bad.minutes = 0.01;
   CHECK_THROWS_AS(write_corpus(tmp.string(), bad), motion::UsageError);
   CHECK_THROWS_AS(parse_layout("UOE"), motion::UsageError);
+}
+
+TEST_CASE("append_fixed writes the characters of std::to_chars fixed", "[synth]") {
+  // The reference is the standard library's correctly rounded std::to_chars.
+  auto ref = [](double v, int d) {
+    char buf[128];
+    auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, d);
+    return std::string(buf, r.ptr);
+  };
+  auto got = [](double v, int d) {
+    std::string s;
+    append_fixed(s, v, d);
+    return s;
+  };
+  Rng rng(5);
+  int64_t n = 0;
+  for (int d : {0, 2, 3, 4, 6, 7, 9})
+    for (int k = 0; k < 20000; ++k) {
+      const double mag = std::pow(10.0, rng.uniform(-8, 9));
+      const double v = (rng.uniform() < 0.5 ? -1 : 1) * mag * rng.uniform();
+      if (got(v, d) != ref(v, d)) FAIL("v " << v << " decimals " << d << ": " << got(v, d) << " vs " << ref(v, d));
+      ++n;
+    }
+  CHECK(n == 140000);
+  // Exact ties, values rounding to (minus) zero, large and non-finite values.
+  for (double v : {0.03125, -0.03125, 0.5, 2.5, -2.5, 1.00005, 0.0, -0.0, -0.00001, 1e-300, 123456789.12345,
+                   1e17, -1e300, 9.99995, 0.99999999, std::numeric_limits<double>::infinity(),
+                   std::nan("")})
+    for (int d : {0, 1, 3, 4, 7})
+      CHECK(got(v, d) == ref(v, d));
 }

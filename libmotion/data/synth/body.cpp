@@ -1,5 +1,7 @@
 #include "libmotion/data/synth/body.h"
 
+#include "libmotion/data/synth/fixed.h"
+
 #include <torch/torch.h>
 
 #include <charconv>
@@ -8,6 +10,7 @@
 #include <map>
 
 #include "libmotion/core/error.h"
+#include "libmotion/data/synth/fixed.h"
 #include "libmotion/data/synth/rng.h"
 
 namespace motion::data::synth {
@@ -307,11 +310,7 @@ std::string format_body_bvh(const BodyMotion& body, int decimals) {
   std::vector<std::vector<int64_t>> children(J);
   for (int64_t j = 1; j < J; ++j) children[sk[j].parent].push_back(j);
   std::string t;
-  char buf[64];
-  auto num = [&](double v, int prec) {
-    auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, prec);
-    t.append(buf, r.ptr);
-  };
+  auto num = [&](double v, int prec) { append_fixed(t, v, prec); };
   t += "HIERARCHY\n";
   std::function<void(int64_t, int)> emit = [&](int64_t j, int depth) {
     const std::string ind(depth, '\t');

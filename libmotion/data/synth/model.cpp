@@ -265,6 +265,8 @@ torch::Tensor synthesize_speech(const Prosody& p, double duration_s, double samp
   }();
   double phase = 0;
   float prev_noise = 0;
+  float peak = 0;  // max |sample| before normalisation
+  const double inv_rate = 1.0 / sample_rate;
   double y1[3] = {0, 0, 0}, y2[3] = {0, 0, 0};
   double a1[3], a2[3], g[3];
   const double nyq = 0.45 * sample_rate;
@@ -289,31 +291,46 @@ torch::Tensor synthesize_speech(const Prosody& p, double duration_s, double samp
       g[j] = 1.0 - a1[j] - a2[j];
     }
     const double inv = p.fps / sample_rate;
+    // Per-frame constants hoisted, the three resonators unrolled into scalars, 1 / rate
+    // multiplied rather than divided.
+    const double f0a = p.f0[k], df0 = p.f0[k + 1] - f0a;
+    const double ampa = p.amp[k], damp = p.amp[k + 1] - ampa;
+    const double nza = p.noise[k], dnz = p.noise[k + 1] - nza;
+    const double g0 = g[0], g1 = g[1], g2 = g[2], a10 = a1[0], a11 = a1[1], a12 = a1[2];
+    const double a20 = a2[0], a21 = a2[1], a22 = a2[2];
+    double p0 = y1[0], q0 = y2[0], p1 = y1[1], q1 = y2[1], p2 = y1[2], q2 = y2[2];
+    const float* pulse = kPulse.data();
     for (int64_t i = i0; i < i1; ++i) {
       const double f = static_cast<double>(i) * inv - static_cast<double>(k);
-      const double f0 = p.f0[k] + f * (p.f0[k + 1] - p.f0[k]);
-      const double amp = p.amp[k] + f * (p.amp[k + 1] - p.amp[k]);
-      const double nz = p.noise[k] + f * (p.noise[k + 1] - p.noise[k]);
-      phase += f0 / sample_rate;
+      const double f0 = f0a + f * df0;
+      const double amp = ampa + f * damp;
+      const double nz = nza + f * dnz;
+      const double step = f0 * inv_rate;
+      phase += step;
       if (phase >= 1.0) phase -= 1.0;
       const double q = phase * kTable;
       const int qi = static_cast<int>(q);
-      const double src = kPulse[qi] + (q - qi) * (kPulse[qi + 1] - kPulse[qi]);
+      const double src = pulse[qi] + (q - qi) * (pulse[qi + 1] - pulse[qi]);
       const float white = rng.uniform_pm1();
       // The tabulated derivative is per unit phase; per sample it scales with f0 / rate.
-      double x = amp * (src * f0 / sample_rate + 0.002 * white);
-      for (int j = 0; j < 3; ++j) {
-        const double v = g[j] * x + a1[j] * y1[j] + a2[j] * y2[j];
-        y2[j] = y1[j];
-        y1[j] = v;
-        x = v;
-      }
+      const double x = amp * (src * step + 0.002 * white);
+      const double v0 = g0 * x + a10 * p0 + a20 * q0;
+      q0 = p0;
+      p0 = v0;
+      const double v1 = g1 * v0 + a11 * p1 + a21 * q1;
+      q1 = p1;
+      p1 = v1;
+      const double v2 = g2 * v1 + a12 * p2 + a22 * q2;
+      q2 = p2;
+      p2 = v2;
       const double fric = nz * 0.5 * (white - prev_noise);
       prev_noise = white;
-      y[i] = static_cast<float>(x * 8.0 + fric);
+      const float out_v = static_cast<float>(v2 * 8.0 + fric);
+      y[i] = out_v;
+      peak = std::max(peak, std::abs(out_v));
     }
+    y1[0] = p0, y2[0] = q0, y1[1] = p1, y2[1] = q1, y1[2] = p2, y2[2] = q2;
   }
-  const float peak = out.abs().max().item<float>();
   if (peak > 0) out.mul_(static_cast<float>(config.peak) / peak);
   return out;
 }
