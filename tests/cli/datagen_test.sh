@@ -118,7 +118,8 @@ for n in names:
     lines = open("%s/MOCAP_head/%s.txt" % (d, n)).read().splitlines()
     if lines[0].split() != "Frame# Time pitch roll yaw tra_x tra_y tra_z".split(): fail(lines[0])
     rows = np.array([l.split() for l in lines[1:]], float)
-    if rows.shape != (3600, 8): fail("MOCAP_head shape %s" % (rows.shape,))
+    # Frame# 1..3599 at Time = Frame#/120 s (the pose at that time; time 0 has no row).
+    if rows.shape != (3599, 8) or rows[0, 0] != 1: fail("MOCAP_head shape %s" % (rows.shape,))
     if not np.allclose(rows[:, 1], rows[:, 0] / 120, atol=1e-4): fail("MOCAP_head times")
     if np.abs(rows[:, 2:5]).max() > 30 or rows[:, 2:5].std(0).min() < 0.2: fail("head angles (deg)")
     tr = open("%s/transcriptions/%s.txt" % (d, n)).read().splitlines()

@@ -296,8 +296,9 @@ TEST_CASE("a corpus is byte-identical for a seed and complete in every layout", 
 TEST_CASE("append_fixed writes the characters of std::to_chars fixed", "[synth]") {
   // The reference is the standard library's correctly rounded std::to_chars.
   auto ref = [](double v, int d) {
-    char buf[128];
+    char buf[400];
     auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, d);
+    REQUIRE(r.ec == std::errc());
     return std::string(buf, r.ptr);
   };
   auto got = [](double v, int d) {

@@ -20,7 +20,7 @@ inline void append_fixed(std::string& out, double v, int decimals) {
   const double frac = x - fl;
   // x carries a relative rounding error below 2^-52 from the product; stay well clear of .5.
   if (!(x < 1e15) || std::abs(frac - 0.5) < 1e-6 * (1.0 + x) * 1e-3 + 1e-9) {
-    char buf[64];
+    char buf[400];  // up to 309 integer digits, the point, 9 decimals and the sign
     auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, decimals);
     out.append(buf, r.ptr);
     return;
