@@ -8,8 +8,8 @@ recording edges, plus the anchor's 3 motion values) over 20 recordings x 6000 fr
   seeded generator, num_workers=0 -- the usual way to write it in PyTorch.
 - torch DataLoader, batched: a sampler of index batches and a __getitems__-style dataset that
   cuts the 512 windows of a batch with one fancy-indexing gather (batch_size=None).
-Times: wall per epoch (per-item: 40 batches timed, scaled to the epoch), median of 3 after one
-warm-up; windows per second.
+Rates: windows per wall second and per CPU second (time.process_time), median of 3 after a
+warm-up; the per-item loader is timed over 40 batches, the batched one over whole epochs.
 """
 import statistics
 import sys
@@ -55,13 +55,15 @@ def epoch(loader, max_batches=None):
 
 
 def timed(fn, reps=3):
+    """Median wall and CPU (process) seconds of fn() after a warm-up, and fn()'s count."""
     fn()
-    ts = []
+    ws, cs = [], []
     for _ in range(reps):
-        t0 = time.perf_counter()
+        w0, c0 = time.perf_counter(), time.process_time()
         n = fn()
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts), n
+        ws.append(time.perf_counter() - w0)
+        cs.append(time.process_time() - c0)
+    return statistics.median(ws), statistics.median(cs), n
 
 
 def main():
@@ -73,14 +75,15 @@ def main():
     for c in (25, 3):
         g = torch.Generator().manual_seed(7)
         per_item = DataLoader(Windows(feats, motion, c), batch_size=B, shuffle=True, generator=g)
-        t, n = timed(lambda: epoch(per_item, 40))
-        print(f"python torch DataLoader per-item ±{c}: {t * 1e3 * R * T / n:.0f} ms/epoch "
-              f"(40 batches timed), {n / t:.3g} windows/s")
+        w, cpu, n = timed(lambda: epoch(per_item, 40))
+        print(f"python torch DataLoader per-item ±{c} (40 batches): {n / w:.3g} windows/s wall, "
+              f"{n / cpu:.3g} windows per CPU s")
         g = torch.Generator().manual_seed(7)
         sampler = BatchSampler(RandomSampler(range(R * T), generator=g), B, drop_last=False)
         batched = DataLoader(BatchWindows(feats, motion, c), sampler=sampler, batch_size=None)
-        t, n = timed(lambda: epoch(batched))
-        print(f"python torch DataLoader batched ±{c}: {t * 1e3:.0f} ms/epoch, {n / t:.3g} windows/s")
+        w, cpu, n = timed(lambda: epoch(batched))
+        print(f"python torch DataLoader batched ±{c} (epoch): {n / w:.3g} windows/s wall, "
+              f"{n / cpu:.3g} windows per CPU s")
     sys.stdout.flush()
 
 
