@@ -8,7 +8,6 @@
 
 #include "command.h"
 #include "libmotion/core/error.h"
-#include "libmotion/export/audio_input.h"
 #include "libmotion/export/model.h"
 #include "libmotion/export/stream.h"
 #include "libmotion/export/synth.h"

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "libmotion/audio/io.h"
+#include "libmotion/audio/resample.h"
 #include "libmotion/core/error.h"
 #include "libmotion/core/tensor_io.h"
 #include "libmotion/export/stream.h"
@@ -23,6 +25,26 @@ std::string extension(const std::string& path) {
 }
 
 }  // namespace
+
+InputAudio load_audio_for_model(const std::string& path, double target_rate, int channel) {
+  InputAudio a;
+  if (extension(path) == ".npy") {
+    torch::Tensor x = core::read_npy(path);
+    if (x.dim() != 1) throw IoError(path, "a .npy waveform must be 1-D mono samples at the model's rate");
+    a.samples = x.to(torch::kFloat32).contiguous();
+    a.source_rate = target_rate;
+  } else {
+    const audio::Audio in = audio::read_audio(path);  // IoError for unreadable or empty files
+    if (channel >= in.channels())
+      throw IoError(path, "has " + std::to_string(in.channels()) + " channel(s), channel " +
+                              std::to_string(channel) + " asked for");
+    a.source_rate = in.sample_rate;
+    a.samples = audio::resample(audio::select_channel(in, channel < 0 ? -1 : channel), in.sample_rate,
+                                target_rate);
+  }
+  if (a.samples.size(0) == 0) throw IoError(path, "the audio is empty");
+  return a;
+}
 
 torch::Tensor synthesize(const Model& model, const torch::Tensor& waveform, double block_seconds) {
   if (!waveform.defined() || waveform.dim() != 1) throw ShapeError(model.path() + ": the waveform must be 1-D");

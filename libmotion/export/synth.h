@@ -9,6 +9,19 @@
 
 namespace motion::exporting {
 
+// Audio for synthesis, reduced to one channel at the model's rate.
+struct InputAudio {
+  torch::Tensor samples;   // [n] float32 at the model's sample rate
+  double source_rate = 0;  // the file's own rate (Hz)
+};
+
+// Reads `path` for a model running at `target_rate` Hz: a sound file through libmotion/audio
+// (audio::read_audio; channel >= 0 takes that channel, 0 = the target speaker of the UoE
+// layout, -1 mixes all down; audio::resample to target_rate), or a .npy of 1-D samples already
+// at target_rate. IoError naming the file when it is unreadable, empty, not 1-D (.npy) or lacks
+// the channel.
+InputAudio load_audio_for_model(const std::string& path, double target_rate, int channel = -1);
+
 // The whole signal through the model in blocks of `block_seconds` through the streaming path
 // (equal to Model::forward to float rounding, with memory bounded by the block size instead
 // of the signal length). waveform [n] at model.sample_rate(); returns [T, D].

@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include "export/test_specs.h"
+#include "libmotion/audio/framing.h"
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/error.h"
 #include "libmotion/core/tensor_io.h"
@@ -70,6 +71,29 @@ TEST_CASE("framing: frame t holds samples [t*hop - W/2, t*hop - W/2 + W), zeros 
   REQUIRE(f.size(0) == 21);
   REQUIRE(max_diff(f, exporting::run_reference(spec5, x)) == 0);
   REQUIRE(f[3][250].item<float>() == x[600].item<float>());
+}
+
+TEST_CASE("framing: the module's frames equal audio::frame_signal (count, centring, edges)", "[export]") {
+  // The frames the recipes train on come from libmotion/audio (audio::frame_signal); the
+  // exported module frames inside the graph. They must agree exactly, including the frame
+  // count rule T = floor(n * fps / sr + 1e-6), even and odd windows, and the zero padding
+  // at both ends (lengths just below / at / above a multiple of the hop, shorter than W).
+  struct Case { int64_t window; double sr, fps; };
+  for (const Case c : {Case{100, 4000, 100}, Case{101, 4000, 100}, Case{500, 4000, 20},
+                       Case{64, 16000, 50}, Case{7, 1000, 100}}) {
+    const auto hop = static_cast<int64_t>(c.sr / c.fps);
+    torch::jit::Module m = exporting::build_module(framing_only(c.window, hop, c.sr, c.fps));
+    for (int64_t n : {hop, hop + 1, 2 * hop - 1, 3 * hop, c.window / 2, c.window + 3, 10 * hop + 7, 4037 * hop / 40}) {
+      if (n < hop) continue;  // below one frame: the module refuses (tested with Model below)
+      torch::Tensor x = test::test_waveform(n, c.sr, 3);
+      torch::Tensor got = run_module(m, x);
+      torch::Tensor want = audio::frame_signal(x, c.sr, c.fps, c.window);
+      INFO("W " << c.window << " sr " << c.sr << " fps " << c.fps << " n " << n);
+      REQUIRE(audio::frame_count(n, c.sr, c.fps) == want.size(0));
+      REQUIRE(got.sizes() == want.sizes());
+      REQUIRE(max_diff(got, want) == 0);
+    }
+  }
 }
 
 TEST_CASE("framing rejects a hop that is not sample_rate / fps", "[export]") {

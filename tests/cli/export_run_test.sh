@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# motion export --run on a run directory the chapter-3 recipe writes (tiny configuration):
+# the exported file synthesises, from the held-out recording's audio, the motion the recipe's
+# own C++ pipeline predicted for it (features, CCCAE, regressor M, post-filter), to 1e-5;
+# Python torch.jit.load gives the same output; incomplete run directories are clear errors.
+set -euo pipefail
+: "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SOURCE_DIR:?}" "${MOTION_SCRATCH:?}" "${MOTION_BUILD_DIR:?}"
+rm -rf "$MOTION_SCRATCH"; mkdir -p "$MOTION_SCRATCH"; cd "$MOTION_SCRATCH"
+fail() { echo "FAIL: $*" >&2; exit 1; }
+if ! "$MOTION_PYTHON" -c "import numpy" 2>/dev/null; then echo "skipped: numpy is not available"; exit 0; fi
+
+recipe="$MOTION_BUILD_DIR/bin/ch3_head_waveform"
+"$recipe" --config "$MOTION_SOURCE_DIR/recipes/ch3_head_waveform/tiny.yaml" --out run > recipe.txt 2> recipe.log \
+  || { tail -5 recipe.log >&2; fail "recipe failed"; }
+[ -s run/models/A/export.yaml ] || fail "the recipe wrote no export.yaml"
+
+"$MOTION" export --run run/models/A --out a.pt > export.json || fail "export --run"
+# The recipe's held-out recording of subject A and its prediction (post-filtered, motion units).
+pred=$(ls run/predictions/A/M_CCCAE/postfiltered/*.npy | head -1)
+id=$(basename "$pred" .npy)
+"$MOTION" synth --model a.pt --audio "run/corpus/A/$id.wav" --channel 0 --out a.npy > synth.json
+"$MOTION_PYTHON" - "$pred" <<'PY'
+import json, sys, numpy as np
+e = json.load(open("export.json"))
+assert e["max_abs_diff_vs_reference"] < 1e-5, e
+got, want = np.load("a.npy"), np.load(sys.argv[1])
+# The recording's motion may be a frame shorter than its audio; frames whose inputs (future
+# context + post-filter window: latency_frames) lie inside both are compared.
+lat = int(e["latency_s"] * 100)  # 100 fps
+n = min(len(got), len(want)) - lat
+assert abs(len(got) - len(want)) <= 1 and n > 200, (got.shape, want.shape)
+d = np.abs(got[:n] - want[:n]).max()
+assert d < 1e-5, "exported vs recipe pipeline: max |diff| %g" % d
+print("export --run vs the recipe's pipeline: %d frames, max |diff| %.2e" % (n, d))
+PY
+
+# Python loads the file and gives the C++ output (the 4 kHz samples as .npy).
+"$MOTION_PYTHON" -c "
+import numpy as np
+t = np.arange(12000) / 4000.0
+np.save('w4k.npy', (0.3 * np.sin(2 * np.pi * 150 * t) * np.sin(2 * np.pi * 2 * t) + 0.05 * np.random.RandomState(1).randn(12000)).astype(np.float32))"
+"$MOTION" synth --model a.pt --audio w4k.npy --out w4k_motion.npy > /dev/null
+"$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/export/check_torchscript.py" a.pt w4k.npy w4k_motion.npy \
+  || [ $? -eq 3 ] || fail "python check"
+
+# Incomplete run directories: one error line naming what is missing, non-zero exit, no file.
+set +e
+"$MOTION" export --run run/models/B --out b.pt 2> err.txt; rc=$?
+[ $rc -ne 0 ] && grep -q "export.yaml" err.txt && grep -q "run/models/B" err.txt || fail "no manifest: rc $rc $(cat err.txt)"
+mv run/models/A/postfilter/model.pt run/models/A/postfilter/kept.pt
+"$MOTION" export --run run/models/A --out b.pt 2> err.txt; rc=$?
+[ $rc -ne 0 ] && grep -q "postfilter/model.pt" err.txt || fail "no post-filter weights: rc $rc $(cat err.txt)"
+mv run/models/A/postfilter/kept.pt run/models/A/postfilter/model.pt
+rm run/models/A/normalizers/motion_mean.npy
+"$MOTION" export --run run/models/A --out b.pt 2> err.txt; rc=$?
+[ $rc -ne 0 ] && grep -q "motion_mean.npy" err.txt || fail "no motion normaliser: rc $rc $(cat err.txt)"
+"$MOTION" export --run run/models/A --pipeline x.yaml --out b.pt 2> err.txt; rc=$?
+[ $rc -eq 2 ] || fail "--run with --pipeline: rc $rc"
+[ ! -e b.pt ] || fail "a model was written for an incomplete run directory"
+echo "export --run: ok"

@@ -1,0 +1,188 @@
+// A run directory of trained libmotion networks exported to one file, against the networks
+// themselves run the way the recipes run them (audio::wave_features, nn modules, the training
+// data layout, nn::AutoencoderFilter), and the errors for incomplete run directories.
+#include <catch2/catch.hpp>
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <fstream>
+#include <unistd.h>
+
+#include "export/test_specs.h"
+#include "libmotion/audio/wave.h"
+#include "libmotion/core/atomic_file.h"
+#include "libmotion/core/config.h"
+#include "libmotion/core/error.h"
+#include "libmotion/core/tensor_io.h"
+#include "libmotion/export/from_run.h"
+#include "libmotion/export/model.h"
+#include "libmotion/nn/factory.h"
+#include "libmotion/nn/postfilter.h"
+#include "libmotion/nn/regressor.h"
+#include "libmotion/train/dataset.h"
+#include "libmotion/train/trainer.h"
+
+using namespace motion;
+namespace fs = std::filesystem;
+namespace ex = motion::exporting;
+
+namespace {
+
+std::string scratch_dir(const std::string& name) {
+  auto dir = fs::temp_directory_path() / ("motion_from_run_test." + std::to_string(::getpid())) / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir.string();
+}
+
+train::Standardizer random_norm(int64_t d, double scale) {
+  train::Standardizer s;
+  s.mean = torch::randn({d}, torch::kFloat64) * scale;
+  s.std = torch::rand({d}, torch::kFloat64) * scale + 0.5 * scale;
+  return s;
+}
+
+// Every frame of x through `net` with the training data layout (context frames clamped at the
+// ends), as recipes/common/experiment.cpp's run_frames does.
+torch::Tensor per_frame(nn::NetworkImpl& net, const torch::Tensor& x) {
+  torch::NoGradGuard g;
+  const int64_t t = x.size(0);
+  train::Stream s{x, torch::zeros({t, 1}), torch::ones({t}, torch::kBool)};
+  nn::DataLayout layout = net.layout();
+  layout.target_before = layout.target_after = 0;
+  layout.target_is_input = false;
+  train::WindowDataset all({s}, layout);
+  REQUIRE(all.size() == t);
+  return net.predict(all.get(torch::arange(t, torch::kLong)).input);
+}
+
+struct TinyRun {
+  std::string dir;
+  ex::RunManifest manifest;
+  std::shared_ptr<nn::NetworkImpl> encoder, regressor, postfilter;
+  train::Standardizer wave, embedding, motion;
+};
+
+// A run directory with small randomly initialised networks (the recipes' architectures with
+// smaller sizes), weights saved as training saves them.
+TinyRun make_run(const std::string& name, bool recurrent) {
+  TinyRun r;
+  r.dir = scratch_dir(name);
+  auto& m = r.manifest;
+  m.encoder_dir = "cccae6";
+  m.regressor_dir = recurrent ? "MR_CCCAE" : "M_CCCAE";
+  m.postfilter_dir = "postfilter";
+  m.encoder_model = core::ConfigNode::load_string(
+      "{type: cccae, input_dim: 100, hidden: [16], bottleneck: 6, activation: tanh, "
+      "bottleneck_activation: linear, alpha: 1.0}", "encoder");
+  m.regressor_model = core::ConfigNode::load_string(
+      recurrent ? "{type: regressor, feature_dim: 6, context: 3, output_dim: 3, hidden: [lstm12, 8], activation: tanh}"
+                : "{type: regressor, feature_dim: 6, context: 3, output_dim: 3, hidden: [12, 8], activation: relu}",
+      "regressor");
+  m.postfilter_model = core::ConfigNode::load_string(
+      "{type: postfilter, window: 10, hop: 5, dim: 3, hidden: [16], bottleneck: 8, activation: tanh}", "postfilter");
+  m.info = {{"subject", "A"}, {"seed", 7}};
+  torch::manual_seed(recurrent ? 11 : 10);
+  r.encoder = nn::build_network(m.encoder_model);
+  r.regressor = nn::build_network(m.regressor_model);
+  r.postfilter = nn::build_network(m.postfilter_model);
+  for (auto& [net, sub] : {std::pair{r.encoder, m.encoder_dir}, std::pair{r.regressor, m.regressor_dir},
+                           std::pair{r.postfilter, m.postfilter_dir}}) {
+    fs::create_directories(r.dir + "/" + sub);
+    train::save_weights(*net, r.dir + "/" + sub + "/model.pt");
+    net->eval();
+  }
+  r.wave = random_norm(100, 0.2);
+  r.embedding = random_norm(6, 1.0);
+  r.motion = random_norm(3, 0.3);
+  ex::write_run_manifest(r.dir, m, r.wave, r.embedding, r.motion);
+  return r;
+}
+
+}  // namespace
+
+TEST_CASE("export --run: the exported file equals the trained networks run as in training", "[export][run]") {
+  for (bool recurrent : {false, true}) {
+    INFO((recurrent ? "MR (LSTM) regressor" : "M (FNN) regressor"));
+    TinyRun r = make_run(recurrent ? "mr" : "m", recurrent);
+    const std::string out = r.dir + "/../" + (recurrent ? "mr.pt" : "m.pt");
+    const auto j = ex::export_run(r.dir, out);
+    REQUIRE(j["max_abs_diff_vs_reference"].get<double>() < 1e-5);
+    const ex::Model model = ex::Model::load(out);
+    REQUIRE(model.sample_rate() == 4000);
+    REQUIRE(model.fps() == 100);
+    REQUIRE(model.channels() == std::vector<std::string>{"rx", "ry", "rz"});
+    REQUIRE(model.meta()["info"]["subject"] == "A");
+    REQUIRE(model.meta()["info"]["seed"] == 7);
+    // Latency: context 3 + post-filter (10 - 1) frames + half a 100-sample window.
+    REQUIRE(model.meta()["latency_frames"] == 12);
+
+    // The same audio through libmotion's training-side path.
+    torch::Tensor wave = test::test_waveform(4000 * 3 + 17, 4000, 5);
+    torch::NoGradGuard g;
+    torch::Tensor x = r.wave.apply(audio::wave_features(wave, 4000, 100));
+    torch::Tensor e = r.embedding.apply(per_frame(*r.encoder, x));
+    torch::Tensor y;
+    if (!recurrent) {
+      y = per_frame(*r.regressor, e);
+    } else {
+      // Context +-3 with clamped edges (closed form), then the LSTM over the whole sequence.
+      const int64_t t = e.size(0);
+      std::vector<torch::Tensor> cols;
+      for (int64_t o = -3; o <= 3; ++o) cols.push_back(e.index_select(0, (torch::arange(t) + o).clamp(0, t - 1)));
+      y = std::dynamic_pointer_cast<nn::RegressorImpl>(r.regressor)->forward(torch::cat(cols, 1).unsqueeze(0)).squeeze(0);
+    }
+    nn::AutoencoderFilter pf(std::dynamic_pointer_cast<nn::PostFilterAeImpl>(r.postfilter));
+    torch::Tensor want = r.motion.invert(pf.apply(y));
+    torch::Tensor got = model.forward(wave);
+    REQUIRE(got.sizes() == want.sizes());
+    REQUIRE(got.size(0) == 300);
+    const double diff = (got - want).abs().max().item<double>();
+    INFO("max |exported - networks| = " << diff);
+    REQUIRE(diff < 1e-5);
+  }
+}
+
+TEST_CASE("export --run: a run directory that lacks a piece is a clear error", "[export][run]") {
+  TinyRun r = make_run("errors", false);
+  const std::string out = r.dir + "/../bad.pt";
+  auto expect_error = [&](const std::string& what) {
+    REQUIRE_THROWS_WITH(ex::export_run(r.dir, out), Catch::Contains(what));
+    REQUIRE(!fs::exists(out));
+  };
+  REQUIRE_THROWS_WITH(ex::export_run(r.dir + "/nowhere", out), Catch::Contains("nowhere"));
+  const std::string manifest = r.dir + "/export.yaml";
+  const std::string text = core::read_file(manifest);
+  auto rewrite = [&](const std::string& from, const std::string& to) {
+    std::string t = text;
+    const auto at = t.find(from);
+    REQUIRE(at != std::string::npos);
+    t.replace(at, from.size(), to);
+    std::ofstream(manifest) << t;
+  };
+  // Manifest problems: file, line and key.
+  rewrite("format_version: 1", "format_version: 2");
+  expect_error("unknown version 2");
+  rewrite("fps: 100", "fps: 100\nfsp: 3");
+  expect_error("fsp");
+  rewrite("system: waveform_head", "system: body");
+  expect_error("system");
+  rewrite("type: postfilter", "type: regressor");
+  expect_error("postfilter.model");
+  std::ofstream(manifest) << text;
+  // Missing files.
+  fs::rename(r.dir + "/M_CCCAE/model.pt", r.dir + "/M_CCCAE/moved.pt");
+  expect_error("M_CCCAE/model.pt");
+  fs::rename(r.dir + "/M_CCCAE/moved.pt", r.dir + "/M_CCCAE/model.pt");
+  fs::remove(r.dir + "/normalizers/embedding_std.npy");
+  expect_error("embedding_std.npy");
+  fs::remove(manifest);
+  expect_error("no export.yaml");
+  // Weights of another architecture.
+  ex::write_run_manifest(r.dir, r.manifest, r.wave, r.embedding, r.motion);
+  REQUIRE_NOTHROW(ex::read_run_manifest(r.dir));
+  auto other = nn::build_network(core::ConfigNode::load_string(
+      "{type: cccae, input_dim: 100, hidden: [20], bottleneck: 6}", "other"));
+  train::save_weights(*other, r.dir + "/cccae6/model.pt");
+  expect_error("cccae6/model.pt");
+}
