@@ -38,6 +38,28 @@ void BM_AmpdSmooth(benchmark::State& state) {
 }
 BENCHMARK(BM_AmpdSmooth)->Arg(30000)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// The exact scale search's worst case: a line with one spike (after detrending, one maximum
+// at every scale, so no scale's bound falls below the best count and all L = N/2 scales are
+// counted: ~N^2/4 comparisons).
+void BM_AmpdWorst(benchmark::State& state) {
+  auto x = torch::arange(state.range(0), torch::kFloat64) * 0.01;
+  x[state.range(0) / 2] += 1000;
+  motion::eval::AmpdResult r;
+  for (auto _ : state) r = motion::eval::ampd(x);
+  state.SetLabel("N=" + std::to_string(state.range(0)) + " lambda=" + std::to_string(r.scale) +
+                 " peaks=" + std::to_string(r.peaks.size()) + " scales=" + std::to_string(r.max_scale));
+}
+BENCHMARK(BM_AmpdWorst)->Arg(30000)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// A still prediction (constant angle): valley-shaped, answered in O(N).
+void BM_AmpdStill(benchmark::State& state) {
+  auto x = torch::full({state.range(0)}, 0.3, torch::kFloat64);
+  motion::eval::AmpdResult r;
+  for (auto _ : state) r = motion::eval::ampd(x);
+  state.SetLabel("N=" + std::to_string(state.range(0)) + " peaks=" + std::to_string(r.peaks.size()));
+}
+BENCHMARK(BM_AmpdStill)->Arg(30000)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 void BM_Twv(benchmark::State& state) {
   auto ref = motion::eval::find_peaks(smooth_signal(30000));
   std::vector<int64_t> pred;

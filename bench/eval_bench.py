@@ -100,6 +100,10 @@ timeit("ampd_random/30000", lambda: ampd(xr), "numpy, one pass per scale")
 xs = smooth(30000)
 peaks, lam = ampd(xs)
 timeit("ampd_smooth/30000", lambda: ampd(xs), "lambda=%d peaks=%d" % (lam, len(peaks)))
+xw = np.arange(30000) * 0.01
+xw[15000] += 1000
+peaks_w, lam_w = ampd(xw)
+timeit("ampd_worst/30000", lambda: ampd(xw), "line + spike, lambda=%d peaks=%d" % (lam_w, len(peaks_w)))
 pred = np.unique(np.array([p + (i % 41) - 20 for i, p in enumerate(peaks)]))
 timeit("twv", lambda: twv(list(peaks), list(pred), 30000), "%d peaks" % len(peaks))
 r1 = np.cumsum(np.random.default_rng(1).standard_normal((30000, 45)), 0)

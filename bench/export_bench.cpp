@@ -2,7 +2,7 @@
 // weights): framing 100/40 at 4 kHz, CCCAE encoder 100 -> 512 -> 256 -> 30, +-25 context,
 // regressor M 1530 -> 4096 -> 2048 -> 1024 -> 512 -> 256 -> 64 -> 3 (or MR: LSTM 256 in place
 // of the 4096 layer), post-filter 150 -> 256 -> 64 -> 256 -> 150 over 50/25 windows.
-//   BM_Synth/<seconds>/<lstm>: batch synthesis (streaming path in 60 s blocks); counter rtf =
+//   BM_Synth/<seconds>/<variant>: batch synthesis (streaming path in 60 s blocks); counter rtf =
 //                              compute time / audio duration. 3600 s = one hour of audio.
 //   BM_StreamChunk/<ms>:       one live chunk; counters p50/p90/p99/max ms and share of the
 //                              chunk's duration (p99_share).
@@ -31,7 +31,10 @@ ex::Layer dense(int64_t in, int64_t out, const std::string& act) {
   return ex::Layer::dense(torch::randn({out, in}) / std::sqrt(static_cast<double>(in)), torch::zeros({out}), act);
 }
 
-ex::PipelineSpec thesis_spec(bool lstm) {
+// variant 0: regressor M of the thesis's sizes; 1: MR (LSTM 256 in place of the 4096 layer);
+// 2: the M the chapter-3 recipe's demo.yaml trains (1530 -> 512 -> 256 -> 64 -> 3).
+ex::PipelineSpec thesis_spec(int variant) {
+  const bool lstm = variant == 1;
   torch::manual_seed(1);
   ex::PipelineSpec s;
   s.stages.push_back(ex::Stage::framing(100, 40));
@@ -44,11 +47,17 @@ ex::PipelineSpec thesis_spec(bool lstm) {
     reg.push_back(ex::Layer::lstm(torch::rand({1024, 1530}) * 2 * k - k, torch::rand({1024, 256}) * 2 * k - k,
                                   torch::zeros({1024}), torch::zeros({1024})));
     reg.push_back(dense(256, 2048, "tanh"));
-  } else {
+  } else if (variant == 0) {
     reg.push_back(dense(1530, 4096, "tanh"));
     reg.push_back(dense(4096, 2048, "tanh"));
   }
-  for (auto [i, o] : std::vector<std::pair<int64_t, int64_t>>{{2048, 1024}, {1024, 512}, {512, 256}, {256, 64}})
+  if (variant == 2) {
+    reg.push_back(dense(1530, 512, "tanh"));
+  } else {
+    for (auto [i, o] : std::vector<std::pair<int64_t, int64_t>>{{2048, 1024}, {1024, 512}})
+      reg.push_back(dense(i, o, "tanh"));
+  }
+  for (auto [i, o] : std::vector<std::pair<int64_t, int64_t>>{{512, 256}, {256, 64}})
     reg.push_back(dense(i, o, "tanh"));
   reg.push_back(dense(64, 3, "identity"));
   s.stages.push_back(ex::Stage::network(reg, "regressor"));
@@ -58,14 +67,23 @@ ex::PipelineSpec thesis_spec(bool lstm) {
   return s;
 }
 
-const std::string& model_path(bool lstm) {
-  static std::string paths[2];
-  std::string& p = paths[lstm ? 1 : 0];
+const std::string& model_path(int variant) {
+  static std::string paths[3];
+  static const char* names[3] = {"motion_bench_m.pt", "motion_bench_mr.pt", "motion_bench_m_demo.pt"};
+  std::string& p = paths[variant];
   if (p.empty()) {
-    p = (std::filesystem::temp_directory_path() / (lstm ? "motion_bench_mr.pt" : "motion_bench_m.pt")).string();
-    ex::export_model(thesis_spec(lstm), p);
+    p = (std::filesystem::temp_directory_path() / names[variant]).string();
+    ex::export_model(thesis_spec(variant), p);
   }
   return p;
+}
+
+// CPU seconds of this process (user + system), for figures that a loaded machine distorts.
+double cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
 double peak_rss_mb() {
@@ -82,29 +100,37 @@ torch::Tensor speech_like(int64_t n) {
 void BM_Synth(benchmark::State& state) {
   motion::core::ThreadConfig::from_env().apply();
   const double seconds = static_cast<double>(state.range(0));
-  const ex::Model model = ex::Model::load(model_path(state.range(1) != 0));
+  const ex::Model model = ex::Model::load(model_path(static_cast<int>(state.range(1))));
   const torch::Tensor x = speech_like(static_cast<int64_t>(seconds * 4000));
-  double total = 0;
+  double total = 0, cpu = 0;
   for (auto _ : state) {
     const auto a = std::chrono::steady_clock::now();
+    const double c = cpu_seconds();
     torch::Tensor y = ex::synthesize(model, x, 60);
     benchmark::DoNotOptimize(y.data_ptr());
+    cpu += cpu_seconds() - c;
     total += std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
   }
   state.counters["rtf"] = total / static_cast<double>(state.iterations()) / seconds;
+  state.counters["rtf_cpu"] = cpu / static_cast<double>(state.iterations()) / seconds;
+  state.counters["cpu_s"] = cpu / static_cast<double>(state.iterations());
   state.counters["peak_rss_mb"] = peak_rss_mb();
 }
-BENCHMARK(BM_Synth)->Args({60, 0})->Args({60, 1})->Args({3600, 0})->Args({3600, 1})->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+// One hour: the recipe's demo-size M (variant 2); the thesis-size M and MR over one minute
+// (one hour of those takes ~35 / ~5 MFLOP per frame x 360 000 frames; run
+// --benchmark_filter=BM_Synth/3600/0 for it).
+BENCHMARK(BM_Synth)->Args({60, 0})->Args({60, 1})->Args({3600, 2})->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 
 void BM_StreamChunk(benchmark::State& state) {
   motion::core::ThreadConfig::from_env().apply();
   const double chunk_ms = static_cast<double>(state.range(0));
-  const ex::Model model = ex::Model::load(model_path(state.range(1) != 0));
+  const ex::Model model = ex::Model::load(model_path(static_cast<int>(state.range(1))));
   const auto chunk = static_cast<int64_t>(chunk_ms * 4);
   const torch::Tensor x = speech_like(chunk * 1500);
   ex::Streamer s(model);
   std::vector<double> ms;
   int64_t pos = 0;
+  const double cpu0 = cpu_seconds();
   for (auto _ : state) {
     if (pos + chunk > x.size(0)) {
       s.reset();
@@ -123,12 +149,13 @@ void BM_StreamChunk(benchmark::State& state) {
   state.counters["p99_ms"] = pct(0.99);
   state.counters["max_ms"] = ms.back();
   state.counters["p99_share"] = pct(0.99) / chunk_ms;
+  state.counters["cpu_ms_mean"] = (cpu_seconds() - cpu0) * 1e3 / static_cast<double>(ms.size());
   state.counters["peak_rss_mb"] = peak_rss_mb();
 }
-BENCHMARK(BM_StreamChunk)->Args({10, 0})->Args({40, 0})->Args({100, 0})->Args({40, 1})->Iterations(1000)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_StreamChunk)->Args({10, 0})->Args({40, 0})->Args({100, 0})->Args({40, 1})->Args({40, 2})->Iterations(1000)->Unit(benchmark::kMillisecond);
 
 void BM_Load(benchmark::State& state) {
-  const std::string& p = model_path(false);
+  const std::string& p = model_path(0);
   for (auto _ : state) {
     ex::Model m = ex::Model::load(p);
     benchmark::DoNotOptimize(&m);

@@ -70,6 +70,16 @@ AmpdResult ampd(const torch::Tensor& signal, const AmpdOptions& options) {
   if (L < 1) return result;
   const double* p = x.data_ptr<double>();
 
+  // A valley-shaped signal (non-increasing, then non-decreasing: constant, monotone, convex,
+  // e.g. the detrended angle of a still head) has x_i <= max(x_{i-k}, x_{i+k}) for every i and
+  // k, hence no maximum at any scale: O(N) instead of a search over every scale.
+  {
+    int64_t i = 0;
+    while (i + 1 < n && p[i + 1] <= p[i]) ++i;
+    while (i + 1 < n && p[i + 1] >= p[i]) ++i;
+    if (i + 1 >= n) return result;
+  }
+
   // Suffix maxima of the bound: once the best count reaches it, no later scale can win.
   std::vector<int64_t> suffix(static_cast<size_t>(L + 2), 0);
   for (int64_t k = L; k >= 1; --k) suffix[k] = std::max(suffix[k + 1], maxima_bound(n, k));

@@ -18,7 +18,9 @@
 // memory in all). Rows whose upper bound on c_k cannot beat the best count so far are
 // skipped (exact: the bound is min(N − 2k, Σ_r ⌊(n_r − 1)/2⌋) over the k residue classes
 // of lengths n_r, since no two maxima at scale k are k apart). The final peak test walks
-// only the candidate samples through scales 1..λ, O(N·λ). The scale search itself is
+// only the candidate samples through scales 1..λ, O(N·λ). A valley-shaped signal
+// (non-increasing, then non-decreasing) has no maximum at any scale and is answered in O(N).
+// The scale search itself is
 // Θ(N·L) comparisons in the worst case (≈ N²/4; it is vectorised and split over the
 // intra-op threads); `max_scale` bounds L for O(N·max_scale) when the caller knows the
 // longest period of interest (default 0 = the paper's L).

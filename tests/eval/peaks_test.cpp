@@ -115,6 +115,19 @@ TEST_CASE("AMPD equals the O(N^2) scalogram on real motion channels", "[peaks]")
 TEST_CASE("AMPD of constant and monotone signals has no peaks; bad input is refused", "[peaks]") {
   CHECK(ampd(torch::ones({100})).peaks.empty());
   CHECK(ampd(torch::arange(100).to(torch::kFloat64), AmpdOptions{false, 0}).peaks.empty());
+  // Valley-shaped signals (the O(N) shortcut) and near-valleys (the full search) against the
+  // scalogram: a parabola, a V with plateaus, and each with one spike (a maximum at every
+  // scale up to its distance from the ends, the search's worst case).
+  auto t = torch::arange(301, torch::kFloat64);
+  auto parabola = (t - 120).pow(2);
+  auto vee = torch::clamp((t - 150).abs() - 20, 0, 1e9).round();
+  for (const auto& v : {parabola, vee, torch::zeros({301}, torch::kFloat64)}) {
+    check_against_naive(v);
+    auto spiked = v.clone();
+    spiked[77] += 5000;
+    check_against_naive(spiked);
+    CHECK(!ampd(spiked, AmpdOptions{false, 0}).peaks.empty());
+  }
   CHECK_THROWS_AS(ampd(torch::ones({3, 3})), motion::ShapeError);
   auto nan = torch::ones({10});
   nan[3] = NAN;
