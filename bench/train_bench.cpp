@@ -1,20 +1,39 @@
-// Training throughput of the thesis's networks at their batch sizes: one Adam step
-// (zero_grad, forward, loss, backward, step) per iteration, reported as frames per second;
-// the 4096-wide FNN step also as GFLOP/s against a square float32 matmul (the machine's
-// practical peak). Argument: intra-op threads. Python counterpart: bench/train_bench.py;
-// bench/train_bench.sh runs both.
+// Training throughput of the thesis's networks at their batch sizes: one training step as the
+// trainer makes it (FusedAdam, gradients dropped instead of zeroed, forward, loss, backward,
+// Adam step) per iteration. Counters: frames_per_s on wall time (UseRealTime), cpu_ms =
+// process CPU time per step (all threads; the figure to compare while the machine is loaded),
+// frames_per_cpu_s, and for the FNN M and the matmul GFLOP/s on both clocks. BM_FnnM_Phases
+// splits the FNN step into drop/zero gradients, forward + loss, backward, Adam (CPU ms each),
+// with torch::optim::Adam (arg 0) and FusedAdam (arg 1). Argument intra_op: threads.
+// Python counterpart: bench/train_bench.py; bench/train_bench.sh runs both, side by side.
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
+
+#include <time.h>
+
+#include <chrono>
 
 #include "libmotion/nn/cccae.h"
 #include "libmotion/nn/dcccae.h"
 #include "libmotion/nn/frame_to_sequence.h"
 #include "libmotion/nn/postfilter.h"
 #include "libmotion/nn/regressor.h"
+#include "libmotion/train/optim.h"
 
 using namespace motion::nn;
+using motion::train::FusedAdam;
 
 namespace {
+
+double cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+double wall_seconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
 
 // Floating-point operations of one training step of a dense stack: forward 2·B·Σ in·out,
 // weight gradients the same, input gradients for every layer but the first.
@@ -28,28 +47,42 @@ double dense_step_flops(const std::vector<int64_t>& sizes, int64_t batch) {
   return 3 * all - first;
 }
 
+const std::vector<int64_t> kFnnSizes{1530, 4096, 2048, 1024, 512, 256, 64, 3};
+
+void set_counters(benchmark::State& state, double cpu, int64_t frames, double flops) {
+  const double n = static_cast<double>(state.iterations());
+  state.counters["cpu_ms"] = 1e3 * cpu / n;
+  state.counters["frames_per_s"] = benchmark::Counter(
+      static_cast<double>(frames), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["frames_per_cpu_s"] = static_cast<double>(frames) * n / cpu;
+  if (flops > 0) {
+    state.counters["GFLOP_per_s"] =
+        benchmark::Counter(flops / 1e9, benchmark::Counter::kIsIterationInvariantRate);
+    state.counters["GFLOP_per_cpu_s"] = flops / 1e9 * n / cpu;
+  }
+}
+
 void run_steps(benchmark::State& state, NetworkImpl& net, const torch::Tensor& x,
                const torch::Tensor& y, int64_t frames_per_step, double flops_per_step = 0) {
   torch::set_num_threads(static_cast<int>(state.range(0)));
-  torch::optim::Adam opt(net.parameters(), torch::optim::AdamOptions(2e-4));
+  FusedAdam opt(net.parameters(), torch::optim::AdamOptions(2e-4));
   net.train();
-  for (int i = 0; i < 2; ++i) {  // warm-up
-    opt.zero_grad();
-    net.loss(x, y).total.backward();
-    opt.step();
-  }
-  for (auto _ : state) {
-    opt.zero_grad();
+  auto step = [&] {
+    opt.zero_grad_to_none();
     auto l = net.loss(x, y).total;
     l.backward();
     opt.step();
+    return l;
+  };
+  step();  // warm-up (allocates the Adam state)
+  double cpu = 0;
+  for (auto _ : state) {
+    const double c0 = cpu_seconds();
+    auto l = step();
     benchmark::DoNotOptimize(l.data_ptr());
+    cpu += cpu_seconds() - c0;
   }
-  state.counters["frames_per_s"] = benchmark::Counter(
-      static_cast<double>(frames_per_step), benchmark::Counter::kIsIterationInvariantRate);
-  if (flops_per_step > 0)
-    state.counters["GFLOP_per_s"] = benchmark::Counter(
-        flops_per_step / 1e9, benchmark::Counter::kIsIterationInvariantRate);
+  set_counters(state, cpu, frames_per_step, flops_per_step);
 }
 
 void BM_Cccae(benchmark::State& state) {  // ch. 3 embedding, α = 1, batch 256 (ours)
@@ -63,7 +96,45 @@ void BM_FnnM(benchmark::State& state) {  // ch. 3 regressor M on a 30-dim featur
   RegressorImpl net(RegressorOptions::m(30));
   const int64_t b = 256;
   run_steps(state, net, torch::randn({b, 1530}), torch::randn({b, 3}), b,
-            dense_step_flops({1530, 4096, 2048, 1024, 512, 256, 64, 3}, b));
+            dense_step_flops(kFnnSizes, b));
+}
+
+// Where the FNN step's time goes, in process CPU ms per phase. Arg 0: torch::optim::Adam with
+// zero_grad() (zeroed gradients, accumulated into); arg 1: FusedAdam, gradients dropped.
+void BM_FnnM_Phases(benchmark::State& state) {
+  torch::set_num_threads(1);
+  torch::manual_seed(0);
+  RegressorImpl net(RegressorOptions::m(30));
+  const int64_t b = 256;
+  auto x = torch::randn({b, 1530}), y = torch::randn({b, 3});
+  const bool fused = state.range(0) == 1;
+  torch::optim::Adam plain(net.parameters(), torch::optim::AdamOptions(2e-4));
+  FusedAdam fast(net.parameters(), torch::optim::AdamOptions(2e-4));
+  double t[4] = {0, 0, 0, 0};
+  auto step = [&](bool timed) {
+    double c = cpu_seconds();
+    auto lap = [&](int i) {
+      const double now = cpu_seconds();
+      if (timed) t[i] += now - c;
+      c = now;
+    };
+    if (fused) fast.zero_grad_to_none(); else plain.zero_grad();
+    lap(0);
+    auto l = net.loss(x, y).total;
+    lap(1);
+    l.backward();
+    lap(2);
+    if (fused) fast.step(); else plain.step();
+    lap(3);
+  };
+  step(false);
+  for (auto _ : state) step(true);
+  const double n = static_cast<double>(state.iterations());
+  state.counters["grad_reset_ms"] = 1e3 * t[0] / n;
+  state.counters["forward_ms"] = 1e3 * t[1] / n;
+  state.counters["backward_ms"] = 1e3 * t[2] / n;
+  state.counters["adam_ms"] = 1e3 * t[3] / n;
+  state.counters["GFLOP_per_cpu_s"] = dense_step_flops(kFnnSizes, b) / 1e9 * n / (t[0] + t[1] + t[2] + t[3]);
 }
 
 void BM_LstmMR(benchmark::State& state) {  // ch. 4 MR: 32 runs of 100 frames (ours)
@@ -104,22 +175,28 @@ void BM_MatmulPeak(benchmark::State& state) {  // float32 [2048, 2048] x [2048, 
   auto b = torch::randn({n, n});
   auto c = torch::empty({n, n});
   torch::mm_out(c, a, b);
+  double cpu = 0;
   for (auto _ : state) {
+    const double c0 = cpu_seconds();
     torch::mm_out(c, a, b);
     benchmark::DoNotOptimize(c.data_ptr());
+    cpu += cpu_seconds() - c0;
   }
-  state.counters["GFLOP_per_s"] = benchmark::Counter(
-      2.0 * n * n * n / 1e9, benchmark::Counter::kIsIterationInvariantRate);
+  set_counters(state, cpu, 0, 2.0 * n * n * n);
+  state.counters.erase("frames_per_s");
+  state.counters.erase("frames_per_cpu_s");
 }
 
 }  // namespace
 
-BENCHMARK(BM_MatmulPeak)->ArgName("intra_op")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Cccae)->ArgName("intra_op")->Arg(1)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_FnnM)->ArgName("intra_op")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_LstmMR)->ArgName("intra_op")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_LstmMR2)->ArgName("intra_op")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_PostFilter)->ArgName("intra_op")->Arg(1)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_FrameToSequence)->ArgName("intra_op")->Arg(1)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_DoubleDcccae)->ArgName("intra_op")->Arg(1)->Iterations(2)->Unit(benchmark::kMillisecond);
+// Wall-clock rates (UseRealTime): intra-op threads run outside the benchmark thread.
+BENCHMARK(BM_MatmulPeak)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Cccae)->ArgName("intra_op")->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FnnM)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FnnM_Phases)->ArgName("fused")->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LstmMR)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Iterations(3)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LstmMR2)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Iterations(3)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PostFilter)->ArgName("intra_op")->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FrameToSequence)->ArgName("intra_op")->Arg(1)->UseRealTime()->Iterations(5)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_DoubleDcccae)->ArgName("intra_op")->Arg(1)->UseRealTime()->Iterations(1)->Unit(benchmark::kMillisecond);
 BENCHMARK_MAIN();

@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
 """PyTorch 1.13 counterpart of bench/train_bench.cpp: the same networks, batch sizes, loss and
-Adam step, timed the same way (median over repetitions of a timed loop after 2 warm-up steps).
+Adam step (torch.optim.Adam as a Python user runs it, plus a foreach / set_to_none variant of
+the FNN), timed on the wall clock and in process CPU time (all threads).
 The CCA term is Deep CCA with autograd through eigh in float64 (the usual Python
 implementation). Threads: MOTION_INTRA_OP_THREADS (default 1) unless a benchmark sets 2.
-Usage: /usr/bin/python3 bench/train_bench.py [--only NAME]"""
+Usage: /usr/bin/python3 bench/train_bench.py [--only A,B] [--skip C] [--json FILE]"""
 import argparse
+import json
 import os
 import statistics
 import time
@@ -113,43 +115,54 @@ def dense_step_flops(sizes, batch):
     return 3 * sum(f) - f[0]
 
 
-def bench_steps(net, x, y, seconds=2.0, reps=3):
-    opt = torch.optim.Adam(net.parameters(), lr=2e-4)
+def bench_steps(net, x, y, seconds=2.0, min_steps=3, foreach=None, set_to_none=False):
+    """(wall s, process CPU s) per step: median over up to 3 timed loops after one warm-up
+    step; heavy steps (> seconds / min_steps) run exactly min_steps steps once."""
+    opt = torch.optim.Adam(net.parameters(), lr=2e-4, foreach=foreach)
 
     def step():
-        opt.zero_grad()
+        opt.zero_grad(set_to_none=set_to_none)
         l = net.loss(x, y)
         l.backward()
         opt.step()
 
-    for _ in range(2):
-        step()
-    times = []
-    for _ in range(reps):
-        n, t0 = 0, time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
+    step()
+    warm = time.perf_counter() - t0
+    if warm * min_steps > seconds:
+        t0, c0 = time.perf_counter(), time.process_time()
+        for _ in range(min_steps):
+            step()
+        return (time.perf_counter() - t0) / min_steps, (time.process_time() - c0) / min_steps
+    walls, cpus = [], []
+    for _ in range(3):
+        n, t0, c0 = 0, time.perf_counter(), time.process_time()
         while True:
             step()
             n += 1
             el = time.perf_counter() - t0
             if el >= seconds:
                 break
-        times.append(el / n)
-    return statistics.median(times)
+        walls.append(el / n)
+        cpus.append((time.process_time() - c0) / n)
+    return statistics.median(walls), statistics.median(cpus)
 
 
-def matmul_peak(reps=3):
+def matmul_peak(seconds=1.0):
     n = 2048
     a, b = torch.randn(n, n), torch.randn(n, n)
     c = torch.empty(n, n)
     torch.mm(a, b, out=c)
-    ts = []
-    for _ in range(reps):
-        k, t0 = 0, time.perf_counter()
-        while time.perf_counter() - t0 < 1.0:
+    walls, cpus = [], []
+    for _ in range(3):
+        k, t0, c0 = 0, time.perf_counter(), time.process_time()
+        while time.perf_counter() - t0 < seconds:
             torch.mm(a, b, out=c)
             k += 1
-        ts.append((time.perf_counter() - t0) / k)
-    return 2.0 * n ** 3 / statistics.median(ts) / 1e9
+        walls.append((time.perf_counter() - t0) / k)
+        cpus.append((time.process_time() - c0) / k)
+    f = 2.0 * n ** 3 / 1e9
+    return f / statistics.median(walls), f / statistics.median(cpus)
 
 
 FNN = [4096, 2048, 1024, 512, 256, 64]
@@ -159,40 +172,62 @@ MR2 = [("lstm", 256), 2048, 1024, 512, 256, ("lstm", 64)]
 
 def cases():
     r = torch.randn
-    yield "Cccae", [1], lambda: (Cccae([100, 512, 256, 30]), r(256, 100), r(256, 3)), 256, 0
-    yield ("FnnM", [1, 2], lambda: (Regressor(1530, FNN), r(256, 1530), r(256, 3)), 256,
-           dense_step_flops([1530] + FNN + [3], 256))
-    yield "LstmMR", [1, 2], lambda: (Regressor(1530, MR), r(32, 100, 1530), r(32, 100, 3)), 3200, 0
-    yield "LstmMR2", [1, 2], lambda: (Regressor(1530, MR2), r(32, 100, 1530), r(32, 100, 3)), 3200, 0
+    fnn = dense_step_flops([1530] + FNN + [3], 256)
+    yield "Cccae", [1], lambda: (Cccae([100, 512, 256, 30]), r(256, 100), r(256, 3)), 256, 0, {}
+    yield "FnnM", [1, 2], lambda: (Regressor(1530, FNN), r(256, 1530), r(256, 3)), 256, fnn, {}
+    # The same step with PyTorch's faster options (multi-tensor Adam, gradients set to None).
+    yield ("FnnM_foreach", [1], lambda: (Regressor(1530, FNN), r(256, 1530), r(256, 3)), 256, fnn,
+           {"foreach": True, "set_to_none": True})
+    yield ("LstmMR", [1, 2], lambda: (Regressor(1530, MR), r(32, 100, 1530), r(32, 100, 3)),
+           3200, 0, {})
+    yield ("LstmMR2", [1, 2], lambda: (Regressor(1530, MR2), r(32, 100, 1530), r(32, 100, 3)),
+           3200, 0, {})
     yield ("PostFilter", [1], lambda: (Mse(mlp([150, 256, 64, 256, 150])),) + (r(256, 150),) * 2,
-           256, 0)
+           256, 0, {})
     yield ("FrameToSequence", [1],
            lambda: (Mse(nn.Sequential(mlp([256, 512, 512, 90]), mlp([90, 256, 512, 1350]))),
-                    r(4096, 256), r(4096, 1350)), 4096, 0)
-    yield "DoubleDcccae", [1], lambda: (DoubleDcccae(), r(4096, 3500), r(4096, 1350)), 4096, 0
+                    r(4096, 256), r(4096, 1350)), 4096, 0, {})
+    yield "DoubleDcccae", [1], lambda: (DoubleDcccae(), r(4096, 3500), r(4096, 1350)), 4096, 0, {}
 
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--only", default="")
-    ap.add_argument("--skip", default="")
+    ap.add_argument("--only", default="", help="comma-separated case names")
+    ap.add_argument("--skip", default="", help="comma-separated case names")
+    ap.add_argument("--json", default="", help="also write the results as JSON lines here")
     args = ap.parse_args()
-    base_threads = int(os.environ.get("MOTION_INTRA_OP_THREADS", "1"))
-    for th in (base_threads, 2) if base_threads != 2 else (2,):
+    only = set(filter(None, args.only.split(",")))
+    skip = set(filter(None, args.skip.split(",")))
+    out = open(args.json, "w") if args.json else None
+
+    def emit(rec):
+        line = f"py {rec['name']}/intra_op:{rec['threads']}"
+        for k, v in rec.items():
+            if k not in ("name", "threads"):
+                line += f"  {k}={v:.4g}"
+        print(line, flush=True)
+        if out:
+            out.write(json.dumps(rec) + "\n")
+            out.flush()
+
+    for th in (1, 2):
         torch.set_num_threads(th)
-        print(f"py MatmulPeak/intra_op:{th}  GFLOP_per_s={matmul_peak():.1f}", flush=True)
-    for name, threads, make, frames, flops in cases():
-        if (args.only and args.only != name) or name == args.skip:
+        w, c = matmul_peak()
+        emit({"name": "MatmulPeak", "threads": th, "GFLOP_per_s": w, "GFLOP_per_cpu_s": c})
+    for name, threads, make, frames, flops, opts in cases():
+        if (only and name not in only) or name in skip:
             continue
         for th in threads:
             torch.set_num_threads(th)
             torch.manual_seed(0)
             net, x, y = make()
-            secs = 0.5 if name == "DoubleDcccae" else 2.0
-            t = bench_steps(net, x, y, seconds=secs, reps=1 if name == "DoubleDcccae" else 3)
-            extra = f"  GFLOP_per_s={flops / t / 1e9:.1f}" if flops else ""
-            print(f"py {name}/intra_op:{th}  step_ms={t * 1e3:.2f}  frames_per_s={frames / t:.0f}"
-                  f"{extra}", flush=True)
+            wall, cpu = bench_steps(net, x, y, **opts)
+            rec = {"name": name, "threads": th, "step_ms": wall * 1e3, "cpu_ms": cpu * 1e3,
+                   "frames_per_s": frames / wall, "frames_per_cpu_s": frames / cpu}
+            if flops:
+                rec["GFLOP_per_s"] = flops / wall / 1e9
+                rec["GFLOP_per_cpu_s"] = flops / cpu / 1e9
+            emit(rec)
 
 
 if __name__ == "__main__":

@@ -90,7 +90,9 @@ std::pair<size_t, int64_t> WindowDataset::anchor(size_t i) const {
 }
 
 int64_t WindowDataset::feature_dim() const {
-  return recordings_->empty() ? 0 : recordings_->front().features.size(1);
+  if (recordings_->empty()) return 0;
+  const auto& r = recordings_->front();
+  return options_.features_from_motion ? r.motion.size(1) : r.features.size(1);
 }
 int64_t WindowDataset::motion_dim() const {
   return recordings_->empty() ? 0 : recordings_->front().motion.size(1);
@@ -135,7 +137,10 @@ WindowBatch WindowDataset::get_batch(torch::ArrayRef<size_t> indices) {
     auto fr = torch::tensor(frames, torch::kInt64);
     if (options_.with_features)
       out.features.index_copy_(
-          0, rows_t, gather_windows(r.features, fr, fw, options_.edge, s.begin, s.end).to(torch::kFloat32));
+          0, rows_t,
+          gather_windows(options_.features_from_motion ? r.motion : r.features, fr, fw,
+                         options_.edge, s.begin, s.end)
+              .to(torch::kFloat32));
     out.motion.index_copy_(
         0, rows_t, gather_windows(r.motion, fr, mw, options_.edge, s.begin, s.end).to(torch::kFloat32));
     out.motion_inside.index_copy_(0, rows_t, window_inside(fr, mw, s.begin, s.end));
@@ -157,11 +162,31 @@ SequenceDataset::SequenceDataset(Recordings recordings, const std::vector<Segmen
     : recordings_(std::move(recordings)), segments_(segments), options_(options) {
   check_segments(recordings_, segments_);
   if (options_.chunk_length < 1) throw ShapeError("SequenceDataset: chunk_length must be >= 1");
+  options_.feature_window.validate("feature_window");
+  if (options_.edge == EdgeRule::kDrop)
+    throw ShapeError("SequenceDataset: edge rule drop is not available for sequences (clamp or zero)");
   for (size_t si = 0; si < segments_.size(); ++si) {
     const Segment& s = segments_[si];
-    for (const Chunk& c : sequence_chunks(s.begin, s.end, options_.chunk_length, options_.min_length))
+    for (const Chunk& c : sequence_chunks(s.begin, s.end, options_.chunk_length, options_.min_length)) {
+      if (options_.drop_unused && !loss_mask(s, c.begin, c.end - c.begin).any().item<bool>())
+        continue;
       chunks_.push_back({si, c});
+    }
   }
+}
+
+torch::Tensor SequenceDataset::loss_mask(const Segment& s, int64_t begin, int64_t n) const {
+  const Recording& r = (*recordings_)[s.recording];
+  auto lm = r.valid.narrow(0, begin, n);
+  if (options_.speaking_only) lm = lm.logical_and(r.speaking.narrow(0, begin, n));
+  return lm;
+}
+
+int64_t SequenceDataset::feature_dim() const {
+  return recordings_->empty() ? 0 : options_.feature_window.size() * recordings_->front().features.size(1);
+}
+int64_t SequenceDataset::motion_dim() const {
+  return recordings_->empty() ? 0 : recordings_->front().motion.size(1);
 }
 
 SequenceBatch SequenceDataset::get_batch(torch::ArrayRef<size_t> indices) {
@@ -174,8 +199,10 @@ SequenceBatch SequenceDataset::get_batch(torch::ArrayRef<size_t> indices) {
                        std::to_string(chunks_.size()) + " chunks)");
     L = std::max(L, chunks_[i].chunk.end - chunks_[i].chunk.begin);
   }
-  const int64_t F = recordings_->empty() ? 0 : recordings_->front().features.size(1);
-  const int64_t D = recordings_->empty() ? 0 : recordings_->front().motion.size(1);
+  const int64_t F = feature_dim();
+  const int64_t D = motion_dim();
+  const WindowSpec& fw = options_.feature_window;
+  const bool context = fw.size() > 1;
   SequenceBatch b;
   if (options_.with_features) b.features = torch::zeros({B, L, F}, torch::kFloat32);
   b.motion = torch::zeros({B, L, D}, torch::kFloat32);
@@ -192,13 +219,18 @@ SequenceBatch SequenceDataset::get_batch(torch::ArrayRef<size_t> indices) {
     const Segment& s = segments_[c.segment];
     const Recording& r = (*recordings_)[s.recording];
     const int64_t n = c.chunk.end - c.chunk.begin;
-    if (options_.with_features)
-      b.features[k].narrow(0, 0, n).copy_(r.features.narrow(0, c.chunk.begin, n));
+    if (options_.with_features) {
+      if (context) {
+        auto frames = torch::arange(c.chunk.begin, c.chunk.end, torch::kInt64);
+        b.features[k].narrow(0, 0, n).copy_(
+            gather_windows(r.features, frames, fw, options_.edge, s.begin, s.end).reshape({n, F}));
+      } else {
+        b.features[k].narrow(0, 0, n).copy_(r.features.narrow(0, c.chunk.begin, n));
+      }
+    }
     b.motion[k].narrow(0, 0, n).copy_(r.motion.narrow(0, c.chunk.begin, n));
     b.mask[k].narrow(0, 0, n).fill_(true);
-    auto lm = r.valid.narrow(0, c.chunk.begin, n);
-    if (options_.speaking_only) lm = lm.logical_and(r.speaking.narrow(0, c.chunk.begin, n));
-    b.loss_mask[k].narrow(0, 0, n).copy_(lm);
+    b.loss_mask[k].narrow(0, 0, n).copy_(loss_mask(s, c.chunk.begin, n));
     b.lengths[k] = n;
     b.first[k] = c.chunk.first;
     b.recording[k] = static_cast<int64_t>(s.recording);

@@ -37,6 +37,10 @@ struct WindowDatasetOptions {
   bool speaking_only = false;  // training (SPEC §3): only anchors where the target speaks
   bool valid_only = true;      // only anchors whose motion window has no masked (gap) frame
   bool with_features = true;   // false: motion only (post-filter training)
+  // true: the feature windows are cut from the motion stream instead of the features
+  // (autoencoders of motion, e.g. the post-filter's input = its target); with_features then
+  // gives them, and feature_dim() is D.
+  bool features_from_motion = false;
   bool flatten = true;         // windows as [B, size * dim] (else [B, size, dim])
 };
 
@@ -83,15 +87,23 @@ class WindowDataset
 // initial state). With a CarriedStateSampler row b of consecutive batches holds consecutive
 // chunks of the same segment, so the LSTM state of row b can be carried from one batch to the
 // next and reset where `first` is true: the whole segment is then seen as one sequence.
+// Every frame of a chunk is in the sequence (the recurrent state runs through listening
+// frames too); loss_mask says which frames the loss may use (SPEC §3: speaking frames only).
 struct SequenceDatasetOptions {
   int64_t chunk_length = 200;  // (ours) 2 s at 100 fps
   int64_t min_length = 1;      // drop a last chunk shorter than this
   bool speaking_only = false;  // loss_mask excludes frames where the target does not speak
   bool with_features = true;
+  // Per-frame feature context (MR / MR2 take a ±25 stack at every step): frame t's features
+  // are the window `feature_window` around t inside the segment, filled by `edge` (kClamp or
+  // kZero; kDrop is rejected), flattened to Wf·F values.
+  WindowSpec feature_window{0, 0};
+  EdgeRule edge = EdgeRule::kClamp;
+  bool drop_unused = false;  // leave out chunks whose loss_mask is all false (nothing to learn)
 };
 
 struct SequenceBatch {
-  torch::Tensor features;   // [B, L, F] float32, zero beyond each row's length
+  torch::Tensor features;   // [B, L, Wf * F] float32, zero beyond each row's length
   torch::Tensor motion;     // [B, L, D] float32, zero beyond each row's length
   torch::Tensor mask;       // [B, L] bool: position < length (real frame, not padding)
   torch::Tensor loss_mask;  // [B, L] bool: mask & valid & (speaking, if speaking_only)
@@ -120,8 +132,12 @@ class SequenceDataset
   const std::vector<ChunkRef>& chunks() const { return chunks_; }
   const std::vector<Segment>& segments() const { return segments_; }
   const SequenceDatasetOptions& options() const { return options_; }
+  const Recordings& recordings() const { return recordings_; }
+  int64_t feature_dim() const;  // per frame: Wf * F
+  int64_t motion_dim() const;   // D
 
  private:
+  torch::Tensor loss_mask(const Segment& s, int64_t begin, int64_t n) const;  // [n] bool
   Recordings recordings_;
   std::vector<Segment> segments_;
   SequenceDatasetOptions options_;

@@ -44,6 +44,12 @@ class NetworkImpl : public torch::nn::Module {
   virtual DataLayout layout() const = 0;
   // Loss of one batch (input and target shaped as layout() describes).
   virtual LossTerms loss(const torch::Tensor& input, const torch::Tensor& target) = 0;
+  // Loss of a batch of runs of frames where only positions with mask[b, l] true count (SPEC §3:
+  // training uses the frames where the target speaks; a recurrent state still runs through
+  // every frame). input [B, L, ...], target [B, L, ...], mask [B, L] bool. Networks without
+  // sequence items throw ShapeError (default).
+  virtual LossTerms masked_loss(const torch::Tensor& input, const torch::Tensor& target,
+                                const torch::Tensor& mask);
   // The network's output for an input batch (no loss terms); shapes per network.
   virtual torch::Tensor predict(const torch::Tensor& input) = 0;
   // Layer-wise pre-training (Takaki & Yamagishi 2016): number of shallower stages trained
@@ -64,5 +70,10 @@ class NetworkImpl : public torch::nn::Module {
 // variance [D] (undefined = ones). Variances below 1e-12 count as 1e-12.
 torch::Tensor normalized_mse(const torch::Tensor& pred, const torch::Tensor& target,
                              const torch::Tensor& variance);
+// The same over the positions where mask is true: pred, target [B, L, D], mask [B, L] bool;
+// Σ_{b,l: mask} mean_d (pred−target)²/var_d divided by the number of masked positions
+// (0, still attached to the graph, when there is none).
+torch::Tensor normalized_mse(const torch::Tensor& pred, const torch::Tensor& target,
+                             const torch::Tensor& variance, const torch::Tensor& mask);
 
 }  // namespace motion::nn

@@ -124,6 +124,18 @@ LossTerms RegressorImpl::loss(const torch::Tensor& input, const torch::Tensor& t
   return out;
 }
 
+LossTerms RegressorImpl::masked_loss(const torch::Tensor& input, const torch::Tensor& target,
+                                     const torch::Tensor& mask) {
+  if (input.dim() != 3)
+    throw ShapeError("regressor: a masked loss needs runs of frames [B, L, in], got " +
+                     c10::str(input.sizes()));
+  auto pred = forward(input);
+  LossTerms out;
+  out.total = normalized_mse(pred, target, target_variance_, mask);
+  out.terms.emplace_back("nmse", out.total.detach());
+  return out;
+}
+
 void RegressorImpl::set_target_variance(const torch::Tensor& variance) {
   if (variance.dim() != 1 || variance.size(0) != options_.output_dim())
     throw ShapeError("regressor: target variance must be [" +

@@ -67,6 +67,9 @@ class RegressorImpl : public NetworkImpl {
   DataLayout layout() const override;
   // Normalised MSE of forward(input) against target ([B, out] or [B, L, out]).
   LossTerms loss(const torch::Tensor& input, const torch::Tensor& target) override;
+  // Normalised MSE over the frames where mask [B, L] is true; the LSTM runs over all frames.
+  LossTerms masked_loss(const torch::Tensor& input, const torch::Tensor& target,
+                        const torch::Tensor& mask) override;
   torch::Tensor predict(const torch::Tensor& input) override { return forward(input); }
   void set_target_variance(const torch::Tensor& variance) override;
 

@@ -17,119 +17,98 @@ TensorDataset::TensorDataset(torch::Tensor inputs, torch::Tensor targets)
 }
 
 Batch TensorDataset::get(const torch::Tensor& indices) const {
-  return {inputs_.index_select(0, indices), targets_.index_select(0, indices)};
+  return {inputs_.index_select(0, indices), targets_.index_select(0, indices), {}};
 }
 
-WindowDataset::WindowDataset(std::vector<Stream> streams, const nn::DataLayout& layout,
-                             const WindowOptions& options)
-    : layout_(layout) {
-  if (streams.empty()) throw ShapeError("WindowDataset: no streams");
-  if (options.stride < 1 || options.sequence_hop < 0)
-    throw UsageError("WindowDataset: stride must be >= 1 and sequence_hop >= 0");
-  const int64_t pad_x = std::max(layout.input_before, layout.input_after);
-  const int64_t pad_y = std::max({layout.target_before, layout.target_after, pad_x});
-  const int64_t pad = std::max(pad_x, pad_y);
-  std::vector<torch::Tensor> xs, ys;
-  int64_t offset = 0;
-  const int64_t seq = layout.sequence_length;
-  const int64_t hop = options.sequence_hop > 0 ? options.sequence_hop : std::max<int64_t>(seq, 1);
-  for (size_t s = 0; s < streams.size(); ++s) {
-    auto& st = streams[s];
-    const std::string where = "WindowDataset: stream " + std::to_string(s);
-    if (!st.motion.defined() || st.motion.dim() != 2)
-      throw ShapeError(where + ": motion must be [T, dy]");
-    auto x = layout.target_is_input ? st.motion : st.features;
-    if (!x.defined() || x.dim() != 2 || x.size(0) != st.motion.size(0))
-      throw ShapeError(where + ": features [T, dx] and motion [T, dy] must have the same T, got " +
-                       (x.defined() ? c10::str(x.sizes()) : std::string("none")) + " and " +
-                       c10::str(st.motion.sizes()));
-    const int64_t t = x.size(0);
-    if (t == 0) throw ShapeError(where + ": empty");
-    auto mask = st.mask.defined() ? st.mask.to(torch::kBool).reshape(-1)
-                                  : torch::ones({t}, torch::kBool);
-    if (mask.size(0) != t) throw ShapeError(where + ": mask length differs from T");
-    auto edge = [&](const torch::Tensor& v) {
-      auto f = v.to(torch::kFloat);
-      return torch::cat({f.slice(0, 0, 1).expand({pad, f.size(1)}), f,
-                         f.slice(0, t - 1, t).expand({pad, f.size(1)})});
-    };
-    if (!xs.empty() && (x.size(1) != xs[0].size(1) || st.motion.size(1) != ys[0].size(1)))
-      throw ShapeError(where + ": dims differ from stream 0");
-    xs.push_back(edge(x));
-    ys.push_back(edge(st.motion));
-    stream_first_.push_back(offset + pad);
-    stream_last_.push_back(offset + pad + t - 1);
-    auto m = mask.contiguous();
-    const bool* mp = m.data_ptr<bool>();
-    if (seq <= 0) {
-      for (int64_t i = 0; i < t; i += options.stride)
-        if (mp[i]) {
-          item_stream_.push_back(static_cast<int64_t>(s));
-          item_row_.push_back(offset + pad + i);
-        }
-    } else {
-      for (int64_t i = 0; i + seq <= t; i += hop) {
-        int64_t in = 0;
-        for (int64_t j = i; j < i + seq; ++j) in += mp[j] ? 1 : 0;
-        if (2 * in >= seq) {
-          item_stream_.push_back(static_cast<int64_t>(s));
-          item_row_.push_back(offset + pad + i);
-        }
-      }
-    }
-    offset += t + 2 * pad;
-  }
-  x_ = torch::cat(xs);
-  y_ = torch::cat(ys);
-  if (item_row_.empty())
-    throw ShapeError("WindowDataset: no items (streams shorter than a sequence, or empty masks)");
-}
+namespace {
 
-int64_t WindowDataset::input_dim() const { return layout_.input_frames() * x_.size(1); }
-int64_t WindowDataset::target_dim() const { return layout_.target_frames() * y_.size(1); }
-
-torch::Tensor WindowDataset::gather(const torch::Tensor& source, const torch::Tensor& rows,
-                                    int64_t before, int64_t after) const {
-  auto offs = torch::arange(-before, after + 1, torch::kLong);
-  auto idx = rows.unsqueeze(-1) + offs;  // [..., frames]
-  auto out = source.index_select(0, idx.reshape(-1));
-  auto shape = rows.sizes().vec();
-  shape.push_back((before + after + 1) * source.size(1));
-  return out.reshape(shape);
-}
-
-Batch WindowDataset::get(const torch::Tensor& indices) const {
+std::vector<size_t> index_list(const torch::Tensor& indices, int64_t size) {
   auto idx = indices.to(torch::kLong).contiguous();
-  const int64_t b = idx.numel();
-  std::vector<int64_t> rows(static_cast<size_t>(b));
   const auto* p = idx.data_ptr<int64_t>();
-  for (int64_t i = 0; i < b; ++i) {
-    if (p[i] < 0 || p[i] >= size()) throw ShapeError("WindowDataset: index out of range");
-    rows[static_cast<size_t>(i)] = item_row_[static_cast<size_t>(p[i])];
+  std::vector<size_t> out(static_cast<size_t>(idx.numel()));
+  for (int64_t i = 0; i < idx.numel(); ++i) {
+    if (p[i] < 0 || p[i] >= size)
+      throw ShapeError("LayoutDataset: index " + std::to_string(p[i]) + " out of range (" +
+                       std::to_string(size) + " items)");
+    out[static_cast<size_t>(i)] = static_cast<size_t>(p[i]);
   }
-  auto r = torch::tensor(rows, torch::kLong);
-  if (layout_.sequence_length > 0)
-    r = r.unsqueeze(1) + torch::arange(layout_.sequence_length, torch::kLong).unsqueeze(0);
-  return {gather(x_, r, layout_.input_before, layout_.input_after),
-          gather(y_, r, layout_.target_before, layout_.target_after)};
+  return out;
 }
 
-torch::Tensor WindowDataset::target_variance() const {
-  // Centre frames of all items (each frame of a sequence item), in chunks to bound memory.
+}  // namespace
+
+LayoutDataset::LayoutDataset(data::Recordings recordings,
+                             const std::vector<data::Segment>& segments,
+                             const nn::DataLayout& layout, const LayoutOptions& options)
+    : layout_(layout) {
+  if (layout.sequence_length > 0) {
+    if (layout.target_is_input || layout.target_before != 0 || layout.target_after != 0)
+      throw ShapeError("LayoutDataset: sequence items take one motion frame per step as target");
+    data::SequenceDatasetOptions o;
+    o.chunk_length = layout.sequence_length;
+    o.min_length = options.min_length;
+    o.speaking_only = options.speaking_only;
+    o.feature_window = {layout.input_before, layout.input_after};
+    o.edge = options.edge;
+    o.drop_unused = true;
+    sequences_ = std::make_unique<data::SequenceDataset>(std::move(recordings), segments, o);
+  } else {
+    data::WindowDatasetOptions o;
+    o.feature_window = {layout.input_before, layout.input_after};
+    o.motion_window = {layout.target_before, layout.target_after};
+    o.edge = options.edge;
+    o.hop = options.hop;
+    o.speaking_only = options.speaking_only;
+    o.valid_only = options.valid_only;
+    o.features_from_motion = layout.target_is_input;
+    windows_ = std::make_unique<data::WindowDataset>(std::move(recordings), segments, o);
+  }
+  if (size() == 0)
+    throw ShapeError("LayoutDataset: no items (segments shorter than the windows, or no speaking "
+                     "valid frame)");
+}
+
+int64_t LayoutDataset::size() const {
+  return static_cast<int64_t>(windows_ ? windows_->size().value() : sequences_->size().value());
+}
+
+Batch LayoutDataset::get(const torch::Tensor& indices) const {
+  const auto idx = index_list(indices, size());
+  if (windows_) {
+    auto b = windows_->get_batch(idx);
+    return {b.features, b.motion, {}};
+  }
+  auto b = sequences_->get_batch(idx);
+  return {b.features, b.motion, b.loss_mask};
+}
+
+int64_t LayoutDataset::input_dim() const {
+  return windows_ ? layout_.input_frames() * windows_->feature_dim() : sequences_->feature_dim();
+}
+
+int64_t LayoutDataset::target_dim() const {
+  return windows_ ? layout_.target_frames() * windows_->motion_dim() : sequences_->motion_dim();
+}
+
+torch::Tensor LayoutDataset::target_variance() const {
+  // Over all items (the loss frames of sequence items), in chunks to bound memory.
   const int64_t n = size();
   const int64_t d = target_dim();
   auto sum = torch::zeros({d}, torch::kDouble);
   auto sq = torch::zeros({d}, torch::kDouble);
-  int64_t count = 0;
-  for (int64_t start = 0; start < n; start += 4096) {
-    auto idx = torch::arange(start, std::min(n, start + 4096), torch::kLong);
-    auto t = get(idx).target.to(torch::kDouble).reshape({-1, d});
+  double count = 0;
+  const int64_t step = sequences_ ? 64 : 4096;
+  for (int64_t start = 0; start < n; start += step) {
+    auto b = get(torch::arange(start, std::min(n, start + step), torch::kLong));
+    auto t = b.target.to(torch::kDouble).reshape({-1, d});
+    if (b.mask.defined()) t = t.index({b.mask.reshape(-1)});
     sum += t.sum(0);
     sq += t.pow(2).sum(0);
-    count += t.size(0);
+    count += static_cast<double>(t.size(0));
   }
-  auto mean = sum / static_cast<double>(count);
-  auto var = sq / static_cast<double>(count) - mean.pow(2);
+  if (count < 1) throw ShapeError("LayoutDataset: no target frames");
+  auto mean = sum / count;
+  auto var = sq / count - mean.pow(2);
   return var.clamp_min(1e-12).to(torch::kFloat);
 }
 

@@ -1,16 +1,16 @@
 #pragma once
-// What the trainer consumes: a random-access set of (input, target) items fetched by index
-// batches. Three implementations: tensors already cut into items (TensorDataset), any
-// torch::data dataset of Example<> items (TorchDatasetAdapter, for corpus loaders), and windows
-// cut on the fly from aligned frame streams as a network's nn::DataLayout describes
-// (WindowDataset, used by `motion train` on NPY/CSV feature and motion files).
-#include <torch/data/datasets/base.h>
-#include <torch/data/example.h>
+// What the trainer consumes: a random-access set of (input, target[, mask]) items fetched by
+// index batches. Two implementations: tensors already cut into items (TensorDataset), and the
+// items of a corpus cut as a network's nn::DataLayout asks (LayoutDataset), which is a thin
+// adapter over the corpus datasets of data/dataset.h (data::WindowDataset for frame items,
+// data::SequenceDataset for runs of frames): no windowing code of its own.
 #include <torch/types.h>
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
+#include "libmotion/data/dataset.h"
 #include "libmotion/nn/network.h"
 
 namespace motion::train {
@@ -18,6 +18,9 @@ namespace motion::train {
 struct Batch {
   torch::Tensor input;
   torch::Tensor target;
+  // Sequence items: [B, L] bool, the positions the loss uses (nn::NetworkImpl::masked_loss);
+  // undefined for frame items (every item counts).
+  torch::Tensor mask;
 };
 
 class Dataset {
@@ -41,71 +44,43 @@ class TensorDataset : public Dataset {
   torch::Tensor inputs_, targets_;
 };
 
-// Adapts a torch::data dataset whose get(i) returns torch::data::Example<> (data, target) and
-// whose size() is known. The dataset is held by value; get() must be const-callable, so the
-// adapter keeps a mutable copy.
-template <class TorchDataset>
-class TorchDatasetAdapter : public Dataset {
+// How a corpus is cut into training items, beyond what the network's layout fixes.
+struct LayoutOptions {
+  data::EdgeRule edge = data::EdgeRule::kClamp;  // windows at segment edges (data/windows.h)
+  int64_t hop = 1;             // frame items: anchor every hop frames (post-filter: e.g. 25)
+  bool speaking_only = true;   // SPEC §3: train on frames where the target speaks
+  bool valid_only = true;      // frame items: no gap frame in the target window
+  // Sequence items (layout.sequence_length = L > 0): consecutive chunks of L frames per
+  // segment; a last chunk shorter than min_length is dropped; chunks without any speaking
+  // (valid) frame are left out. Every frame of a chunk runs through the network, the loss uses
+  // the speaking & valid ones (Batch::mask).
+  int64_t min_length = 1;
+};
+
+// Items of `segments` of `recordings`: frame items are data::WindowDataset windows (input =
+// the feature window input_before..input_after around the anchor, from the motion when
+// layout.target_is_input; target = the motion window target_before..target_after), flattened
+// to [B, in] and [B, out]; sequence items are data::SequenceDataset chunks with the feature
+// window per frame: input [B, L, in], target [B, L, D], mask [B, L] (L = the longest chunk of
+// the batch; padding is masked out).
+class LayoutDataset : public Dataset {
  public:
-  explicit TorchDatasetAdapter(TorchDataset dataset) : dataset_(std::move(dataset)) {}
-  int64_t size() const override { return static_cast<int64_t>(dataset_.size().value()); }
-  Batch get(const torch::Tensor& indices) const override {
-    std::vector<torch::Tensor> xs, ys;
-    auto idx = indices.to(torch::kLong).contiguous();
-    const auto* p = idx.data_ptr<int64_t>();
-    for (int64_t i = 0; i < idx.numel(); ++i) {
-      auto e = dataset_.get(static_cast<size_t>(p[i]));
-      xs.push_back(e.data);
-      ys.push_back(e.target);
-    }
-    return {torch::stack(xs), torch::stack(ys)};
-  }
-
- private:
-  mutable TorchDataset dataset_;
-};
-
-// One recording: features X [T, dx] and motion Y [T, dy] at the same frame rate (same T),
-// and optionally a mask [T] (bool) of the frames that may be the centre of a training item
-// (e.g. the frames where the target speaker speaks).
-struct Stream {
-  torch::Tensor features;
-  torch::Tensor motion;
-  torch::Tensor mask;
-};
-
-struct WindowOptions {
-  int64_t stride = 1;  // frames between item centres (and between sequence starts: see below)
-  // Sequence items (layout.sequence_length = L > 0) start every `sequence_hop` frames
-  // (0 = L, non-overlapping runs).
-  int64_t sequence_hop = 0;
-};
-
-// Items cut from streams as `layout` describes (nn/network.h). Context frames beyond a
-// stream's ends repeat its first/last frame (ours). Items are the masked frames t (t ≡ 0 mod
-// stride); sequence items are runs of L frames inside one stream starting every sequence_hop
-// frames, kept when at least half of their frames are in the mask (ours).
-// Inputs are float32 [B, in_frames·dx] (or [B, L, in_frames·dx]); targets likewise from Y.
-class WindowDataset : public Dataset {
- public:
-  WindowDataset(std::vector<Stream> streams, const nn::DataLayout& layout,
-                const WindowOptions& options = {});
-  int64_t size() const override { return static_cast<int64_t>(item_stream_.size()); }
+  LayoutDataset(data::Recordings recordings, const std::vector<data::Segment>& segments,
+                const nn::DataLayout& layout, const LayoutOptions& options = {});
+  int64_t size() const override;
   Batch get(const torch::Tensor& indices) const override;
+  bool sequences() const { return sequences_ != nullptr; }
   int64_t input_dim() const;   // per item (per frame of a sequence item)
-  int64_t target_dim() const;
-  // Per-dimension variance of the flattened target over all items' centre frames (the
-  // ground-truth variance of the normalised losses).
+  int64_t target_dim() const;  // likewise
+  // Per-dimension variance of the flattened target over all items (over the loss frames of
+  // sequence items): the ground-truth variance of the normalised losses. [target_dim] float32.
   torch::Tensor target_variance() const;
 
  private:
-  torch::Tensor gather(const torch::Tensor& source, const torch::Tensor& rows, int64_t before,
-                       int64_t after) const;
   nn::DataLayout layout_;
-  torch::Tensor x_, y_;                // concatenated streams, padded per stream
-  std::vector<int64_t> item_stream_;   // per item: stream index
-  std::vector<int64_t> item_row_;      // per item: row of its (first) centre frame in x_/y_
-  std::vector<int64_t> stream_first_, stream_last_;  // valid rows of each stream in x_/y_
+  // get_batch of the torch datasets is not const; they hold shared recordings only.
+  std::unique_ptr<data::WindowDataset> windows_;
+  std::unique_ptr<data::SequenceDataset> sequences_;
 };
 
 // Per-dimension mean and standard deviation (z-score) fitted on training frames.

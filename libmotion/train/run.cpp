@@ -4,10 +4,16 @@
 
 #include <filesystem>
 
+#include <spdlog/sinks/basic_file_sink.h>
+
+#include <algorithm>
+
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/config.h"
 #include "libmotion/core/error.h"
 #include "libmotion/core/logging.h"
+#include "libmotion/core/normalizer.h"
+#include "libmotion/data/corpus.h"
 #include "libmotion/core/tensor_io.h"
 #include "libmotion/nn/factory.h"
 #include "libmotion/nn/layers.h"
@@ -30,38 +36,133 @@ torch::Tensor read_frames(const std::string& path) {
   return t.data;
 }
 
-std::vector<Stream> read_streams(const core::ConfigNode& list, const std::string& base,
-                                 bool need_features) {
-  if (!list.is_sequence() || list.elements().empty())
-    list.fail("", "expected a non-empty list of {features, motion, mask} entries");
-  std::vector<Stream> out;
-  for (const auto& e : list.elements()) {
-    e.check_keys({"features", "motion", "mask"});
-    Stream s;
-    const auto motion = resolve(base, e.required<std::string>("motion"));
-    s.motion = read_frames(motion);
-    std::string f;
-    if (e.get("features", f)) {
-      f = resolve(base, f);
-      s.features = read_frames(f);
-      if (s.features.size(0) != s.motion.size(0))
-        e.fail("features", f + " has " + std::to_string(s.features.size(0)) + " frames, " +
-                               motion + " has " + std::to_string(s.motion.size(0)));
-    } else if (need_features) {
-      e.fail("features", "required key is missing");
-    }
-    std::string m;
-    if (e.get("mask", m)) {
-      m = resolve(base, m);
-      auto k = read_frames(m);
-      if (k.size(1) != 1 || k.size(0) != s.motion.size(0))
-        e.fail("mask", m + " must be one column with one row per motion frame");
-      s.mask = k.reshape(-1) != 0;
-    }
-    out.push_back(s);
+// One recording made of NPY/CSV arrays: features (optional), motion, mask (optional: the
+// frames that may train, as the speaking mask). Every frame is valid.
+data::Recording read_arrays(const core::ConfigNode& e, const std::string& base, size_t index,
+                            bool need_features) {
+  e.check_keys({"features", "motion", "mask"});
+  data::Recording r;
+  r.subject = "arrays";
+  r.id = std::to_string(index);
+  r.fps = 100;  // not used by training
+  const auto motion = resolve(base, e.required<std::string>("motion"));
+  r.motion = read_frames(motion).to(torch::kFloat);
+  const int64_t t = r.motion.size(0);
+  std::string f;
+  if (e.get("features", f)) {
+    f = resolve(base, f);
+    r.features = read_frames(f).to(torch::kFloat);
+    if (r.features.size(0) != t)
+      e.fail("features", f + " has " + std::to_string(r.features.size(0)) + " frames, " + motion +
+                             " has " + std::to_string(t));
+  } else if (need_features) {
+    e.fail("features", "required key is missing");
+  } else {
+    r.features = torch::zeros({t, 0});
   }
+  r.speaking = torch::ones({t}, torch::kBool);
+  std::string m;
+  if (e.get("mask", m)) {
+    m = resolve(base, m);
+    auto k = read_frames(m);
+    if (k.size(1) != 1 || k.size(0) != t)
+      e.fail("mask", m + " must be one column with one row per motion frame");
+    r.speaking = k.reshape(-1) != 0;
+  }
+  r.valid = torch::ones({t}, torch::kBool);
+  for (int64_t c = 0; c < r.motion.size(1); ++c) r.motion_channels.push_back("c" + std::to_string(c));
+  return r;
+}
+
+struct CorpusData {
+  std::vector<data::Recording> recordings;
+  data::Split split;
+  std::string summary;
+};
+
+// data.train / data.valid: lists of arrays; each list is one part of the split.
+CorpusData read_array_lists(const core::ConfigNode& data, const std::string& base,
+                            bool need_features) {
+  CorpusData out;
+  for (const char* part : {"train", "valid"}) {
+    auto list = data.child(part);
+    if (!list.defined()) continue;
+    if (!list.is_sequence() || list.elements().empty())
+      list.fail("", "expected a non-empty list of {features, motion, mask} entries");
+    for (const auto& e : list.elements()) {
+      out.recordings.push_back(read_arrays(e, base, out.recordings.size(), need_features));
+      const data::Segment seg{out.recordings.size() - 1, 0, out.recordings.back().frames()};
+      (std::string(part) == "train" ? out.split.train : out.split.valid).push_back(seg);
+    }
+  }
+  if (out.split.train.empty()) data.fail("train", "required key is missing");
+  out.summary = std::to_string(out.recordings.size()) + " array recordings";
   return out;
 }
+
+// data.corpus {layout, root, load, skip_incomplete} and data.split (a map or a YAML path).
+CorpusData read_corpus(const core::ConfigNode& data) {
+  auto c = data.child("corpus");
+  c.check_keys({"layout", "root", "load", "skip_incomplete"});
+  data::Layout layout;
+  try {
+    layout = data::layout_from_string(c.required<std::string>("layout"));
+  } catch (const UsageError& e) {
+    c.fail("layout", e.what());
+  }
+  const auto root = c.required<std::string>("root");
+  data::LoadConfig load;
+  if (c.child("load").defined()) load = data::LoadConfig::from_config(c.child("load"));
+  data::ScanOptions scan;
+  c.get("skip_incomplete", scan.skip_incomplete);
+  auto sp = data.child("split");
+  if (!sp.defined()) data.fail("split", "required key is missing (a split of the corpus)");
+  const data::SplitConfig split_config = sp.is_map() ? data::SplitConfig::from_config(sp)
+                                                     : data::SplitConfig::load(sp.as<std::string>());
+  spdlog::info("train: loading the {} corpus {}", data::to_string(layout), root);
+  auto corpus = data::load_corpus(layout, root, load, scan);
+  CorpusData out;
+  out.split = data::make_split(corpus.keys(), split_config);
+  out.recordings = std::move(corpus.recordings);
+  for (const auto& [file, why] : corpus.scan.skipped)
+    spdlog::warn("train: skipped {}: {}", file, why);
+  out.summary = std::to_string(out.recordings.size()) + " recordings of " +
+                std::to_string(corpus.scan.subjects.size()) + " subjects (" +
+                data::to_string(layout) + " " + root + ")";
+  return out;
+}
+
+// Statistics of the frames of `segments` (only `mask` frames when given).
+core::Normalizer fit_normalizer(const std::vector<data::Recording>& recs,
+                                const std::vector<data::Segment>& segments, bool motion) {
+  core::Normalizer n;
+  for (const auto& s : segments) {
+    const auto& r = recs[s.recording];
+    auto x = (motion ? r.motion : r.features).slice(0, s.begin, s.end);
+    if (motion) x = x.index({r.valid.slice(0, s.begin, s.end)});
+    if (x.size(0) > 0) n.accumulate(x);
+  }
+  n.finalize();
+  return n;
+}
+
+// A file sink on the default logger while it lives: the run's log.
+class LogFile {
+ public:
+  explicit LogFile(const std::string& path)
+      : sink_(std::make_shared<spdlog::sinks::basic_file_sink_mt>(path, /*truncate=*/false)) {
+    spdlog::default_logger()->sinks().push_back(sink_);
+  }
+  ~LogFile() {
+    auto& sinks = spdlog::default_logger()->sinks();
+    sinks.erase(std::remove(sinks.begin(), sinks.end(), sink_), sinks.end());
+  }
+  LogFile(const LogFile&) = delete;
+  LogFile& operator=(const LogFile&) = delete;
+
+ private:
+  spdlog::sink_ptr sink_;
+};
 
 }  // namespace
 
@@ -81,6 +182,19 @@ RunSummary run_training(const RunOptions& ro) {
     }
   }
   for (const auto& o : ro.overrides) cfg.apply_override(o);
+  // Corpus paths become absolute, so config.yaml works from anywhere.
+  {
+    YAML::Node root = cfg.raw();
+    YAML::Node d = root["data"];
+    if (d.IsMap() && d["corpus"].IsMap()) {
+      YAML::Node c = d["corpus"];
+      if (c["root"].IsScalar()) c["root"] = resolve(base, c["root"].as<std::string>());
+      if (c["load"].IsMap() && c["load"]["cache_dir"].IsScalar() &&
+          !c["load"]["cache_dir"].as<std::string>().empty())
+        c["load"]["cache_dir"] = resolve(base, c["load"]["cache_dir"].as<std::string>());
+    }
+    if (d.IsMap() && d["split"].IsScalar()) d["split"] = resolve(base, d["split"].as<std::string>());
+  }
   cfg = core::ConfigNode::load_string(cfg.dump(), ro.config);  // re-read: consistent lines
   cfg.check_keys({"model", "data", "train"});
   const std::string resolved = cfg.dump();
@@ -91,19 +205,37 @@ RunSummary run_training(const RunOptions& ro) {
 
   auto data = cfg.child("data");
   if (!data.defined()) cfg.fail("data", "required key is missing");
-  data.check_keys({"train", "valid", "stride", "sequence_hop", "normalize_features",
+  data.check_keys({"corpus", "split", "train", "valid", "windows", "normalize_features",
                    "normalize_motion"});
-  WindowOptions wopt;
-  data.get("stride", wopt.stride);
-  data.get("sequence_hop", wopt.sequence_hop);
-  if (wopt.stride < 1) data.fail("stride", "must be >= 1");
-  if (wopt.sequence_hop < 0) data.fail("sequence_hop", "must be >= 0");
+  const bool from_corpus = data.child("corpus").defined();
+  if (from_corpus && (data.child("train").defined() || data.child("valid").defined()))
+    data.fail("corpus", "give either a corpus (with a split) or train/valid array lists, not both");
+  if (!from_corpus && data.child("split").defined())
+    data.fail("split", "a split needs a corpus (data.corpus)");
+  LayoutOptions wopt;
+  if (auto w = data.child("windows"); w.defined()) {
+    w.check_keys({"edge", "hop", "speaking_only", "valid_only", "min_length"});
+    std::string edge = data::to_string(wopt.edge);
+    w.get("edge", edge);
+    try {
+      wopt.edge = data::edge_rule_from_string(edge);
+    } catch (const UsageError& e) {
+      w.fail("edge", e.what());
+    }
+    w.get("hop", wopt.hop);
+    w.get("speaking_only", wopt.speaking_only);
+    w.get("valid_only", wopt.valid_only);
+    w.get("min_length", wopt.min_length);
+    if (wopt.hop < 1) w.fail("hop", "must be >= 1");
+    if (wopt.min_length < 1) w.fail("min_length", "must be >= 1");
+  }
   bool norm_x = true, norm_y = true;
   data.get("normalize_features", norm_x);
   data.get("normalize_motion", norm_y);
 
   // Output folder and the resume rules.
   fs::create_directories(ro.out);
+  LogFile log_file(ro.out + "/train.log");
   const std::string ckpt = ro.out + "/checkpoint.pt";
   const bool has_ckpt = fs::exists(ckpt);
   if (has_ckpt && !ro.resume)
@@ -121,36 +253,30 @@ RunSummary run_training(const RunOptions& ro) {
   const auto layout = model->layout();
   const bool need_x = !layout.target_is_input;
 
-  auto train_streams = read_streams(data.child("train"), base, need_x);
-  std::vector<Stream> valid_streams;
-  if (data.child("valid").defined()) valid_streams = read_streams(data.child("valid"), base, need_x);
-
-  Standardizer sx, sy;
-  {
-    std::vector<torch::Tensor> xs, ys, ms;
-    for (auto& s : train_streams) {
-      if (s.features.defined()) xs.push_back(s.features);
-      ys.push_back(s.motion);
-      ms.push_back(s.mask);
-    }
-    if (norm_x && need_x) sx = Standardizer::fit(xs, ms);
-    if (norm_y) sy = Standardizer::fit(ys, ms);
+  auto corpus = from_corpus ? read_corpus(data) : read_array_lists(data, base, need_x);
+  auto& recs = corpus.recordings;
+  if (corpus.split.train.empty()) data.fail("split", "leaves no training recording");
+  // Normalisation with training-set statistics only (SPEC §3).
+  core::Normalizer nx, ny;
+  if (norm_x && need_x && !recs.empty() && recs.front().features.size(1) > 0)
+    nx = fit_normalizer(recs, corpus.split.train, false);
+  if (norm_y) ny = fit_normalizer(recs, corpus.split.train, true);
+  for (auto& r : recs) {
+    if (nx.fitted()) r.features = nx.apply(r.features.to(torch::kFloat));
+    if (ny.fitted()) r.motion = ny.apply(r.motion.to(torch::kFloat));
   }
-  auto prepare = [&](std::vector<Stream>& v) {
-    for (auto& s : v) {
-      if (s.features.defined())
-        s.features = sx.defined() ? sx.apply(s.features) : s.features.to(torch::kFloat);
-      s.motion = sy.defined() ? sy.apply(s.motion) : s.motion.to(torch::kFloat);
+  auto shared = std::make_shared<const std::vector<data::Recording>>(std::move(recs));
+  const auto make_set = [&](const std::vector<data::Segment>& segs, const std::string& part) {
+    try {
+      return std::make_unique<LayoutDataset>(shared, segs, layout, wopt);
+    } catch (const ShapeError& e) {
+      throw ShapeError(ro.config + ": " + part + " data: " + e.what());
     }
   };
-  prepare(train_streams);
-  prepare(valid_streams);
-  WindowDataset train_set(train_streams, layout, wopt);
-  std::unique_ptr<WindowDataset> valid_set;
-  if (!valid_streams.empty()) {
-    WindowOptions vopt = wopt;
-    valid_set = std::make_unique<WindowDataset>(valid_streams, layout, vopt);
-  }
+  auto train_ptr = make_set(corpus.split.train, "training");
+  LayoutDataset& train_set = *train_ptr;
+  std::unique_ptr<LayoutDataset> valid_set;
+  if (!corpus.split.valid.empty()) valid_set = make_set(corpus.split.valid, "validation");
   // Check the data against the network before training (a clear error, not a torch one).
   {
     torch::NoGradGuard g;
@@ -165,22 +291,25 @@ RunSummary run_training(const RunOptions& ro) {
   model->set_target_variance(train_set.target_variance());
 
   core::write_file_atomic(ro.out + "/config.yaml", [&](std::ostream& o) { o << resolved << "\n"; });
+  if (nx.fitted()) nx.save(ro.out + "/feature_normalizer.json");
+  if (ny.fitted()) ny.save(ro.out + "/motion_normalizer.json");
   Trainer trainer(model, topt, ro.out);
   trainer.set_config_text(resolved);
-  if (sx.defined()) {
-    trainer.set_extra("feature_mean", sx.mean);
-    trainer.set_extra("feature_std", sx.std);
+  if (nx.fitted()) {
+    trainer.set_extra("feature_mean", nx.mean());
+    trainer.set_extra("feature_std", nx.std());
   }
-  if (sy.defined()) {
-    trainer.set_extra("motion_mean", sy.mean);
-    trainer.set_extra("motion_std", sy.std);
+  if (ny.fitted()) {
+    trainer.set_extra("motion_mean", ny.mean());
+    trainer.set_extra("motion_std", ny.std());
   }
   if (has_ckpt) {
     trainer.resume(ckpt);
     spdlog::info("train: resumed from {}", ckpt);
   }
-  spdlog::info("train: {} ({} parameters), {} training items{}; {}", model->kind(),
-               nn::parameter_count(*model), train_set.size(),
+  spdlog::info("train: {}; {} ({} parameters), {} training {}{}; {}", corpus.summary,
+               model->kind(), nn::parameter_count(*model), train_set.size(),
+               train_set.sequences() ? "sequences" : "items",
                valid_set ? ", " + std::to_string(valid_set->size()) + " validation items" : "",
                topt.to_string());
 
@@ -193,6 +322,7 @@ RunSummary run_training(const RunOptions& ro) {
   clear_interrupt();
   nlohmann::json j;
   j["model"] = model->kind();
+  j["data"] = corpus.summary;
   j["parameters"] = nn::parameter_count(*model);
   j["train_items"] = train_set.size();
   if (valid_set) j["valid_items"] = valid_set->size();

@@ -1,23 +1,38 @@
 #pragma once
-// One training run from a YAML configuration, as `motion train` performs it: reads the aligned
-// feature / motion streams (NPY or CSV), standardises them with training-set statistics, cuts
-// them as the network's layout asks, trains, and leaves everything in the run folder:
-//   config.yaml         the resolved configuration (model inlined, --set overrides applied)
+// One training run from a YAML configuration, as `motion train` performs it (docs/models.md):
+// loads a corpus of any layout through data::load_corpus (or NPY/CSV arrays), splits it
+// (data::make_split), standardises features and motion with training-set statistics, cuts
+// items as the network's layout asks (LayoutDataset over data::WindowDataset /
+// data::SequenceDataset: speaking frames only by default), trains, and leaves in the run folder:
+//   config.yaml         the resolved configuration (model inlined, --set overrides applied,
+//                       corpus paths absolute)
+//   train.log           the log lines of the run (appended on resume)
+//   feature_normalizer.json, motion_normalizer.json   core::Normalizer statistics
 //   checkpoint.pt, best.pt, model.pt, metrics.jsonl   (see trainer.h)
 //   final_metrics.json  summary of the run
 //
 // Configuration:
 //   model: PATH.yaml or an inline map (nn/factory.h); a path is relative to the config file
 //   data:
-//     train: [{features: F.npy, motion: M.npy, mask: K.npy}, ...]  # mask optional (1 = use)
-//     valid: [...]                                                  # optional
-//     stride: 1            # frames between training items
-//     sequence_hop: 0      # frames between sequence starts (0 = sequence length)
+//     corpus:                      # a corpus (SPEC §8) ...
+//       layout: uoe                # uoe | iemocap | trinity
+//       root: PATH                 # relative to the config file
+//       load: {...}                # data::LoadConfig keys (features, fps, speaking, cache_dir, ...)
+//       skip_incomplete: false
+//     split: {...} or PATH.yaml    # data::SplitConfig (mode per_subject | listed | middle)
+//     # ... or arrays: train: [{features: F.npy, motion: M.npy, mask: K.npy}], valid: [...]
+//     # (mask optional: 1 = the frame may train, as the speaking mask)
+//     windows:
+//       edge: clamp                # clamp | zero | drop (data/windows.h)
+//       hop: 1                     # frames between item anchors
+//       speaking_only: true        # SPEC §3
+//       valid_only: true           # no gap frame in the target window
+//       min_length: 1              # sequence chunks shorter than this are dropped
 //     normalize_features: true
 //     normalize_motion: true
 //   train: TrainerOptions keys (trainer.h)
-// Data paths are relative to the config file. Features may be omitted for networks that
-// train on motion alone (the post-filter).
+// Features may be omitted (arrays) or not computed (load.compute_features: false) for networks
+// that train on motion alone (the post-filter).
 #include <nlohmann/json.hpp>
 
 #include <string>

@@ -17,6 +17,7 @@
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/error.h"
 #include "libmotion/core/progress.h"
+#include "libmotion/train/optim.h"
 
 namespace motion::train {
 
@@ -156,7 +157,7 @@ struct Trainer::Position {
   int64_t bad_epochs = 0;
   bool early_stopped = false;
   double seconds = 0;     // time spent in this epoch before an interruption
-  std::unique_ptr<torch::optim::Adam> optimizer;
+  std::unique_ptr<FusedAdam> optimizer;
   int64_t optimizer_phase = -1;
 };
 
@@ -184,6 +185,15 @@ std::vector<int64_t> stages(nn::NetworkImpl& m, const TrainerOptions& o) {
 
 std::string stage_name(int64_t stage) {
   return stage < 0 ? std::string("full") : "pretrain" + std::to_string(stage);
+}
+
+nn::LossTerms batch_loss(nn::NetworkImpl& m, const Batch& b) {
+  return b.mask.defined() ? m.masked_loss(b.input, b.target, b.mask) : m.loss(b.input, b.target);
+}
+
+// What a batch's loss is an average over: its items, or its loss frames (sequence items).
+double batch_weight(const Batch& b) {
+  return b.mask.defined() ? b.mask.sum().item<double>() : static_cast<double>(b.input.size(0));
 }
 
 torch::Tensor epoch_order(int64_t n, const TrainerOptions& o, int64_t phase, int64_t epoch) {
@@ -323,7 +333,7 @@ bool Trainer::resume(const std::string& path_in) {
       if (p.optimizer_phase >= static_cast<int64_t>(st.size()))
         throw IoError(path, "checkpoint stage does not match the configuration");
       model_->set_pretrain_stage(st[static_cast<size_t>(p.optimizer_phase)]);
-      p.optimizer = std::make_unique<torch::optim::Adam>(
+      p.optimizer = std::make_unique<FusedAdam>(
           model_->stage_parameters(), torch::optim::AdamOptions(options_.learning_rate)
                                           .weight_decay(options_.weight_decay));
       torch::serialize::InputArchive o;
@@ -369,12 +379,13 @@ FitResult Trainer::fit(const Dataset& train, const Dataset* valid) {
     std::map<std::string, double> tsum;
     for (auto& idx : torch::arange(nv, torch::kLong).chunk(chunks)) {
       auto b = d.get(idx);
-      auto l = model_->loss(b.input, b.target);
-      const double r = static_cast<double>(idx.numel());
+      auto l = batch_loss(*model_, b);
+      const double r = batch_weight(b);
       sum += l.total.item<double>() * r;
       for (auto& [k, v] : l.terms) tsum[k] += v.item<double>() * r;
       rows += r;
     }
+    rows = std::max(rows, 1.0);
     for (auto& [k, v] : tsum) terms[k] = v / rows;
     model_->train();
     return sum / rows;
@@ -386,7 +397,7 @@ FitResult Trainer::fit(const Dataset& train, const Dataset* valid) {
     const int64_t epochs = full ? options_.epochs : options_.pretrain_epochs;
     model_->set_pretrain_stage(stage);
     if (!p.optimizer || p.optimizer_phase != p.phase) {
-      p.optimizer = std::make_unique<torch::optim::Adam>(
+      p.optimizer = std::make_unique<FusedAdam>(
           model_->stage_parameters(), torch::optim::AdamOptions(options_.learning_rate)
                                           .weight_decay(options_.weight_decay));
       p.optimizer_phase = p.phase;
@@ -403,20 +414,20 @@ FitResult Trainer::fit(const Dataset& train, const Dataset* valid) {
       while (p.batch < nb) {
         auto idx = order.slice(0, p.batch * bs, std::min(n, (p.batch + 1) * bs));
         auto b = train.get(idx);
-        p.optimizer->zero_grad();
-        auto l = model_->loss(b.input, b.target);
+        p.optimizer->zero_grad_to_none();
+        auto l = batch_loss(*model_, b);
         check_finite(l.total, p.step);
         l.total.backward();
         if (options_.clip_grad_norm > 0)
           torch::nn::utils::clip_grad_norm_(params, options_.clip_grad_norm);
         p.optimizer->step();
-        const double r = static_cast<double>(idx.numel());
+        const double r = batch_weight(b);
         p.loss_sum += l.total.item<double>() * r;
         for (auto& [k, v] : l.terms) p.term_sums[k] += v.item<double>() * r;
         p.rows += r;
         ++p.batch;
         ++p.step;
-        bar.set_postfix("loss " + std::to_string(p.loss_sum / p.rows));
+        bar.set_postfix("loss " + std::to_string(p.loss_sum / std::max(p.rows, 1.0)));
         bar.advance();
         if (hook_ && !hook_(p.step)) {
           result.interrupted = true;
@@ -440,8 +451,9 @@ FitResult Trainer::fit(const Dataset& train, const Dataset* valid) {
       m.stage = stage_name(stage);
       m.epoch = p.epoch + 1;
       m.step = p.step;
-      m.train_loss = p.loss_sum / p.rows;
-      for (auto& [k, v] : p.term_sums) m.train_terms[k] = v / p.rows;
+      const double rows = std::max(p.rows, 1.0);
+      m.train_loss = p.loss_sum / rows;
+      for (auto& [k, v] : p.term_sums) m.train_terms[k] = v / rows;
       m.valid_loss = std::numeric_limits<double>::quiet_NaN();
       if (valid != nullptr) m.valid_loss = evaluate(*valid, m.valid_terms);
       if (full) {

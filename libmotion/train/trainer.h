@@ -1,8 +1,10 @@
 #pragma once
-// Training of any nn::NetworkImpl (SPEC §3–§5): Adam (lr 2e-4), shuffled mini-batches, epochs,
-// validation every epoch, early stopping on the validation loss, layer-wise pre-training
-// (Takaki & Yamagishi 2016: each shallower stage of the network trained before the full one),
-// gradient-norm clipping, seeds and a deterministic mode, a progress bar with loss and ETA,
+// Training of any nn::NetworkImpl (SPEC §3–§5): Adam (lr 2e-4; FusedAdam, train/optim.h),
+// shuffled mini-batches, epochs, validation every epoch, early stopping on the validation loss,
+// layer-wise pre-training (Takaki & Yamagishi 2016: each shallower stage of the network
+// trained before the full one), losses over the Batch::mask frames of sequence items
+// (nn::NetworkImpl::masked_loss), gradient-norm clipping, seeds and a deterministic mode, a
+// progress bar with loss and ETA,
 // one JSON line of metrics per epoch, atomic checkpoints every N steps and at each epoch end.
 //
 // Exact resume: a checkpoint holds the weights, the optimiser state, the position (stage,

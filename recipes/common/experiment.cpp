@@ -15,10 +15,30 @@ namespace motion::recipes {
 namespace fs = std::filesystem;
 
 namespace {
-std::vector<train::Stream> to_streams(const std::vector<Sequence>& seqs) {
-  std::vector<train::Stream> out;
-  for (const auto& s : seqs) out.push_back({s.x, s.y, s.speaking.logical_and(s.valid)});
-  return out;
+data::Recording to_recording(const std::string& subject, const std::string& id,
+                             const torch::Tensor& x, const torch::Tensor& y,
+                             const torch::Tensor& speaking, const torch::Tensor& valid) {
+  data::Recording r;
+  r.subject = subject;
+  r.id = id;
+  r.fps = 100;  // not used by the datasets
+  r.motion = y.to(torch::kFloat);
+  r.features = x.defined() ? x.to(torch::kFloat) : torch::zeros({y.size(0), 0});
+  r.speaking = speaking.to(torch::kBool).reshape(-1);
+  r.valid = valid.to(torch::kBool).reshape(-1);
+  r.motion_channels.assign(static_cast<size_t>(y.size(1)), "m");
+  return r;
+}
+
+// Items centred on speaking & valid frames, as in training.
+train::LayoutDataset to_dataset(const std::vector<Sequence>& seqs, const nn::DataLayout& layout) {
+  auto recs = std::make_shared<std::vector<data::Recording>>();
+  std::vector<data::Segment> segments;
+  for (const auto& s : seqs) {
+    recs->push_back(to_recording(s.subject, s.id, s.x, s.y, s.speaking, s.valid));
+    segments.push_back({recs->size() - 1, 0, recs->back().frames()});
+  }
+  return train::LayoutDataset(recs, segments, layout);
 }
 }  // namespace
 
@@ -41,11 +61,11 @@ std::shared_ptr<nn::NetworkImpl> train_network(
     return net;
   }
   if (init) init(*net);
-  train::WindowDataset train_data(to_streams(train_set), net->layout());
+  auto train_data = to_dataset(train_set, net->layout());
   net->set_target_variance(train_data.target_variance());
-  std::unique_ptr<train::WindowDataset> valid_data;
+  std::unique_ptr<train::LayoutDataset> valid_data;
   if (!valid_set.empty())
-    valid_data = std::make_unique<train::WindowDataset>(to_streams(valid_set), net->layout());
+    valid_data = std::make_unique<train::LayoutDataset>(to_dataset(valid_set, net->layout()));
   spdlog::info("{}: {} training items, {} validation items, {} epochs", label, train_data.size(),
                valid_data ? valid_data->size() : 0, options.epochs);
   train::Trainer trainer(net, options, dir);
@@ -65,13 +85,17 @@ torch::Tensor run_frames(nn::NetworkImpl& net, const torch::Tensor& x, int64_t b
   torch::NoGradGuard no_grad;
   const int64_t t = x.size(0);
   const auto layout = net.layout();
-  // A stream with every frame selected; targets are unused by predict().
-  train::Stream s{x, torch::zeros({t, 1}), torch::ones({t}, torch::kBool)};
+  // A recording with every frame selected; targets are unused by predict().
+  auto all_frames = torch::ones({t}, torch::kBool);
+  auto recs = std::make_shared<std::vector<data::Recording>>();
+  recs->push_back(to_recording("run", "frames", x, torch::zeros({t, 1}), all_frames, all_frames));
   nn::DataLayout input_only = layout;
   input_only.target_before = input_only.target_after = 0;
   input_only.target_is_input = false;
   input_only.sequence_length = 0;  // one item per frame; recurrent networks get them in order
-  train::WindowDataset all({s}, input_only);
+  train::LayoutOptions every;
+  every.speaking_only = every.valid_only = false;
+  train::LayoutDataset all(recs, {{0, 0, t}}, input_only, every);
   if (all.size() != t)
     throw ShapeError("run_frames: expected " + std::to_string(t) + " items, got " +
                      std::to_string(all.size()));

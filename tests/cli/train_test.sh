@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # motion train: a full run and its folder, SIGKILL then --resume == uninterrupted (the same
-# final weights, byte for byte), SIGINT saves and exits 130, strict configuration, bad data.
+# final weights, byte for byte), SIGINT saves and exits 130, strict configuration, bad data;
+# then every stage (embedding, FNN and LSTM regressors, post-filter) on a datagen corpus.
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SCRATCH:?}"
 rm -rf "$MOTION_SCRATCH"
@@ -119,4 +120,57 @@ expect_error 1 "short_y.npy" --config cfg_short.yaml --out bad4
 expect_error 1 "do not fit the model" --config cfg.yaml --out bad5 --set model.feature_dim=9
 expect_error 1 "learning_rate" --config cfg.yaml --out bad6 --set train.learning_rate=-1
 [ ! -e bad1/model.pt ] && [ ! -e bad5/model.pt ] || fail "a failed run left a model"
+
+# 6. Every stage on a small datagen corpus (uoe layout), split per subject: the recordings of
+#    subject A train, those of B validate. Prosody features, cached between the runs.
+"$MOTION" datagen --layout uoe --out corpus --subjects 2 --recordings 2 --minutes 0.2 --seed 4 \
+  > /dev/null
+cat > corpus_base.yaml <<'YAML'
+data:
+  corpus:
+    layout: uoe
+    root: corpus
+    load: {features: {kind: prosody}, cache_dir: cache}
+  split: {mode: listed, lists: {A: {train: [rec01, rec02]}, B: {valid: [rec01, rec02]}}}
+train: {epochs: 3, batch_size: 64, learning_rate: 1.0e-3, seed: 2, progress: 0}
+YAML
+stage() {  # name model-yaml extra-data-yaml
+  { echo "model: $2"; sed "s/^data:/data:$3/" corpus_base.yaml; } > "cfg_$1.yaml"
+  "$MOTION" train --config "cfg_$1.yaml" --out "run_$1" > /dev/null 2> "$1.log" ||
+    { cat "$1.log" >&2; fail "corpus stage $1"; }
+  for f in config.yaml train.log metrics.jsonl checkpoint.pt model.pt final_metrics.json \
+           motion_normalizer.json; do
+    [ -s "run_$1/$f" ] || fail "run_$1/$f missing"
+  done
+}
+stage fnn '{type: regressor, feature_dim: 3, context: 5, output_dim: 3, hidden: [32, 16]}' ''
+stage lstm '{type: regressor, feature_dim: 3, context: 2, output_dim: 3, hidden: [lstm16, 8], sequence_length: 50}' ''
+stage cccae '{type: cccae, input_dim: 3, context: 5, hidden: [16], bottleneck: 4, target_context: 0}' ''
+stage postfilter '{type: postfilter, window: 10, hop: 5, dim: 3, hidden: [32], bottleneck: 8}' \
+  '\n  windows: {hop: 5, speaking_only: false}'
+grep -q "$PWD/corpus" run_fnn/config.yaml || fail "corpus root not resolved in config.yaml"
+grep -q "4 recordings of 2 subjects" run_fnn/train.log || fail "train.log lacks the corpus summary"
+[ -s run_fnn/feature_normalizer.json ] || fail "no feature normaliser"
+[ ! -e run_postfilter/feature_normalizer.json ] || fail "the post-filter normalised features"
+"$MOTION_PYTHON" - <<'PY' || fail "corpus runs"
+import json
+
+def summary(name):
+    return json.load(open(f"run_{name}/final_metrics.json"))
+fnn, lstm, pf = summary("fnn"), summary("lstm"), summary("postfilter")
+# Speaking frames only: fewer frame items than the 2 x 1200 training frames; the post-filter
+# (speaking_only: false, hop 5) anchors every 5th frame.
+assert 0 < fnn["train_items"] < 2400, fnn
+assert 0 < pf["train_items"] <= 2 * 240, pf
+# LSTM: chunks of 50 frames (24 per recording) holding at least one speaking frame.
+assert 0 < lstm["train_items"] <= 48, lstm
+for name in ("fnn", "lstm", "cccae", "postfilter"):
+    lines = [json.loads(l) for l in open(f"run_{name}/metrics.jsonl")]
+    assert len(lines) == 3 and all("valid_loss" in l for l in lines), (name, lines)
+    print(name, "valid loss", " ".join(f"{l['valid_loss']:.4f}" for l in lines))
+n = json.load(open("run_fnn/motion_normalizer.json"))
+assert len(n["mean"]) == 3 and len(n["std"]) == 3, n
+PY
+expect_error 1 "data.corpus.layout" --config cfg_fnn.yaml --out bad7 --set data.corpus.layout=xyz
+expect_error 1 "nope" --config cfg_fnn.yaml --out bad8 --set data.split.lists.A.train=[nope]
 echo "train CLI: ok"

@@ -186,6 +186,79 @@ TEST_CASE("Regressor: normalised MSE uses the target variance", "[nn][regressor]
   CHECK(r->loss(x, y).total.item<double>() == Approx(expect.item<double>()).epsilon(1e-5));
 }
 
+TEST_CASE("Masked normalised MSE: hand-computed values", "[nn][regressor]") {
+  // One run of 3 frames, D = 1, target 0: frames 0 and 2 count -> (1² + 3²) / 2 = 5.
+  auto p1 = torch::tensor({1.0, 2.0, 3.0}).view({1, 3, 1});
+  auto m1 = torch::tensor({true, false, true}).view({1, 3});
+  CHECK(normalized_mse(p1, torch::zeros_like(p1), torch::ones({1}), m1).item<double>() ==
+        Approx(5.0));
+  // D = 2, variances 1 and 4, only frame 1 counts: mean(3²/1, 4²/4) = 6.5.
+  auto p2 = torch::tensor({1.0, 2.0, 3.0, 4.0}).view({1, 2, 2});
+  auto m2 = torch::tensor({false, true}).view({1, 2});
+  CHECK(normalized_mse(p2, torch::zeros_like(p2), torch::tensor({1.0, 4.0}), m2).item<double>() ==
+        Approx(6.5));
+  // Nothing masked in: 0.
+  CHECK(normalized_mse(p2, torch::zeros_like(p2), {}, torch::zeros({1, 2}, torch::kBool))
+            .item<double>() == 0.0);
+  CHECK_THROWS_AS(normalized_mse(p2, torch::zeros_like(p2), {}, torch::ones({2}, torch::kBool)),
+                  motion::ShapeError);
+}
+
+TEST_CASE("LSTM regressor: the sequence loss uses speaking frames, the state runs through all",
+          "[nn][regressor][lstm]") {
+  torch::manual_seed(12);
+  Regressor r(RegressorOptions(3).context(0).output_dim(2).hidden(
+      {LayerSpec::lstm(6), LayerSpec::linear(5)}));
+  r->set_target_variance(torch::tensor({2.0f, 0.5f}));
+  auto x = torch::randn({2, 8, 3}, torch::requires_grad());
+  auto y = torch::randn({2, 8, 2});
+  // Speaking frames: run 0 frames 2..4, run 1 frames 0, 6; the rest listen.
+  auto mask = torch::zeros({2, 8}, torch::kBool);
+  mask[0].slice(0, 2, 5).fill_(true);
+  mask[1][0] = true;
+  mask[1][6] = true;
+  auto loss = r->masked_loss(x, y, mask).total;
+  // Reference by explicit loops over the whole-sequence output.
+  double ref = 0;
+  int count = 0;
+  {
+    torch::NoGradGuard g;
+    auto pred = r->forward(x);
+    const double var[2] = {2.0, 0.5};
+    for (int b = 0; b < 2; ++b)
+      for (int t = 0; t < 8; ++t) {
+        if (!mask[b][t].item<bool>()) continue;
+        double e = 0;
+        for (int d = 0; d < 2; ++d) {
+          const double diff = pred[b][t][d].item<double>() - y[b][t][d].item<double>();
+          e += diff * diff / var[d];
+        }
+        ref += e / 2;
+        ++count;
+      }
+  }
+  REQUIRE(count == 5);
+  CHECK(loss.item<double>() == Approx(ref / count).epsilon(1e-5));
+  // Targets of listening frames do not matter.
+  auto y2 = y.clone();
+  y2.masked_fill_(mask.logical_not().unsqueeze(-1), 1e3);
+  CHECK(r->masked_loss(x, y2, mask).total.item<double>() == Approx(loss.item<double>()));
+  // The state is carried through listening frames: input of the listening frames 0, 1 of run
+  // 0 reaches the loss through the state; inputs after the last speaking frame do not.
+  loss.backward();
+  auto gx = x.grad().abs().sum(-1);  // [2, 8]
+  CHECK(gx[0][0].item<double>() > 0);
+  CHECK(gx[0][1].item<double>() > 0);
+  CHECK(gx[0].slice(0, 5).sum().item<double>() == 0.0);
+  CHECK(gx[1][3].item<double>() > 0);  // listening, before the speaking frame 6
+  CHECK(gx[1][7].item<double>() == 0.0);
+  // Frame networks take no mask.
+  Cccae c(CccaeOptions(6).hidden({4}).bottleneck(2));
+  CHECK_THROWS_AS(c->masked_loss(torch::randn({2, 6}), torch::randn({2, 1}),
+                                 torch::ones({2, 1}, torch::kBool)),
+                  motion::ShapeError);
+}
+
 TEST_CASE("Frame-to-sequence regressor: shapes and decoder seeding", "[nn][f2s]") {
   FrameToSequence f(FrameToSequenceOptions{});
   CHECK(parameter_count(*f) == mlp({256, 512, 512, 90}) + mlp({90, 256, 512, 1350}));

@@ -14,6 +14,7 @@
 #include "libmotion/nn/cccae.h"
 #include "libmotion/nn/postfilter.h"
 #include "libmotion/nn/regressor.h"
+#include "libmotion/data/recording.h"
 #include "libmotion/train/dataset.h"
 #include "libmotion/train/trainer.h"
 
@@ -68,36 +69,81 @@ bool same_weights(torch::nn::Module& a, torch::nn::Module& b) {
 
 }  // namespace
 
-TEST_CASE("WindowDataset cuts context windows with repeated edges", "[train][data]") {
+TEST_CASE("LayoutDataset cuts corpus items as a network layout asks", "[train][data]") {
   auto x = torch::arange(10, torch::kFloat).view({10, 1});
   auto y = torch::arange(10, torch::kFloat).view({10, 1}) * 10;
+  auto speaking = torch::ones({10}, torch::kBool);
+  speaking[3] = false;
+  auto rec = [&](const torch::Tensor& f, const torch::Tensor& m, const torch::Tensor& sp) {
+    data::Recording r;
+    r.subject = "S";
+    r.id = "r";
+    r.fps = 100;
+    r.features = f;
+    r.motion = m;
+    r.speaking = sp;
+    r.valid = torch::ones({m.size(0)}, torch::kBool);
+    r.motion_channels = {"m"};
+    return r;
+  };
+  auto one = std::make_shared<std::vector<data::Recording>>();
+  one->push_back(rec(x, y, speaking));
   nn::DataLayout l;
   l.input_before = 2;
   l.input_after = 1;
   l.target_after = 1;
-  auto mask = torch::ones({10}, torch::kBool);
-  mask[3] = false;
-  WindowDataset d({Stream{x, y, mask}}, l);
-  CHECK(d.size() == 9);
+  LayoutDataset d(one, {{0, 0, 10}}, l);
+  CHECK(!d.sequences());
+  CHECK(d.size() == 9);  // the listening frame 3 is no item
   CHECK(d.input_dim() == 4);
-  auto b = d.get(torch::tensor({0, 8}, torch::kLong));  // frames 0 and 9 (3 is masked out)
+  CHECK(d.target_dim() == 2);
+  auto b = d.get(torch::tensor({0, 8}, torch::kLong));  // frames 0 and 9
   CHECK(torch::equal(b.input, torch::tensor({{0.f, 0.f, 0.f, 1.f}, {7.f, 8.f, 9.f, 9.f}})));
   CHECK(torch::equal(b.target, torch::tensor({{0.f, 10.f}, {90.f, 90.f}})));
-  // Sequence items: runs of 4 frames, context per frame.
+  CHECK(!b.mask.defined());
+  LayoutOptions all;
+  all.speaking_only = false;
+  CHECK(LayoutDataset(one, {{0, 0, 10}}, l, all).size() == 10);
+  // Sequence items: chunks of 4 frames with a context per frame; every frame is in the chunk,
+  // the listening one is masked out of the loss.
+  auto two = std::make_shared<std::vector<data::Recording>>(*one);
+  two->push_back(rec(x + 100, y, torch::ones({10}, torch::kBool)));
+  l.target_after = 0;
   l.sequence_length = 4;
-  WindowDataset s({Stream{x, y, {}}, Stream{x + 100, y, {}}}, l);
-  CHECK(s.size() == 4);  // two runs per 10-frame stream
-  auto sb = s.get(torch::tensor({2}, torch::kLong));
-  CHECK(sb.input.sizes() == std::vector<int64_t>{1, 4, 4});
-  CHECK(torch::equal(sb.input[0][0], torch::tensor({100.f, 100.f, 100.f, 101.f})));
+  LayoutOptions so;
+  so.min_length = 4;
+  LayoutDataset s(two, {{0, 0, 10}, {1, 0, 10}}, l, so);
+  CHECK(s.sequences());
+  CHECK(s.size() == 4);  // two full chunks per 10-frame recording
+  CHECK(s.input_dim() == 4);
+  auto sb = s.get(torch::tensor({0, 2}, torch::kLong));
+  CHECK(sb.input.sizes() == std::vector<int64_t>{2, 4, 4});
+  CHECK(torch::equal(sb.input[1][0], torch::tensor({100.f, 100.f, 100.f, 101.f})));
+  CHECK(torch::equal(sb.input[0][3], torch::tensor({1.f, 2.f, 3.f, 4.f})));
+  CHECK(torch::equal(sb.target[0].reshape(-1), torch::tensor({0.f, 10.f, 20.f, 30.f})));
+  CHECK(torch::equal(sb.mask, torch::tensor({{true, true, true, false}, {true, true, true, true}})));
+  // The target variance counts loss frames only: recording 0 without frame 3, recording 1 all.
+  {
+    std::vector<float> v;
+    for (int k : {0, 1, 2, 4, 5, 6, 7, 0, 1, 2, 3, 4, 5, 6, 7}) v.push_back(10.f * k);
+    auto t = torch::tensor(v, torch::kDouble);
+    CHECK(s.target_variance()[0].item<double>() ==
+          Approx(t.var(0, /*unbiased=*/false).item<double>()).epsilon(1e-5));
+  }
   // Post-filter layout takes its inputs from the motion.
   nn::DataLayout pf;
   pf.target_is_input = true;
   pf.input_after = pf.target_after = 2;
-  WindowDataset p({Stream{{}, y, {}}}, pf);
+  auto motion_only = std::make_shared<std::vector<data::Recording>>();
+  motion_only->push_back(rec(torch::zeros({10, 0}), y, speaking));
+  LayoutDataset p(motion_only, {{0, 0, 10}}, pf);
   auto pb = p.get(torch::tensor({1}, torch::kLong));
   CHECK(torch::equal(pb.input, pb.target));
-  CHECK_THROWS_AS(WindowDataset({Stream{x, y.slice(0, 0, 9), {}}}, l), ShapeError);
+  CHECK(torch::equal(pb.input, torch::tensor({{10.f, 20.f, 30.f}})));
+  auto bad = std::make_shared<std::vector<data::Recording>>();
+  bad->push_back(rec(x, y.slice(0, 0, 9), speaking.slice(0, 0, 9)));
+  CHECK_THROWS_AS(LayoutDataset(bad, {{0, 0, 9}}, l), ShapeError);
+  CHECK_THROWS_AS(d.get(torch::tensor({9}, torch::kLong)), ShapeError);
 }
 
 TEST_CASE("Standardizer fits masked training frames", "[train][data]") {
@@ -312,7 +358,18 @@ TEST_CASE("Post-filter AE trains on clean windows and filters a stream", "[train
   auto tt = torch::arange(3000, torch::kFloat) / 100.0;
   auto y = torch::stack({torch::sin(2.1 * tt), torch::sin(0.7 * tt + 1), torch::cos(1.3 * tt)}, 1);
   auto m = std::make_shared<nn::PostFilterAeImpl>(nn::PostFilterOptions().hidden({64}).bottleneck(16));
-  WindowDataset d({Stream{{}, y, {}}}, m->layout(), WindowOptions{5, 0});
+  auto recs = std::make_shared<std::vector<data::Recording>>(1);
+  auto& rec = recs->front();
+  rec.subject = "S";
+  rec.id = "r";
+  rec.fps = 100;
+  rec.features = torch::zeros({y.size(0), 0});
+  rec.motion = y;
+  rec.speaking = rec.valid = torch::ones({y.size(0)}, torch::kBool);
+  rec.motion_channels = {"a", "b", "c"};
+  LayoutOptions every5;
+  every5.hop = 5;
+  LayoutDataset d(recs, {{0, 0, y.size(0)}}, m->layout(), every5);
   m->set_target_variance(d.target_variance());
   TrainerOptions o;
   o.epochs = 40;

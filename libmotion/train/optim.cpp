@@ -1,0 +1,102 @@
+#include "libmotion/train/optim.h"
+
+#include <ATen/Parallel.h>
+#include <c10/util/string_utils.h>
+#include <torch/torch.h>
+
+#include <cmath>
+
+namespace motion::train {
+
+namespace {
+
+template <typename T>
+void fused_update(T* p, const T* g, T* m, T* v, int64_t n, T b1, T b2, T step_size,
+                  T inv_sqrt_bc2, T eps, T wd) {
+  at::parallel_for(0, n, 1 << 14, [&](int64_t begin, int64_t end) {
+    for (int64_t i = begin; i < end; ++i) {
+      const T gi = wd != T(0) ? g[i] + wd * p[i] : g[i];
+      const T mi = b1 * m[i] + (T(1) - b1) * gi;
+      const T vi = b2 * v[i] + (T(1) - b2) * gi * gi;
+      m[i] = mi;
+      v[i] = vi;
+      p[i] -= step_size * mi / (std::sqrt(vi) * inv_sqrt_bc2 + eps);
+    }
+  });
+}
+
+}  // namespace
+
+torch::Tensor FusedAdam::step(LossClosure closure) {
+  torch::NoGradGuard no_grad;
+  torch::Tensor loss;
+  if (closure) {
+    at::AutoGradMode enable_grad(true);
+    loss = closure();
+  }
+  for (auto& group : param_groups_) {
+    auto& o = static_cast<torch::optim::AdamOptions&>(group.options());
+    for (auto& p : group.params()) {
+      if (!p.grad().defined()) continue;
+      const auto& grad = p.grad();
+      const bool fusable = !o.amsgrad() && !grad.is_sparse() && p.device().is_cpu() &&
+                           p.is_contiguous() && grad.is_contiguous() &&
+                           grad.scalar_type() == p.scalar_type() &&
+                           (p.scalar_type() == torch::kFloat || p.scalar_type() == torch::kDouble);
+      const std::string key = c10::guts::to_string(p.unsafeGetTensorImpl());
+      auto it = state_.find(key);
+      if (it == state_.end()) {
+        auto s = std::make_unique<torch::optim::AdamParamState>();
+        s->step(0);
+        s->exp_avg(torch::zeros_like(p, torch::MemoryFormat::Preserve));
+        s->exp_avg_sq(torch::zeros_like(p, torch::MemoryFormat::Preserve));
+        if (o.amsgrad()) s->max_exp_avg_sq(torch::zeros_like(p, torch::MemoryFormat::Preserve));
+        it = state_.emplace(key, std::move(s)).first;
+      }
+      auto& s = static_cast<torch::optim::AdamParamState&>(*it->second);
+      if (!fusable || !s.exp_avg().is_contiguous() || !s.exp_avg_sq().is_contiguous()) {
+        // The reference implementation, one tensor at a time (same state, same key).
+        s.step(s.step() + 1);
+        const double b1 = std::get<0>(o.betas()), b2 = std::get<1>(o.betas());
+        const double bc1 = 1 - std::pow(b1, static_cast<double>(s.step()));
+        const double bc2 = 1 - std::pow(b2, static_cast<double>(s.step()));
+        auto g = o.weight_decay() != 0 ? grad.add(p, o.weight_decay()) : grad;
+        s.exp_avg().mul_(b1).add_(g, 1 - b1);
+        s.exp_avg_sq().mul_(b2).addcmul_(g, g, 1 - b2);
+        torch::Tensor denom;
+        if (o.amsgrad()) {
+          torch::max_out(s.max_exp_avg_sq(), s.exp_avg_sq(), s.max_exp_avg_sq());
+          denom = (s.max_exp_avg_sq().sqrt() / std::sqrt(bc2)).add_(o.eps());
+        } else {
+          denom = (s.exp_avg_sq().sqrt() / std::sqrt(bc2)).add_(o.eps());
+        }
+        p.addcdiv_(s.exp_avg(), denom, -o.lr() / bc1);
+        continue;
+      }
+      s.step(s.step() + 1);
+      const double b1 = std::get<0>(o.betas()), b2 = std::get<1>(o.betas());
+      const double bc1 = 1 - std::pow(b1, static_cast<double>(s.step()));
+      const double bc2 = 1 - std::pow(b2, static_cast<double>(s.step()));
+      const double step_size = o.lr() / bc1;
+      const double inv = 1 / std::sqrt(bc2);
+      if (p.scalar_type() == torch::kFloat)
+        fused_update<float>(p.data_ptr<float>(), grad.data_ptr<float>(),
+                            s.exp_avg().data_ptr<float>(), s.exp_avg_sq().data_ptr<float>(),
+                            p.numel(), float(b1), float(b2), float(step_size), float(inv),
+                            float(o.eps()), float(o.weight_decay()));
+      else
+        fused_update<double>(p.data_ptr<double>(), grad.data_ptr<double>(),
+                             s.exp_avg().data_ptr<double>(), s.exp_avg_sq().data_ptr<double>(),
+                             p.numel(), b1, b2, step_size, inv, o.eps(), o.weight_decay());
+    }
+  }
+  return loss;
+}
+
+void FusedAdam::zero_grad_to_none() {
+  for (auto& group : param_groups_)
+    for (auto& p : group.params())
+      if (p.mutable_grad().defined()) p.mutable_grad().reset();
+}
+
+}  // namespace motion::train
