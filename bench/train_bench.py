@@ -130,6 +130,8 @@ def bench_steps(net, x, y, seconds=2.0, min_steps=3, foreach=None, set_to_none=F
     step()
     warm = time.perf_counter() - t0
     if warm * min_steps > seconds:
+        if warm > 10 * seconds:  # the double DCCCAE: one timed step
+            min_steps = 1
         t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(min_steps):
             step()

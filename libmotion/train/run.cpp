@@ -28,6 +28,10 @@ std::string resolve(const std::string& base_dir, const std::string& p) {
   return path.is_absolute() ? p : (fs::path(base_dir) / path).lexically_normal().string();
 }
 
+std::string absolute(const std::string& base_dir, const std::string& p) {
+  return fs::absolute(resolve(base_dir, p)).lexically_normal().string();
+}
+
 torch::Tensor read_frames(const std::string& path) {
   auto t = core::read_table(path);
   if (t.data.dim() != 2 || t.rows() == 0) throw IoError(path, "expected a non-empty 2-D table");
@@ -188,12 +192,12 @@ RunSummary run_training(const RunOptions& ro) {
     YAML::Node d = root["data"];
     if (d.IsMap() && d["corpus"].IsMap()) {
       YAML::Node c = d["corpus"];
-      if (c["root"].IsScalar()) c["root"] = resolve(base, c["root"].as<std::string>());
+      if (c["root"].IsScalar()) c["root"] = absolute(base, c["root"].as<std::string>());
       if (c["load"].IsMap() && c["load"]["cache_dir"].IsScalar() &&
           !c["load"]["cache_dir"].as<std::string>().empty())
-        c["load"]["cache_dir"] = resolve(base, c["load"]["cache_dir"].as<std::string>());
+        c["load"]["cache_dir"] = absolute(base, c["load"]["cache_dir"].as<std::string>());
     }
-    if (d.IsMap() && d["split"].IsScalar()) d["split"] = resolve(base, d["split"].as<std::string>());
+    if (d.IsMap() && d["split"].IsScalar()) d["split"] = absolute(base, d["split"].as<std::string>());
   }
   cfg = core::ConfigNode::load_string(cfg.dump(), ro.config);  // re-read: consistent lines
   cfg.check_keys({"model", "data", "train"});
@@ -310,7 +314,9 @@ RunSummary run_training(const RunOptions& ro) {
   spdlog::info("train: {}; {} ({} parameters), {} training {}{}; {}", corpus.summary,
                model->kind(), nn::parameter_count(*model), train_set.size(),
                train_set.sequences() ? "sequences" : "items",
-               valid_set ? ", " + std::to_string(valid_set->size()) + " validation items" : "",
+               valid_set ? ", " + std::to_string(valid_set->size()) + " validation " +
+                               (valid_set->sequences() ? "sequences" : "items")
+                         : "",
                topt.to_string());
 
   RunSummary out;

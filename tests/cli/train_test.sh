@@ -145,7 +145,7 @@ stage() {  # name model-yaml extra-data-yaml
 }
 stage fnn '{type: regressor, feature_dim: 3, context: 5, output_dim: 3, hidden: [32, 16]}' ''
 stage lstm '{type: regressor, feature_dim: 3, context: 2, output_dim: 3, hidden: [lstm16, 8], sequence_length: 50}' ''
-stage cccae '{type: cccae, input_dim: 3, context: 5, hidden: [16], bottleneck: 4, target_context: 0}' ''
+stage cccae '{type: cccae, input_dim: 33, context: 5, hidden: [16], bottleneck: 4, target_context: 0}' ''
 stage postfilter '{type: postfilter, window: 10, hop: 5, dim: 3, hidden: [32], bottleneck: 8}' \
   '\n  windows: {hop: 5, speaking_only: false}'
 grep -q "$PWD/corpus" run_fnn/config.yaml || fail "corpus root not resolved in config.yaml"
