@@ -14,6 +14,7 @@
 #include "libmotion/core/config.h"
 #include "libmotion/core/error.h"
 #include "libmotion/core/tensor_io.h"
+#include "libmotion/data/recording.h"
 #include "libmotion/export/from_run.h"
 #include "libmotion/export/model.h"
 #include "libmotion/nn/factory.h"
@@ -47,11 +48,22 @@ train::Standardizer random_norm(int64_t d, double scale) {
 torch::Tensor per_frame(nn::NetworkImpl& net, const torch::Tensor& x) {
   torch::NoGradGuard g;
   const int64_t t = x.size(0);
-  train::Stream s{x, torch::zeros({t, 1}), torch::ones({t}, torch::kBool)};
+  auto recs = std::make_shared<std::vector<data::Recording>>(1);
+  auto& r = recs->front();
+  r.subject = "run";
+  r.id = "frames";
+  r.fps = 100;
+  r.features = x.to(torch::kFloat);
+  r.motion = torch::zeros({t, 1});
+  r.speaking = r.valid = torch::ones({t}, torch::kBool);
+  r.motion_channels = {"m"};
   nn::DataLayout layout = net.layout();
   layout.target_before = layout.target_after = 0;
   layout.target_is_input = false;
-  train::WindowDataset all({s}, layout);
+  layout.sequence_length = 0;
+  train::LayoutOptions every;
+  every.speaking_only = every.valid_only = false;
+  train::LayoutDataset all(recs, {{0, 0, t}}, layout, every);
   REQUIRE(all.size() == t);
   return net.predict(all.get(torch::arange(t, torch::kLong)).input);
 }
