@@ -33,6 +33,7 @@
 #include "libmotion/eval/report.h"
 #include "libmotion/export/synth.h"
 #include "libmotion/motion/bvh.h"
+#include "recipes/common/cli.h"
 #include "recipes/common/corpus.h"
 #include "recipes/common/experiment.h"
 #include "recipes/common/stages.h"
@@ -188,31 +189,24 @@ std::string html_escape(const std::string& s) { return ev::svg_escape(s); }
 
 int main(int argc, char** argv) {
   CLI::App app{"Chapter 4: head motion from speech with LSTM regressors (M / MR / MR2)"};
-  std::string config_path = default_config(), out = "runs/ch4";
-  std::vector<std::string> sets, stages, roots;
-  bool force = false, verbose = false;
-  app.add_option("--config", config_path, "Recipe YAML (default: ch4.yaml beside the recipe)");
-  app.add_option("--out", out, "Run folder (created; reruns skip finished stages)");
+  mr::RecipeCommandLine cl;
+  cl.config_path = default_config();
+  cl.out = "runs/ch4";
+  std::vector<std::string> roots;
+  cl.add_to(app, "ch4.yaml",
+            "Run only these stages or stage groups (corpus, embedding, regression, "
+            "evaluation, report, stimuli; or a full name such as regression.A.MR); the "
+            "others must be done already");
   app.add_option("--root", roots,
                  "NAME=PATH: corpus root of corpora.NAME (overrides corpora.NAME.corpus.root; "
                  "repeatable; without it that corpus is synthetic)");
-  app.add_option("--set", sets, "Override a config key: key.path=value (repeatable)");
-  app.add_option("--stage", stages,
-                 "Run only these stages or stage groups (corpus, embedding, regression, "
-                 "evaluation, report, stimuli; or a full name such as regression.A.MR); the "
-                 "others must be done already");
-  app.add_flag("--force", force, "Rerun the selected stages even when up to date");
-  app.add_flag("-v,--verbose", verbose, "Debug logging");
+  if (auto status = cl.parse(app, argc, argv)) return *status;
+  const std::string& config_path = cl.config_path;
+  const std::string& out = cl.out;
+  const std::vector<std::string>& stages = cl.stages;
+  const bool force = cl.force;
   try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
-  motion::core::init_logging(verbose ? motion::core::Verbosity::kVerbose
-                                     : motion::core::Verbosity::kNormal);
-  try {
-    auto cfg = ConfigNode::load_file(config_path);
-    for (const auto& s : sets) cfg.apply_override(s);
+    auto cfg = cl.load_config();
     for (const auto& r : roots) {
       const auto eq = r.find('=');
       if (eq == std::string::npos || eq == 0)

@@ -34,6 +34,7 @@
 #include "libmotion/nn/dcccae.h"
 #include "libmotion/nn/frame_to_sequence.h"
 #include "libmotion/nn/postfilter.h"
+#include "recipes/common/cli.h"
 #include "recipes/common/corpus.h"
 #include "recipes/common/experiment.h"
 #include "recipes/common/stages.h"
@@ -397,28 +398,20 @@ std::optional<double> opt(const json& j) {
 
 int main(int argc, char** argv) {
   CLI::App app{"Chapter 5: upper-body gesture from the speech waveform (double DCCCAE)"};
-  std::string config_path = default_config(), out = "runs/ch5", root;
-  std::vector<std::string> sets, stages;
-  bool force = false, verbose = false;
-  app.add_option("--config", config_path, "Recipe YAML (default: ch5.yaml beside the recipe)");
-  app.add_option("--out", out, "Run folder (created; reruns skip finished stages)");
+  mr::RecipeCommandLine cl;
+  cl.config_path = default_config();
+  cl.out = "runs/ch5";
+  std::string root;
+  cl.add_to(app, "ch5.yaml",
+            "Run only these stages (corpus, stacking, dcccae, ddcccae, regression, "
+            "evaluation, report, synthesis); the others must be done already");
   app.add_option("--root", root, "Trinity corpus root (overrides corpus.root; empty: synthetic)");
-  app.add_option("--set", sets, "Override a config key: key.path=value (repeatable)");
-  app.add_option("--stage", stages,
-                 "Run only these stages (corpus, stacking, dcccae, ddcccae, regression, "
-                 "evaluation, report, synthesis); the others must be done already");
-  app.add_flag("--force", force, "Rerun the selected stages even when up to date");
-  app.add_flag("-v,--verbose", verbose, "Debug logging");
+  if (auto status = cl.parse(app, argc, argv)) return *status;
+  const std::string& out = cl.out;
+  const std::vector<std::string>& stages = cl.stages;
+  const bool force = cl.force;
   try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
-  motion::core::init_logging(verbose ? motion::core::Verbosity::kVerbose
-                                     : motion::core::Verbosity::kNormal);
-  try {
-    auto cfg = ConfigNode::load_file(config_path);
-    for (const auto& s : sets) cfg.apply_override(s);
+    auto cfg = cl.load_config();
     if (!root.empty()) cfg.apply_override("corpus.root=" + root);
     cfg.check_keys({"corpus", "split", "data", "analysis", "dcccae", "ddcccae", "regressor",
                     "frame_to_sequence", "postfilter", "synthesis", "eval", "threads"});
