@@ -47,16 +47,6 @@ int64_t chain_layers(const std::vector<Layer>& layers, int64_t in, const std::st
   return in;
 }
 
-torch::Tensor activate(const torch::Tensor& x, const std::string& a) {
-  if (a == "identity") return x;
-  if (a == "relu") return torch::relu(x);
-  if (a == "tanh") return torch::tanh(x);
-  if (a == "sigmoid") return torch::sigmoid(x);
-  if (a == "elu") return torch::elu(x);
-  if (a == "leaky_relu") return torch::leaky_relu(x, 0.01);
-  throw ShapeError("unknown activation '" + a + "'");
-}
-
 // Dense layers as matmuls, LSTM layers as an explicit cell loop (an implementation
 // independent of aten::lstm, which the TorchScript module uses).
 torch::Tensor run_layers(const std::vector<Layer>& layers, torch::Tensor x) {
@@ -64,7 +54,7 @@ torch::Tensor run_layers(const std::vector<Layer>& layers, torch::Tensor x) {
     if (l.kind == Layer::Kind::kDense) {
       x = x.matmul(l.weight.t());
       if (l.bias.defined()) x = x + l.bias;
-      x = activate(x, l.activation);
+      x = apply_activation(x, l.activation);
     } else {
       const int64_t h = l.w_hh.size(1), t_len = x.size(0);
       torch::Tensor gates_x = x.matmul(l.w_ih.t()) + l.b_ih + l.b_hh;  // [T, 4H]
@@ -91,6 +81,16 @@ torch::Tensor run_layers(const std::vector<Layer>& layers, torch::Tensor x) {
 const std::vector<std::string>& supported_activations() {
   static const std::vector<std::string> acts = {"identity", "relu", "tanh", "sigmoid", "elu", "leaky_relu"};
   return acts;
+}
+
+torch::Tensor apply_activation(const torch::Tensor& x, const std::string& a) {
+  if (a == "identity") return x;
+  if (a == "relu") return torch::relu(x);
+  if (a == "tanh") return torch::tanh(x);
+  if (a == "sigmoid") return torch::sigmoid(x);
+  if (a == "elu") return torch::elu(x);
+  if (a == "leaky_relu") return torch::leaky_relu(x, 0.01);
+  throw ShapeError("unknown activation '" + a + "'");
 }
 
 Layer Layer::dense(torch::Tensor weight, torch::Tensor bias, std::string activation) {

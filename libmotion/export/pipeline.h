@@ -49,6 +49,10 @@ struct Layer {
 
 // The activations a dense layer may use.
 const std::vector<std::string>& supported_activations();
+// A dense layer's activation applied element-wise, as the exported module computes it
+// (torch.relu, torch.tanh, torch.sigmoid, torch.elu with alpha 1, torch.leaky_relu with slope
+// 0.01; identity returns x). ShapeError for a name not in supported_activations().
+torch::Tensor apply_activation(const torch::Tensor& x, const std::string& name);
 
 struct Stage {
   enum class Kind { kFraming, kNormalize, kDenormalize, kNetwork, kContext, kWindowFilter };

@@ -2,7 +2,9 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <cmath>
+#include <string>
 
 #include "libmotion/core/error.h"
 
@@ -86,6 +88,60 @@ struct FrameMap : Streamer::Processor {
   int64_t out_dim_;
 };
 
+// Feed-forward networks of dense layers. A chunk of a live stream brings one or a few frames;
+// torch.linear on a [1, in] input goes through a general matrix product, which on the
+// reference machine took 2.5-3.5x as long as a matrix-vector product with the same weights
+// (bench_export BM_Gemv, docs/performance.md), and at one frame per chunk reading the weights
+// is the whole cost. Inputs of at most kGemvRows rows therefore go row by row through addmv on
+// the stage's own parameters (same weights, same activations, equal to float rounding);
+// larger inputs use the stage's forward.
+struct DenseNet : Streamer::Processor {
+  static constexpr int64_t kGemvRows = 2;  // measured crossover: 2 rows addmv < linear < 4 rows addmv
+  struct Dense {
+    torch::Tensor weight, bias;  // [out, in], [out] or undefined
+    std::string activation;
+  };
+  DenseNet(torch::jit::Module m, int64_t out_dim, std::vector<Dense> layers)
+      : m_(std::move(m)), out_dim_(out_dim), layers_(std::move(layers)) {}
+  // The dense layers of a network stage from meta.json and the module's parameters
+  // l<j>_weight / l<j>_bias; empty when the stage is anything else (then FrameMap is used).
+  static std::vector<Dense> layers_of(const torch::jit::Module& m, const nlohmann::json& layers) {
+    std::vector<Dense> out;
+    for (size_t j = 0; j < layers.size(); ++j) {
+      const nlohmann::json& l = layers[j];
+      const std::string p = "l" + std::to_string(j) + "_";
+      if (l.value("type", "") != "dense" || !m.hasattr(p + "weight")) return {};
+      Dense d;
+      d.weight = m.attr(p + "weight").toTensor();
+      if (m.hasattr(p + "bias")) d.bias = m.attr(p + "bias").toTensor();
+      d.activation = l.value("activation", "");
+      const auto& acts = supported_activations();
+      if (std::find(acts.begin(), acts.end(), d.activation) == acts.end() || d.weight.dim() != 2 ||
+          d.weight.size(0) != l.value("out", int64_t{-1}) || d.weight.size(1) != l.value("in", int64_t{-1}) ||
+          (d.bias.defined() && (d.bias.dim() != 1 || d.bias.size(0) != d.weight.size(0))))
+        return {};
+      out.push_back(std::move(d));
+    }
+    return out;
+  }
+  torch::Tensor push(const torch::Tensor& in) override {
+    if (in.size(0) == 0) return torch::zeros({0, out_dim_});
+    if (in.size(0) > kGemvRows) return m_.forward({in}).toTensor();
+    std::vector<torch::Tensor> out;
+    for (int64_t r = 0; r < in.size(0); ++r) {
+      torch::Tensor v = in[r];
+      for (const Dense& l : layers_)
+        v = apply_activation(l.bias.defined() ? torch::addmv(l.bias, l.weight, v) : torch::mv(l.weight, v), l.activation);
+      out.push_back(v);
+    }
+    return torch::stack(out);
+  }
+  torch::Tensor finish(const torch::Tensor& in) override { return push(in); }
+  torch::jit::Module m_;
+  int64_t out_dim_;
+  std::vector<Dense> layers_;
+};
+
 // Networks with LSTM layers: the state is carried from chunk to chunk.
 struct Recurrent : Streamer::Processor {
   Recurrent(torch::jit::Module m, int64_t out_dim) : m_(std::move(m)), out_dim_(out_dim) {
@@ -104,7 +160,9 @@ struct Recurrent : Streamer::Processor {
 };
 
 // Context stacking: output u needs input u + right. Calls the stage's own forward on a slice
-// whose left end is either the signal start (edge padding as in batch) or u - left.
+// whose left end is either the signal start (edge padding as in batch) or u - left, and passes
+// on only the new rows: the network after it sees every frame once (the left + right rows of
+// the slice cost a copy of their (L + R + 1) * D values, not a network pass).
 struct Context : Streamer::Processor {
   Context(torch::jit::Module m, int64_t left, int64_t right) : m_(std::move(m)), left_(left), right_(right) {}
   torch::Tensor emit(int64_t u1) {
@@ -245,8 +303,11 @@ void Streamer::build() {
     } else if (kind == "network") {
       const nlohmann::json& last = s.at("layers").back();
       dim = last.contains("out") ? last.at("out").get<int64_t>() : last.at("hidden").get<int64_t>();
+      std::vector<detail_stream::DenseNet::Dense> dense;
       if (s.at("stateful").get<bool>())
         procs_.push_back(std::make_unique<detail_stream::Recurrent>(m, dim));
+      else if (!(dense = detail_stream::DenseNet::layers_of(m, s.at("layers"))).empty())
+        procs_.push_back(std::make_unique<detail_stream::DenseNet>(m, dim, std::move(dense)));
       else
         procs_.push_back(std::make_unique<detail_stream::FrameMap>(m, dim));
     } else if (kind == "context") {

@@ -11,6 +11,11 @@
 // (thesis pipeline: R = 25, N = 50, W = 100 at 4 kHz, hop 40: 74 frames + 50 samples = 0.7525 s).
 // Frames that need less future (post-filter frames late in a window) come out earlier unless
 // `fixed_latency` holds every frame to exactly that delay.
+//
+// Cost: each frame passes through every network once. Feed-forward networks given at most two
+// frames at a time (10-20 ms chunks at 100 fps) run as matrix-vector products (addmv) on the
+// stage's weights instead of the stage's forward (torch.linear), which reads the weights once
+// per frame; docs/export.md ("Streaming cost") gives the measured figures.
 #include <torch/types.h>
 
 #include <memory>

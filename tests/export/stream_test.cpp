@@ -99,3 +99,43 @@ TEST_CASE("stream errors: too short, push after finish, bad chunk", "[export][st
   REQUIRE(t.push(torch::zeros({0})).size(0) == 0);
   REQUIRE_THROWS_AS(t.finish(), ShapeError);
 }
+
+TEST_CASE("chunks of 1, 7 and 400 samples: every streamed row equals the batch row of its index",
+          "[export][stream]") {
+  torch::manual_seed(24);
+  for (bool lstm : {false, true}) {
+    const Model model = Model::load(model_file(test::small_spec(lstm), lstm ? "edge_lstm.pt" : "edge_fnn.pt"));
+    const int64_t n = 3217;  // 80 frames, not a multiple of the hop nor of the chunk sizes
+    torch::Tensor x = test::test_waveform(n, 4000, 31);
+    torch::Tensor batch = model.forward(x);
+    REQUIRE(batch.size(0) == 80);
+    // Neighbouring batch rows differ clearly, so a stream shifted by one row at a chunk edge
+    // cannot pass the 1e-5 comparison below.
+    REQUIRE((batch.slice(0, 1) - batch.slice(0, 0, -1)).abs().amax(1).min().item<double>() > 1e-4);
+    for (int64_t chunk : {1, 7, 400}) {
+      for (bool fixed : {false, true}) {
+        Streamer s(model, exporting::StreamOptions{fixed});
+        std::vector<torch::Tensor> parts;
+        for (int64_t pos = 0; pos < n; pos += chunk) {
+          const int64_t end = std::min(pos + chunk, n);
+          torch::Tensor y = s.push(x.slice(0, pos, end));
+          // The rows of this chunk are batch rows [frames_out - k, frames_out).
+          const int64_t k = y.size(0), last = s.frames_out();
+          if (k > 0) {
+            INFO("lstm " << lstm << ", chunk " << chunk << ", fixed " << fixed << ", rows " << last - k << ".." << last);
+            REQUIRE((y - batch.slice(0, last - k, last)).abs().max().item<double>() < 1e-5);
+          }
+          if (fixed) {
+            const int64_t due = end < s.latency_samples() ? 0 : (end - s.latency_samples()) / 40 + 1;
+            REQUIRE(s.frames_out() == std::min<int64_t>(due, batch.size(0)));
+          }
+          parts.push_back(y);
+        }
+        parts.push_back(s.finish());
+        torch::Tensor streamed = torch::cat(parts);
+        REQUIRE(streamed.size(0) == batch.size(0));
+        REQUIRE((streamed - batch).abs().max().item<double>() < 1e-5);
+      }
+    }
+  }
+}
