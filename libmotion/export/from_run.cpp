@@ -77,21 +77,7 @@ std::shared_ptr<nn::NetworkImpl> load_network(const core::ConfigNode& model, con
     model.fail("type", key + " must be a " + want_kind + " network, got '" + net->kind() + "'");
   const std::string weights = join(dir, "model.pt");
   if (!fs::exists(weights)) throw IoError(weights, "missing: the trained weights of the " + key);
-  // torch::nn::Module::load replaces tensors whatever their shape: compare with the
-  // architecture's own shapes afterwards.
-  std::map<std::string, std::vector<int64_t>> shapes;
-  for (const auto& p : net->named_parameters()) shapes[p.key()] = p.value().sizes().vec();
-  for (const auto& b : net->named_buffers()) shapes[b.key()] = b.value().sizes().vec();
-  train::load_weights(*net, weights);
-  auto check = [&](const std::string& name, const torch::Tensor& t) {
-    const auto it = shapes.find(name);
-    if (it == shapes.end() || it->second != t.sizes().vec())
-      throw IoError(weights, "the weights do not fit the " + key + " architecture of " + model.file() + " (" +
-                                 name + " is " + c10::str(t.sizes()) + ", the architecture has " +
-                                 (it == shapes.end() ? std::string("no such tensor") : c10::str(it->second)) + ")");
-  };
-  for (const auto& p : net->named_parameters()) check(p.key(), p.value());
-  for (const auto& b : net->named_buffers()) check(b.key(), b.value());
+  train::load_weights(*net, weights);  // IoError naming the file and any tensor of another shape
   net->eval();
   return net;
 }

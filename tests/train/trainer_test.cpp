@@ -8,8 +8,10 @@
 #include <csignal>
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include "libmotion/core/atomic_file.h"
+#include "libmotion/core/error.h"
 #include "libmotion/eval/cca.h"
 #include "libmotion/nn/cccae.h"
 #include "libmotion/nn/postfilter.h"
@@ -386,4 +388,48 @@ TEST_CASE("Post-filter AE trains on clean windows and filters a stream", "[train
   const double after = (filtered - y).pow(2).mean().item<double>();
   WARN("post-filter MSE to clean: noisy " << before << ", filtered " << after);
   CHECK(after < 0.5 * before);
+}
+
+TEST_CASE("load_weights: tensors of another shape or missing tensors are an error naming the file "
+          "and the tensor, and leave the model unchanged", "[train]") {
+  torch::manual_seed(5);
+  auto dir = fresh_dir("load_weights");
+  const std::string path = dir + "/model.pt";
+  auto saved = small_regressor();  // 6 -> 16 -> 8 -> 2
+  save_weights(*saved, path);
+  auto same = small_regressor();
+  load_weights(*same, path);
+  CHECK(same_weights(*same, *saved));
+
+  auto wider = std::make_shared<nn::RegressorImpl>(
+      nn::RegressorOptions(6).context(0).output_dim(2).hidden({nn::LayerSpec::linear(16), nn::LayerSpec::linear(9)}));
+  std::map<std::string, torch::Tensor> original;
+  for (const auto& p : wider->named_parameters()) original[p.key()] = p.value().clone();
+  std::string what;
+  try {
+    load_weights(*wider, path);
+  } catch (const IoError& e) {
+    what = e.what();
+  }
+  INFO(what);
+  CHECK(what.find(path) != std::string::npos);
+  CHECK(what.find("[8, 16]") != std::string::npos);  // the file's shape
+  CHECK(what.find("[9, 16]") != std::string::npos);  // the model's
+  std::string name;
+  for (const auto& p : wider->named_parameters())
+    if (p.value().sizes().equals({9, 16})) name = p.key();
+  REQUIRE(!name.empty());
+  CHECK(what.find("'" + name + "'") != std::string::npos);
+  for (const auto& p : wider->named_parameters()) {
+    CHECK(p.value().sizes().equals(original[p.key()].sizes()));
+    CHECK(torch::equal(p.value(), original[p.key()]));
+  }
+
+  auto deeper = std::make_shared<nn::RegressorImpl>(nn::RegressorOptions(6).context(0).output_dim(2).hidden(
+      {nn::LayerSpec::linear(16), nn::LayerSpec::linear(8), nn::LayerSpec::linear(4)}));
+  auto before = deeper->named_parameters().values().front().clone();
+  CHECK_THROWS_AS(load_weights(*deeper, path), IoError);
+  CHECK_THROWS_WITH(load_weights(*deeper, path), Catch::Contains(path));
+  CHECK(torch::equal(deeper->named_parameters().values().front(), before));
+  CHECK_THROWS_WITH(load_weights(*deeper, dir + "/none.pt"), Catch::Contains("none.pt"));
 }
