@@ -2,11 +2,26 @@
 // weights): framing 100/40 at 4 kHz, CCCAE encoder 100 -> 512 -> 256 -> 30, +-25 context,
 // regressor M 1530 -> 4096 -> 2048 -> 1024 -> 512 -> 256 -> 64 -> 3 (or MR: LSTM 256 in place
 // of the 4096 layer), post-filter 150 -> 256 -> 64 -> 256 -> 150 over 50/25 windows.
-//   BM_Synth/<seconds>/<variant>: batch synthesis (streaming path in 60 s blocks); counter rtf =
-//                              compute time / audio duration. 3600 s = one hour of audio.
-//   BM_StreamChunk/<ms>:       one live chunk; counters p50/p90/p99/max ms and share of the
-//                              chunk's duration (p99_share).
+//   BM_Synth/<seconds>/<variant>/<block s>: batch synthesis (streaming path in blocks of that
+//                              many seconds); counter rtf = compute time / audio duration,
+//                              s_per_hour_cpu = CPU time scaled to one hour of audio. 3600 s =
+//                              one hour of audio. cpu_per_wall = cores the run kept busy.
+//   BM_StreamChunk/<ms>/<variant>: one live chunk (after a warm-up of one latency of audio);
+//                              counters p50/p90/p99/max ms and share of the chunk's duration.
 //   BM_Load:                   start-up: torch::jit::load of the file and meta.json.
+//   BM_Gemv/<mode>/<rows>:     the thesis M regressor's weights (69.7 MB) applied to `rows`
+//                              frames: mode 0 torch::linear per layer (what the stage's forward
+//                              does), mode 1 torch::addmv per layer and row (the streamer's path
+//                              for <= 2 rows); counters ms per pass and weight_GBps = weight
+//                              bytes / time.
+//   BM_Matmul/<rows>/<layer>:  one-thread matrix product at synth's shapes: [rows x 1530] x
+//                              [1530 x 4096] (layer 0) or [rows x 4096] x [4096 x 2048] (layer 1)
+//                              with torch::linear; counter GFLOPs (2 * rows * in * out / CPU s).
+//   BM_RegressorFloor/<rows>:  the whole thesis M regressor stage (its forward, 34.8 MFLOP per
+//                              frame) on `rows` frames: the compute floor of synth; counters
+//                              GFLOPs and s_per_hour (CPU time per frame x 360 000 frames).
+//   BM_Memory/<MB>/<mode>:     memory bandwidth, one thread: mode 0 copy (dst.copy_(src),
+//                              counted as read + write bytes), mode 1 read (src.sum()); GBps.
 // peak_rss_mb counters: the process's peak resident memory so far (getrusage).
 // Counterpart: bench/export_bench.py (the same file in Python torch); bench/export_bench.sh
 // runs both, single-threaded.
@@ -101,40 +116,59 @@ void BM_Synth(benchmark::State& state) {
   motion::core::ThreadConfig::from_env().apply();
   const double seconds = static_cast<double>(state.range(0));
   const ex::Model model = ex::Model::load(model_path(static_cast<int>(state.range(1))));
+  const auto block_s = static_cast<double>(state.range(2));
   const torch::Tensor x = speech_like(static_cast<int64_t>(seconds * 4000));
   double total = 0, cpu = 0;
   for (auto _ : state) {
     const auto a = std::chrono::steady_clock::now();
     const double c = cpu_seconds();
-    torch::Tensor y = ex::synthesize(model, x, 60);
+    torch::Tensor y = ex::synthesize(model, x, block_s);
     benchmark::DoNotOptimize(y.data_ptr());
     cpu += cpu_seconds() - c;
     total += std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
   }
-  state.counters["rtf"] = total / static_cast<double>(state.iterations()) / seconds;
-  state.counters["rtf_cpu"] = cpu / static_cast<double>(state.iterations()) / seconds;
-  state.counters["cpu_s"] = cpu / static_cast<double>(state.iterations());
+  const auto n = static_cast<double>(state.iterations());
+  state.counters["rtf"] = total / n / seconds;
+  state.counters["rtf_cpu"] = cpu / n / seconds;
+  state.counters["cpu_s"] = cpu / n;
+  state.counters["s_per_hour_cpu"] = cpu / n / seconds * 3600;
+  state.counters["cpu_per_wall"] = cpu / total;
   state.counters["peak_rss_mb"] = peak_rss_mb();
 }
 // One hour: the recipe's demo-size M (variant 2); the thesis-size M and MR over one minute
 // (one hour of those takes ~35 / ~5 MFLOP per frame x 360 000 frames; run
-// --benchmark_filter=BM_Synth/3600/0 for it).
-BENCHMARK(BM_Synth)->Args({60, 0})->Args({60, 1})->Args({3600, 2})->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+// --benchmark_filter=BM_Synth/3600/0 for it). 10 s blocks are synthesize()'s default; the thesis
+// M also with 60 s and 2 s blocks.
+BENCHMARK(BM_Synth)
+    ->Args({60, 0, 60})
+    ->Args({60, 0, 10})
+    ->Args({60, 0, 2})
+    ->Args({60, 1, 10})
+    ->Args({3600, 2, 10})
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond)
+    ->UseRealTime();
 
 void BM_StreamChunk(benchmark::State& state) {
   motion::core::ThreadConfig::from_env().apply();
   const double chunk_ms = static_cast<double>(state.range(0));
   const ex::Model model = ex::Model::load(model_path(static_cast<int>(state.range(1))));
   const auto chunk = static_cast<int64_t>(chunk_ms * 4);
-  const torch::Tensor x = speech_like(chunk * 1500);
   ex::Streamer s(model);
+  // Warm-up: one latency of audio, so that every timed chunk runs every stage.
+  const int64_t warm = s.latency_samples();
+  const torch::Tensor x = speech_like(warm + chunk * 1500);
+  s.push(x.slice(0, 0, warm));
   std::vector<double> ms;
-  int64_t pos = 0;
+  int64_t pos = warm;
   const double cpu0 = cpu_seconds();
   for (auto _ : state) {
     if (pos + chunk > x.size(0)) {
+      state.PauseTiming();
       s.reset();
-      pos = 0;
+      s.push(x.slice(0, 0, warm));
+      pos = warm;
+      state.ResumeTiming();
     }
     const auto a = std::chrono::steady_clock::now();
     torch::Tensor y = s.push(x.slice(0, pos, pos + chunk));
@@ -148,11 +182,115 @@ void BM_StreamChunk(benchmark::State& state) {
   state.counters["p90_ms"] = pct(0.9);
   state.counters["p99_ms"] = pct(0.99);
   state.counters["max_ms"] = ms.back();
+  state.counters["p50_share"] = pct(0.5) / chunk_ms;
   state.counters["p99_share"] = pct(0.99) / chunk_ms;
   state.counters["cpu_ms_mean"] = (cpu_seconds() - cpu0) * 1e3 / static_cast<double>(ms.size());
   state.counters["peak_rss_mb"] = peak_rss_mb();
 }
-BENCHMARK(BM_StreamChunk)->Args({10, 0})->Args({40, 0})->Args({100, 0})->Args({40, 1})->Args({40, 2})->Iterations(1000)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_StreamChunk)
+    ->ArgsProduct({{10, 40, 100}, {0, 1, 2}})
+    ->Iterations(1000)
+    ->Unit(benchmark::kMillisecond);
+
+// The thesis M regressor's dense layers (weight [out, in], bias) from the exported file.
+std::vector<std::pair<torch::Tensor, torch::Tensor>> regressor_layers() {
+  const ex::Model model = ex::Model::load(model_path(0));
+  const torch::jit::Module reg = model.module().attr("stage4").toModule();
+  std::vector<std::pair<torch::Tensor, torch::Tensor>> out;
+  for (int j = 0; reg.hasattr("l" + std::to_string(j) + "_weight"); ++j)
+    out.emplace_back(reg.attr("l" + std::to_string(j) + "_weight").toTensor(),
+                     reg.attr("l" + std::to_string(j) + "_bias").toTensor());
+  return out;
+}
+
+void BM_Gemv(benchmark::State& state) {
+  motion::core::ThreadConfig::from_env().apply();
+  torch::NoGradGuard no_grad;
+  const auto layers = regressor_layers();
+  const int64_t rows = state.range(1);
+  const bool mv = state.range(0) == 1;
+  double bytes = 0;
+  for (const auto& l : layers) bytes += static_cast<double>(l.first.numel() + l.second.numel()) * 4;
+  const torch::Tensor x = torch::randn({rows, layers.front().first.size(1)});
+  const double cpu0 = cpu_seconds();
+  for (auto _ : state) {
+    if (mv) {
+      for (int64_t r = 0; r < rows; ++r) {
+        torch::Tensor v = x[r];
+        for (const auto& l : layers) v = torch::tanh(torch::addmv(l.second, l.first, v));
+        benchmark::DoNotOptimize(v.data_ptr());
+      }
+    } else {
+      torch::Tensor v = x;
+      for (const auto& l : layers) v = torch::tanh(torch::linear(v, l.first, l.second));
+      benchmark::DoNotOptimize(v.data_ptr());
+    }
+  }
+  const double cpu = (cpu_seconds() - cpu0) / static_cast<double>(state.iterations());
+  state.counters["ms_cpu"] = cpu * 1e3;
+  state.counters["weight_MB"] = bytes / 1e6;
+  state.counters["weight_GBps"] = bytes / cpu / 1e9;
+}
+BENCHMARK(BM_Gemv)->ArgsProduct({{0, 1}, {1, 2, 4, 10}})->MinTime(1.0)->Unit(benchmark::kMillisecond);
+
+void BM_Matmul(benchmark::State& state) {
+  motion::core::ThreadConfig::from_env().apply();
+  torch::NoGradGuard no_grad;
+  const int64_t rows = state.range(0);
+  const int64_t in = state.range(1) == 0 ? 1530 : 4096, out = state.range(1) == 0 ? 4096 : 2048;
+  const torch::Tensor w = torch::randn({out, in}) / 40, b = torch::zeros({out}), x = torch::randn({rows, in});
+  const double cpu0 = cpu_seconds();
+  for (auto _ : state) {
+    torch::Tensor y = torch::linear(x, w, b);
+    benchmark::DoNotOptimize(y.data_ptr());
+  }
+  const double cpu = (cpu_seconds() - cpu0) / static_cast<double>(state.iterations());
+  state.counters["GFLOPs"] = 2.0 * static_cast<double>(rows * in * out) / cpu / 1e9;
+}
+BENCHMARK(BM_Matmul)->ArgsProduct({{1000, 6000}, {0, 1}})->MinTime(1.0)->Unit(benchmark::kMillisecond);
+
+void BM_RegressorFloor(benchmark::State& state) {
+  motion::core::ThreadConfig::from_env().apply();
+  torch::NoGradGuard no_grad;
+  const ex::Model model = ex::Model::load(model_path(0));
+  torch::jit::Module reg = model.module().attr("stage4").toModule();
+  const int64_t rows = state.range(0);
+  double flop = 0;
+  for (const auto& l : regressor_layers()) flop += 2.0 * static_cast<double>(l.first.numel());
+  const torch::Tensor x = torch::randn({rows, 1530});
+  const double cpu0 = cpu_seconds();
+  for (auto _ : state) {
+    torch::Tensor y = reg.forward({x}).toTensor();
+    benchmark::DoNotOptimize(y.data_ptr());
+  }
+  const double cpu = (cpu_seconds() - cpu0) / static_cast<double>(state.iterations());
+  state.counters["MFLOP_per_frame"] = flop / 1e6;
+  state.counters["GFLOPs"] = flop * static_cast<double>(rows) / cpu / 1e9;
+  state.counters["s_per_hour"] = cpu / static_cast<double>(rows) * 360000;
+}
+BENCHMARK(BM_RegressorFloor)->Arg(1000)->Arg(6000)->MinTime(2.0)->Unit(benchmark::kMillisecond);
+
+void BM_Memory(benchmark::State& state) {
+  motion::core::ThreadConfig::from_env().apply();
+  const int64_t n = state.range(0) * 1000 * 1000 / 4;
+  const torch::Tensor src = torch::rand({n});
+  torch::Tensor dst = torch::empty({n});
+  dst.copy_(src);
+  const bool copy = state.range(1) == 0;
+  const double cpu0 = cpu_seconds();
+  for (auto _ : state) {
+    if (copy) {
+      dst.copy_(src);
+      benchmark::DoNotOptimize(dst.data_ptr());
+    } else {
+      torch::Tensor s = src.sum();
+      benchmark::DoNotOptimize(s.data_ptr());
+    }
+  }
+  const double cpu = (cpu_seconds() - cpu0) / static_cast<double>(state.iterations());
+  state.counters["GBps"] = static_cast<double>(n) * 4 * (copy ? 2 : 1) / cpu / 1e9;
+}
+BENCHMARK(BM_Memory)->ArgsProduct({{70, 1000}, {0, 1}})->MinTime(1.0)->Unit(benchmark::kMillisecond);
 
 void BM_Load(benchmark::State& state) {
   const std::string& p = model_path(0);

@@ -12,7 +12,7 @@ import time
 import numpy as np
 import torch
 
-torch.set_num_threads(1)
+torch.set_num_threads(1)  # and OPENBLAS_NUM_THREADS=1 from export_bench.sh
 n = 60 * 4000
 t = np.arange(n) / 4000.0
 x = torch.from_numpy((0.3 * np.sin(2 * np.pi * 180 * t) * (0.6 + 0.4 * np.sin(2 * np.pi * 3 * t))).astype(np.float32))
@@ -28,3 +28,38 @@ for path in sys.argv[1:]:
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     print("%s: load %.1f ms; batch forward, 60 s audio: %.2f s wall (rtf %.4f), %.2f s CPU (rtf_cpu %.4f), "
           "output %s; peak RSS %.0f MB" % (path.split("/")[-1], load_ms, dt, dt / 60, dc, dc / 60, tuple(y.shape), peak))
+
+# The thesis M regressor (stage4 of the first file) at batch 1 and the one-thread matrix rate at
+# synth's shapes, for comparison with BM_Gemv / BM_Matmul / BM_RegressorFloor.
+def cpu_ms(f, n):
+    f()
+    c0 = time.process_time()
+    for _ in range(n):
+        f()
+    return (time.process_time() - c0) / n * 1e3
+
+
+reg = torch.jit.load(sys.argv[1]).stage4
+layers = [(getattr(reg, "l%d_weight" % j), getattr(reg, "l%d_bias" % j)) for j in range(7)]
+mb = sum(w.numel() + b.numel() for w, b in layers) * 4 / 1e6
+with torch.no_grad():
+    v1 = torch.randn(1, 1530)
+
+    def lin():
+        v = v1
+        for w, b in layers:
+            v = torch.tanh(torch.nn.functional.linear(v, w, b))
+
+    def mv():
+        v = v1[0]
+        for w, b in layers:
+            v = torch.tanh(torch.addmv(b, w, v))
+
+    a, b_ = cpu_ms(lin, 50), cpu_ms(mv, 50)
+    print("thesis M regressor, one frame (%.1f MB of weights): linear %.2f ms CPU (%.1f GB/s), addmv %.2f ms CPU (%.1f GB/s)"
+          % (mb, a, mb / a, b_, mb / b_))
+    x6 = torch.randn(6000, 1530)
+    f = cpu_ms(lambda: reg(x6), 3)
+    flop = 2 * sum(w.numel() for w, _ in layers)
+    print("thesis M regressor, 6000 frames: %.0f ms CPU, %.1f GFLOP/s, %.0f s per audio hour (%.2f MFLOP/frame)"
+          % (f, flop * 6000 / f / 1e6, f / 6000 * 360000 / 1e3, flop / 1e6))

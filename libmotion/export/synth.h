@@ -24,8 +24,11 @@ InputAudio load_audio_for_model(const std::string& path, double target_rate, int
 
 // The whole signal through the model in blocks of `block_seconds` through the streaming path
 // (equal to Model::forward to float rounding, with memory bounded by the block size instead
-// of the signal length). waveform [n] at model.sample_rate(); returns [T, D].
-torch::Tensor synthesize(const Model& model, const torch::Tensor& waveform, double block_seconds = 60);
+// of the signal length). waveform [n] at model.sample_rate(); returns [T, D]. The default,
+// 10 s (1 000 frames per matrix product at 100 fps), measured no slower than 60 s blocks for
+// the thesis-size M, with a sixth of the intermediate memory (its first layer's output is
+// 16 MB instead of 98 MB); 2 s blocks were slower (bench_export BM_Synth, docs/performance.md).
+torch::Tensor synthesize(const Model& model, const torch::Tensor& waveform, double block_seconds = 10);
 
 // A two-joint skeleton for head rotation: ROOT Neck (3 position + ZXY rotation channels, at
 // rest) and its child Head (ZXY rotation) with an End Site; units cm, Y up.
