@@ -3,32 +3,227 @@
 #include <torch/torch.h>
 
 #include <algorithm>
-#include <atomic>
+#include <limits>
+#include <utility>
 
 #include "libmotion/core/error.h"
 
 namespace motion::eval {
 namespace {
 
-// Number of maxima at scale k: i in [k, n-1-k] with x_i > x_{i-k} and x_i > x_{i+k}.
-int64_t count_maxima(const double* x, int64_t n, int64_t k) {
-  const double* c = x + k;
-  const double* lo = x;
-  const double* hi = x + 2 * k;
+// Number of maxima at scale k: i in [k, n-1-k] with x_i > x_{i-k} and x_i > x_{i+k}, i.e.
+// x_i > max(x_{i-k}, x_{i+k}) (one max and one compare per vector). C is the accumulator: each
+// addend is 0 or 1 and m < 2^15 (int16 ranks) or m < 2^31 (int32 ranks), so it cannot wrap.
+template <typename T, typename C>
+[[gnu::always_inline]] inline int64_t count_maxima_body(const T* x, int64_t n, int64_t k) {
+  const T* c = x + k;
+  const T* lo = x;
+  const T* hi = x + 2 * k;
   const int64_t m = n - 2 * k;
-  int64_t count = 0;
-  for (int64_t i = 0; i < m; ++i) count += static_cast<int64_t>((c[i] > lo[i]) & (c[i] > hi[i]));
-  return count;
+  C count = 0;
+  for (int64_t i = 0; i < m; ++i) count += static_cast<C>(c[i] > std::max(lo[i], hi[i]));
+  return static_cast<int64_t>(count);
 }
 
-// Upper bound on the maxima at scale k: within each residue class mod k (length n_r) the maxima
-// are interior local maxima of that subsequence, never adjacent, so at most ⌊(n_r − 1)/2⌋.
-int64_t maxima_bound(int64_t n, int64_t k) {
+template <typename T>
+using CountFn = int64_t (*)(const T*, int64_t, int64_t);
+
+// One instance per instruction set; the body is inlined, so each is vectorised for its target.
+int64_t count16_baseline(const int16_t* x, int64_t n, int64_t k) { return count_maxima_body<int16_t, uint16_t>(x, n, k); }
+int64_t count32_baseline(const int32_t* x, int64_t n, int64_t k) { return count_maxima_body<int32_t, uint32_t>(x, n, k); }
+int64_t count_float64(const double* x, int64_t n, int64_t k) { return count_maxima_body<double, int64_t>(x, n, k); }
+#if defined(__x86_64__) && defined(__GNUC__)
+#define MOTION_AMPD_X86 1
+[[gnu::target("avx2")]] int64_t count16_avx2(const int16_t* x, int64_t n, int64_t k) { return count_maxima_body<int16_t, uint16_t>(x, n, k); }
+[[gnu::target("avx2")]] int64_t count32_avx2(const int32_t* x, int64_t n, int64_t k) { return count_maxima_body<int32_t, uint32_t>(x, n, k); }
+[[gnu::target("avx512f,avx512bw")]] int64_t count16_avx512(const int16_t* x, int64_t n, int64_t k) { return count_maxima_body<int16_t, uint16_t>(x, n, k); }
+[[gnu::target("avx512f,avx512bw")]] int64_t count32_avx512(const int32_t* x, int64_t n, int64_t k) { return count_maxima_body<int32_t, uint32_t>(x, n, k); }
+#endif
+
+AmpdKernel resolve(AmpdKernel kernel) {
+  if (kernel != AmpdKernel::kAuto) {
+    if (!ampd_kernel_supported(kernel))
+      throw UsageError(std::string("ampd: this CPU does not support the ") + ampd_kernel_name(kernel) + " kernel");
+    return kernel;
+  }
+  return ampd_auto_kernel();
+}
+
+CountFn<int16_t> kernel16(AmpdKernel k) {
+#ifdef MOTION_AMPD_X86
+  if (k == AmpdKernel::kAvx512) return count16_avx512;
+  if (k == AmpdKernel::kAvx2) return count16_avx2;
+#endif
+  return count16_baseline;
+}
+
+CountFn<int32_t> kernel32(AmpdKernel k) {
+#ifdef MOTION_AMPD_X86
+  if (k == AmpdKernel::kAvx512) return count32_avx512;
+  if (k == AmpdKernel::kAvx2) return count32_avx2;
+#endif
+  return count32_baseline;
+}
+
+// Dense ranks of the samples: equal values share a rank, order is kept, so every comparison
+// x_i > x_j (ties included) gives the same answer on the ranks. T must hold n − 1.
+template <typename T>
+std::vector<T> dense_ranks(const double* p, int64_t n) {
+  std::vector<std::pair<double, int32_t>> v(static_cast<size_t>(n));
+  for (int64_t i = 0; i < n; ++i) v[static_cast<size_t>(i)] = {p[i], static_cast<int32_t>(i)};
+  std::sort(v.begin(), v.end());
+  std::vector<T> r(static_cast<size_t>(n));
+  T rank = 0;
+  for (size_t j = 0; j < v.size(); ++j) {
+    if (j > 0 && v[j].first != v[j - 1].first) ++rank;
+    r[static_cast<size_t>(v[j].second)] = rank;
+  }
+  return r;
+}
+
+// Bound (a): within each residue class mod k (length n_r) the maxima are interior local maxima
+// of that subsequence, never adjacent, so at most ⌊(n_r − 1)/2⌋.
+int64_t residue_bound(int64_t n, int64_t k) {
   const int64_t q = n / k, rem = n % k;
   return rem * (q / 2) + (k - rem) * ((q - 1) / 2);
 }
 
+// min(bound (a), bound (b)) for k = 0..L (header). A maximum at scale k at i has x_{i-k} < x_i,
+// so the nearest smaller sample on the left, pl_i, is at least i − k and the farthest one, fl_i
+// (the first sample smaller than x_i), at most i − k: i − pl_i ≤ k ≤ i − fl_i; likewise on the
+// right. Each i adds 1 to the k of one interval (a difference array), O(N log N) in all.
+template <typename T>
+std::vector<int64_t> count_bounds(const T* x, int64_t n, int64_t L) {
+  std::vector<int64_t> bound(static_cast<size_t>(std::max<int64_t>(L, 0) + 1), 0);
+  if (L < 1) return bound;
+  std::vector<int64_t> nearest_left(static_cast<size_t>(n)), nearest_right(static_cast<size_t>(n));
+  std::vector<int64_t> stack;
+  for (int64_t i = 0; i < n; ++i) {  // nearest j < i with x_j < x_i, or −1
+    while (!stack.empty() && x[stack.back()] >= x[i]) stack.pop_back();
+    nearest_left[static_cast<size_t>(i)] = stack.empty() ? -1 : stack.back();
+    stack.push_back(i);
+  }
+  stack.clear();
+  for (int64_t i = n - 1; i >= 0; --i) {  // nearest j > i with x_j < x_i, or n
+    while (!stack.empty() && x[stack.back()] >= x[i]) stack.pop_back();
+    nearest_right[static_cast<size_t>(i)] = stack.empty() ? n : stack.back();
+    stack.push_back(i);
+  }
+  // Prefix minima are non-increasing, suffix minima non-decreasing: the farthest smaller sample
+  // is found by binary search.
+  std::vector<T> prefix_min(x, x + n), suffix_min(x, x + n);
+  for (int64_t i = 1; i < n; ++i) prefix_min[i] = std::min(prefix_min[i - 1], x[i]);
+  for (int64_t i = n - 2; i >= 0; --i) suffix_min[i] = std::min(suffix_min[i + 1], x[i]);
+  std::vector<int64_t> diff(static_cast<size_t>(L + 2), 0);
+  for (int64_t i = 1; i + 1 < n; ++i) {
+    const int64_t pl = nearest_left[static_cast<size_t>(i)], nr = nearest_right[static_cast<size_t>(i)];
+    if (pl < 0 || nr >= n) continue;  // no smaller sample on one side: never a maximum
+    const T v = x[i];
+    // First j with prefix_min[j] < v, last j with suffix_min[j] < v.
+    const int64_t fl = std::partition_point(prefix_min.begin(), prefix_min.begin() + i,
+                                            [v](T m) { return m >= v; }) - prefix_min.begin();
+    const int64_t fr = std::partition_point(suffix_min.begin() + i + 1, suffix_min.end(),
+                                            [v](T m) { return m < v; }) - suffix_min.begin() - 1;
+    const int64_t lo = std::max(i - pl, nr - i);
+    const int64_t hi = std::min({i - fl, fr - i, L});
+    if (lo > hi) continue;
+    ++diff[static_cast<size_t>(lo)];
+    --diff[static_cast<size_t>(hi + 1)];
+  }
+  int64_t run = 0;
+  for (int64_t k = 1; k <= L; ++k) {
+    run += diff[static_cast<size_t>(k)];
+    bound[static_cast<size_t>(k)] = std::min(run, residue_bound(n, k));
+  }
+  return bound;
+}
+
+// Steps 2–4 on the comparison-equivalent samples x (ranks or the float64 values).
+template <typename T>
+void search_scales(const T* x, int64_t n, int64_t L, CountFn<T> count, AmpdResult& result) {
+  const auto bound = count_bounds(x, n, L);
+  // Suffix maxima of the bound: once the best count reaches it, no later scale can win.
+  std::vector<int64_t> suffix(static_cast<size_t>(L + 2), 0);
+  for (int64_t k = L; k >= 1; --k) suffix[k] = std::max(suffix[k + 1], bound[k]);
+
+  std::vector<int64_t> counts(static_cast<size_t>(L + 1), -1);
+  int64_t best = 0, best_k = 0;
+  // Blocks of 1, 2, 4, … 64 rows: the first rows set the floor for the bound early (a signal
+  // with one maximum per scale stops after row 1), later blocks give the threads enough work.
+  for (int64_t k0 = 1, block = 1; k0 <= L; k0 += block, block = std::min<int64_t>(2 * block, 64)) {
+    if (suffix[k0] <= best) break;
+    const int64_t k1 = std::min(L + 1, k0 + block);
+    const int64_t floor_count = best;
+    // A row whose bound is ≤ the best count of an earlier scale cannot be the (first) argmax.
+    at::parallel_for(k0, k1, 1, [&](int64_t b, int64_t e) {
+      for (int64_t k = b; k < e; ++k)
+        if (bound[k] > floor_count) counts[k] = count(x, n, k);
+    });
+    for (int64_t k = k0; k < k1; ++k) {
+      if (counts[k] >= 0) ++result.scales_counted;
+      if (counts[k] > best) best = counts[k], best_k = k;
+    }
+  }
+  if (best_k == 0) return;  // no maximum at any scale
+  result.scale = best_k;
+
+  // Peaks: maxima at every scale 1..λ. Candidates shrink scale by scale.
+  std::vector<int64_t> cand;
+  for (int64_t i = 1; i + 1 < n; ++i)
+    if (x[i] > x[i - 1] && x[i] > x[i + 1]) cand.push_back(i);
+  for (int64_t k = 2; k <= best_k && !cand.empty(); ++k) {
+    size_t w = 0;
+    for (int64_t i : cand)
+      if (i >= k && i + k < n && x[i] > x[i - k] && x[i] > x[i + k]) cand[w++] = i;
+    cand.resize(w);
+  }
+  result.peaks = std::move(cand);
+}
+
+int64_t scale_limit(int64_t n, int64_t max_scale) {
+  int64_t L = (n + 1) / 2 - 1;  // ⌈N/2⌉ − 1
+  if (max_scale > 0) L = std::min(L, max_scale);
+  return std::max<int64_t>(L, 0);
+}
+
 }  // namespace
+
+bool ampd_kernel_supported(AmpdKernel kernel) {
+  switch (kernel) {
+    case AmpdKernel::kAuto:
+    case AmpdKernel::kBaseline:
+    case AmpdKernel::kFloat64:
+      return true;
+#ifdef MOTION_AMPD_X86
+    case AmpdKernel::kAvx2:
+      return __builtin_cpu_supports("avx2");
+    case AmpdKernel::kAvx512:
+      return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw");
+#endif
+    default:
+      return false;
+  }
+}
+
+AmpdKernel ampd_auto_kernel() {
+  static const AmpdKernel best = [] {
+    if (ampd_kernel_supported(AmpdKernel::kAvx512)) return AmpdKernel::kAvx512;
+    if (ampd_kernel_supported(AmpdKernel::kAvx2)) return AmpdKernel::kAvx2;
+    return AmpdKernel::kBaseline;
+  }();
+  return best;
+}
+
+const char* ampd_kernel_name(AmpdKernel kernel) {
+  switch (kernel) {
+    case AmpdKernel::kAuto: return "auto";
+    case AmpdKernel::kAvx512: return "avx512";
+    case AmpdKernel::kAvx2: return "avx2";
+    case AmpdKernel::kBaseline: return "baseline";
+    case AmpdKernel::kFloat64: return "float64";
+  }
+  return "?";
+}
 
 torch::Tensor detrend_linear(const torch::Tensor& x) {
   if (x.dim() != 1) throw ShapeError("detrend_linear: expected a 1-D signal, got " + std::to_string(x.dim()) + "-D");
@@ -64,9 +259,9 @@ AmpdResult ampd(const torch::Tensor& signal, const AmpdOptions& options) {
   const int64_t n = signal.size(0);
   torch::Tensor x = options.detrend ? detrend_linear(signal) : signal.to(torch::kFloat64).contiguous();
   if (x.isnan().any().item<bool>()) throw ShapeError("ampd: the signal contains NaN");
-  int64_t L = (n + 1) / 2 - 1;  // ⌈N/2⌉ − 1
-  if (options.max_scale > 0) L = std::min(L, options.max_scale);
-  result.max_scale = std::max<int64_t>(L, 0);
+  const AmpdKernel kernel = resolve(options.kernel);
+  const int64_t L = scale_limit(n, options.max_scale);
+  result.max_scale = L;
   if (L < 1) return result;
   const double* p = x.data_ptr<double>();
 
@@ -80,39 +275,26 @@ AmpdResult ampd(const torch::Tensor& signal, const AmpdOptions& options) {
     if (i + 1 >= n) return result;
   }
 
-  // Suffix maxima of the bound: once the best count reaches it, no later scale can win.
-  std::vector<int64_t> suffix(static_cast<size_t>(L + 2), 0);
-  for (int64_t k = L; k >= 1; --k) suffix[k] = std::max(suffix[k + 1], maxima_bound(n, k));
-
-  std::vector<int64_t> counts(static_cast<size_t>(L + 1), -1);
-  int64_t best = 0, best_k = 0;
-  const int64_t block = 64;
-  for (int64_t k0 = 1; k0 <= L; k0 += block) {
-    if (suffix[k0] <= best) break;
-    const int64_t k1 = std::min(L + 1, k0 + block);
-    const int64_t floor_count = best;
-    at::parallel_for(k0, k1, 1, [&](int64_t b, int64_t e) {
-      for (int64_t k = b; k < e; ++k)
-        if (maxima_bound(n, k) > floor_count) counts[k] = count_maxima(p, n, k);
-    });
-    for (int64_t k = k0; k < k1; ++k)
-      if (counts[k] > best) best = counts[k], best_k = k;
+  if (kernel == AmpdKernel::kFloat64) {
+    search_scales<double>(p, n, L, count_float64, result);
+  } else if (n < 32768) {
+    const auto r = dense_ranks<int16_t>(p, n);
+    search_scales<int16_t>(r.data(), n, L, kernel16(kernel), result);
+  } else {
+    if (n > std::numeric_limits<int32_t>::max()) throw ShapeError("ampd: more than 2^31 - 1 samples");
+    const auto r = dense_ranks<int32_t>(p, n);
+    search_scales<int32_t>(r.data(), n, L, kernel32(kernel), result);
   }
-  if (best_k == 0) return result;  // no maximum at any scale
-  result.scale = best_k;
-
-  // Peaks: maxima at every scale 1..λ. Candidates shrink scale by scale.
-  std::vector<int64_t> cand;
-  for (int64_t i = 1; i + 1 < n; ++i)
-    if (p[i] > p[i - 1] && p[i] > p[i + 1]) cand.push_back(i);
-  for (int64_t k = 2; k <= best_k && !cand.empty(); ++k) {
-    size_t w = 0;
-    for (int64_t i : cand)
-      if (i >= k && i + k < n && p[i] > p[i - k] && p[i] > p[i + k]) cand[w++] = i;
-    cand.resize(w);
-  }
-  result.peaks = std::move(cand);
   return result;
+}
+
+std::vector<int64_t> ampd_count_bounds(const torch::Tensor& signal, int64_t max_scale) {
+  if (signal.dim() != 1)
+    throw ShapeError("ampd_count_bounds: expected a 1-D signal, got shape " + std::string(c10::str(signal.sizes())));
+  auto x = signal.to(torch::kFloat64).contiguous();
+  if (x.isnan().any().item<bool>()) throw ShapeError("ampd_count_bounds: the signal contains NaN");
+  const int64_t n = x.size(0);
+  return count_bounds(x.data_ptr<double>(), n, scale_limit(n, max_scale));
 }
 
 std::vector<int64_t> find_peaks(const torch::Tensor& x, const AmpdOptions& options) {

@@ -14,16 +14,20 @@
 //      standard deviation over the first λ rows).
 // A signal with N < 3 or without any maximum (e.g. constant) has no peaks (λ = 0).
 //
-// Cost: the scalogram is never stored. Each row k is one streaming pass counting c_k (O(N)
-// memory in all). Rows whose upper bound on c_k cannot beat the best count so far are
-// skipped (exact: the bound is min(N − 2k, Σ_r ⌊(n_r − 1)/2⌋) over the k residue classes
-// of lengths n_r, since no two maxima at scale k are k apart). The final peak test walks
-// only the candidate samples through scales 1..λ, O(N·λ). A valley-shaped signal
-// (non-increasing, then non-decreasing) has no maximum at any scale and is answered in O(N).
-// The scale search itself is
-// Θ(N·L) comparisons in the worst case (≈ N²/4; it is vectorised and split over the
-// intra-op threads); `max_scale` bounds L for O(N·max_scale) when the caller knows the
-// longest period of interest (default 0 = the paper's L).
+// Cost: the scalogram is never stored (O(N) memory). The search compares the samples' dense
+// ranks (equal values share a rank, so every comparison, ties included, is unchanged) as int16
+// when N < 32768, else int32, with the widest vector unit of the CPU (AVX-512BW, AVX2 or the
+// x86-64 baseline SSE2, chosen at run time). Rows whose upper bound on c_k cannot beat the best
+// count so far are skipped exactly. Two bounds, both computed for every k in O(N log N) before
+// the search: (a) no two maxima at scale k are k apart, so c_k ≤ Σ_r ⌊(n_r − 1)/2⌋ over the k
+// residue classes of lengths n_r; (b) a maximum at scale k at i needs a smaller sample within
+// distance k on each side, i.e. k ≥ max(i − pl_i, nl_i − i) for the nearest smaller samples
+// pl_i < i < nl_i, and k ≤ min(i − fl_i, fr_i − i) for the farthest ones fl_i, fr_i, so c_k ≤
+// #{i : that interval holds k}. The search stops once the suffix maximum of the bound is ≤ the
+// best count. The final peak test walks only the candidates through scales 1..λ, O(N·λ). The
+// scale search is still Θ(N·L) comparisons for some signals (≈ N²/4; docs/metrics.md);
+// `max_scale` bounds L for O(N·max_scale) when the caller knows the longest period of interest
+// (default 0 = the paper's L).
 #include <torch/types.h>
 
 #include <cstdint>
@@ -31,21 +35,43 @@
 
 namespace motion::eval {
 
+// The loop that counts c_k. Every kernel gives identical results; the choice only changes speed.
+enum class AmpdKernel {
+  kAuto,      // ranks with the widest supported one of kAvx512, kAvx2, kBaseline
+  kAvx512,    // ranks, AVX-512BW (512-bit vectors)
+  kAvx2,      // ranks, AVX2 (256-bit)
+  kBaseline,  // ranks, the x86-64 baseline (SSE2, 128-bit; the only one off x86)
+  kFloat64,   // the float64 samples themselves, x86-64 baseline (2 per 128-bit compare)
+};
+
+// True when this CPU runs `kernel` (kAuto, kBaseline and kFloat64 always).
+bool ampd_kernel_supported(AmpdKernel kernel);
+// The kernel kAuto resolves to on this CPU.
+AmpdKernel ampd_auto_kernel();
+// "auto", "avx512", "avx2", "baseline", "float64".
+const char* ampd_kernel_name(AmpdKernel kernel);
+
 struct AmpdOptions {
   bool detrend = true;    // remove the least-squares line first (paper, step 1)
   int64_t max_scale = 0;  // 0 = L = ⌈N/2⌉ − 1; otherwise min(max_scale, L)
+  AmpdKernel kernel = AmpdKernel::kAuto;  // UsageError if this CPU lacks it
 };
 
 struct AmpdResult {
   std::vector<int64_t> peaks;  // ascending sample indices
   int64_t scale = 0;           // λ (0 when there are no maxima)
   int64_t max_scale = 0;       // the L actually searched
+  int64_t scales_counted = 0;  // rows k whose c_k was counted (the others were bounded out)
 };
 
 // AMPD of a 1-D signal (any floating dtype, computed in float64). ShapeError unless 1-D.
 AmpdResult ampd(const torch::Tensor& x, const AmpdOptions& options = {});
 // Convenience: ampd(x).peaks.
 std::vector<int64_t> find_peaks(const torch::Tensor& x, const AmpdOptions& options = {});
+
+// The upper bounds on c_k used by the search, for k = 0..L of `x` as given (no detrending;
+// entry 0 is 0): min of bounds (a) and (b) above. Exposed for tests: c_k ≤ bound_k for all k.
+std::vector<int64_t> ampd_count_bounds(const torch::Tensor& x, int64_t max_scale = 0);
 
 // x minus its least-squares line a + b·i over i = 0..N−1, float64 [N].
 torch::Tensor detrend_linear(const torch::Tensor& x);

@@ -16,34 +16,40 @@ using motion::eval::AmpdOptions;
 
 namespace {
 
-// The paper's algorithm with the whole L×N scalogram in memory.
-std::vector<int64_t> naive_ampd(const std::vector<double>& x, int64_t* scale = nullptr) {
+// The paper's algorithm, plainly: the scalogram entry m_{k,i} (0 at a maximum at scale k, else
+// 1) is evaluated on the fly rather than stored (O(N^2) time, O(N) memory, so large N fit), the
+// row sums γ_k, their first argmin λ, and the columns that are 0 in every row 1..λ. No ranks, no
+// bounds, no vectorisation: an independent reference for the library's search.
+struct Naive {
+  std::vector<int64_t> peaks;
+  int64_t scale = 0;
+  std::vector<int64_t> counts;  // c_k = N − γ_k, k = 0..L (entry 0 unused)
+};
+
+Naive naive_ampd(const std::vector<double>& x) {
   const int64_t n = static_cast<int64_t>(x.size());
   const int64_t L = (n + 1) / 2 - 1;
-  if (scale) *scale = 0;
-  if (L < 1) return {};
-  std::vector<std::vector<double>> m(static_cast<size_t>(L), std::vector<double>(static_cast<size_t>(n), 1.0));
+  Naive out;
+  if (L < 1) return out;
+  auto m = [&](int64_t k, int64_t i) {  // k = 1..L
+    return (i >= k && i <= n - 1 - k && x[i] > x[i - k] && x[i] > x[i + k]) ? 0.0 : 1.0;
+  };
+  std::vector<double> gamma(static_cast<size_t>(L + 1), 0.0);
   for (int64_t k = 1; k <= L; ++k)
-    for (int64_t i = k; i <= n - 1 - k; ++i)
-      if (x[i] > x[i - k] && x[i] > x[i + k]) m[k - 1][i] = 0.0;
-  std::vector<double> gamma(static_cast<size_t>(L), 0.0);
-  for (int64_t k = 0; k < L; ++k)
-    for (int64_t i = 0; i < n; ++i) gamma[k] += m[k][i];
-  int64_t lambda = 0;  // argmin, first on ties (0-based row)
-  for (int64_t k = 1; k < L; ++k)
+    for (int64_t i = 0; i < n; ++i) gamma[k] += m(k, i);
+  int64_t lambda = 1;  // argmin, first on ties
+  for (int64_t k = 2; k <= L; ++k)
     if (gamma[k] < gamma[lambda]) lambda = k;
-  if (gamma[lambda] == static_cast<double>(n)) {  // no maximum anywhere
-    if (scale) *scale = 0;
-    return {};
-  }
-  if (scale) *scale = lambda + 1;
-  std::vector<int64_t> peaks;
+  out.counts.assign(static_cast<size_t>(L + 1), 0);
+  for (int64_t k = 1; k <= L; ++k) out.counts[k] = n - static_cast<int64_t>(gamma[k]);
+  if (gamma[lambda] == static_cast<double>(n)) return out;  // no maximum anywhere
+  out.scale = lambda;
   for (int64_t i = 0; i < n; ++i) {
     bool all = true;
-    for (int64_t k = 0; k <= lambda && all; ++k) all = m[k][i] == 0.0;
-    if (all) peaks.push_back(i);
+    for (int64_t k = 1; k <= lambda && all; ++k) all = m(k, i) == 0.0;
+    if (all) out.peaks.push_back(i);
   }
-  return peaks;
+  return out;
 }
 
 std::vector<double> to_vec(const torch::Tensor& t) {
@@ -51,15 +57,32 @@ std::vector<double> to_vec(const torch::Tensor& t) {
   return std::vector<double>(c.data_ptr<double>(), c.data_ptr<double>() + c.numel());
 }
 
+const motion::eval::AmpdKernel kKernels[] = {motion::eval::AmpdKernel::kAuto, motion::eval::AmpdKernel::kAvx512,
+                                             motion::eval::AmpdKernel::kAvx2, motion::eval::AmpdKernel::kBaseline,
+                                             motion::eval::AmpdKernel::kFloat64};
+
+// Every kernel this CPU runs against the reference, with and without detrending; the search's
+// bounds against the reference counts.
 void check_against_naive(const torch::Tensor& x) {
-  auto r = ampd(x);
-  int64_t scale = -1;
-  auto expected = naive_ampd(to_vec(motion::eval::detrend_linear(x)), &scale);
-  CHECK(r.peaks == expected);
-  CHECK(r.scale == scale);
-  // Without detrending, on the raw samples.
-  auto raw = ampd(x, AmpdOptions{false, 0});
-  CHECK(raw.peaks == naive_ampd(to_vec(x)));
+  const auto detrended = to_vec(motion::eval::detrend_linear(x));
+  const auto expected = naive_ampd(detrended);
+  const auto expected_raw = naive_ampd(to_vec(x));
+  for (auto kernel : kKernels) {
+    if (!motion::eval::ampd_kernel_supported(kernel)) continue;
+    INFO("kernel " << motion::eval::ampd_kernel_name(kernel));
+    auto r = ampd(x, AmpdOptions{true, 0, kernel});
+    CHECK(r.peaks == expected.peaks);
+    CHECK(r.scale == expected.scale);
+    auto raw = ampd(x, AmpdOptions{false, 0, kernel});
+    CHECK(raw.peaks == expected_raw.peaks);
+    CHECK(raw.scale == expected_raw.scale);
+  }
+  const auto bound = motion::eval::ampd_count_bounds(torch::tensor(detrended, torch::kFloat64));
+  REQUIRE(bound.size() == std::max<size_t>(expected.counts.size(), 1));
+  for (size_t k = 1; k < expected.counts.size(); ++k) {
+    INFO("k = " << k);
+    CHECK(expected.counts[k] <= bound[k]);
+  }
 }
 
 }  // namespace
@@ -84,6 +107,67 @@ TEST_CASE("AMPD equals the O(N^2) scalogram on random signals", "[peaks]") {
   }
   // Integer-valued signals have many ties (strict comparisons must be kept).
   check_against_naive(torch::randint(0, 4, {999}, torch::kFloat64));
+}
+
+TEST_CASE("AMPD equals the O(N^2) scalogram on signals with many ties", "[peaks]") {
+  // Quantised signals: equal samples must compare equal (strict maxima), as on the ranks.
+  torch::manual_seed(13);
+  const double pi = std::acos(-1.0);
+  auto t = torch::arange(2000, torch::kFloat64);
+  check_against_naive(torch::round(2 * torch::randn({2000}, torch::kFloat64)));
+  check_against_naive(torch::round(torch::randn({2000}, torch::kFloat64).cumsum(0) / 4));
+  check_against_naive(torch::round(3 * torch::sin(2 * pi * t / 60) + torch::randn({2000}, torch::kFloat64)));
+  // Plateaus of length 1..5 at three levels, kept raw by the no-detrend check.
+  auto levels = torch::randint(0, 3, {400}, torch::kFloat64);
+  auto lengths = torch::randint(1, 6, {400}, torch::kInt64);
+  check_against_naive(torch::repeat_interleave(levels, lengths));
+  // Signed zeros compare equal.
+  auto z = torch::zeros({300}, torch::kFloat64);
+  z.slice(0, 0, 300, 2).fill_(-0.0);
+  z[100] = 1;
+  z[201] = 1;
+  check_against_naive(z);
+}
+
+TEST_CASE("AMPD equals the O(N^2) scalogram either side of the int16/int32 rank switch", "[peaks]") {
+  // N < 32768 compares int16 ranks, N >= 32768 int32 ranks.
+  torch::manual_seed(17);
+  for (int64_t n : {32767, 32768}) {
+    INFO("n = " << n);
+    auto x = torch::round(4 * torch::randn({n}, torch::kFloat64)) +
+             torch::sin(torch::arange(n, torch::kFloat64) / 500).mul(20).round();
+    const auto expected = naive_ampd(to_vec(motion::eval::detrend_linear(x)));
+    for (auto kernel : kKernels) {
+      if (!motion::eval::ampd_kernel_supported(kernel)) continue;
+      INFO("kernel " << motion::eval::ampd_kernel_name(kernel));
+      auto r = ampd(x, AmpdOptions{true, 0, kernel});
+      CHECK(r.scale == expected.scale);
+      CHECK(r.peaks == expected.peaks);
+    }
+  }
+}
+
+TEST_CASE("AMPD scale bounds prune a line with one spike to one counted scale", "[peaks]") {
+  // After detrending: a rising line (slope 1000·500/Σt² per sample, far above rounding) and one
+  // spike, one maximum (the spike) at every scale up to 1000. Bound (a) alone (≈ (N − k)/2)
+  // would count every scale; bound (b) leaves the spike as the only candidate, so the search
+  // stops after k = 1.
+  auto x = torch::arange(3001, torch::kFloat64) * 0.01;
+  x[1000] += 1000;
+  check_against_naive(x);
+  auto r = ampd(x);
+  CHECK(r.scale == 1);
+  CHECK(r.peaks == std::vector<int64_t>{1000});
+  CHECK(r.scales_counted == 1);
+  CHECK(r.max_scale == 1500);
+  const auto bound = motion::eval::ampd_count_bounds(motion::eval::detrend_linear(x));
+  for (int64_t k = 1; k <= 1500; ++k) CHECK(bound[k] == (k <= 1000 ? 1 : 0));
+  // White noise: both bounds are far above c_k ≈ (N − 2k)/3 at small k, so rows are counted
+  // until bound (a) falls to c_1 (about k ≈ N/3).
+  torch::manual_seed(19);
+  auto noise = ampd(torch::randn({3000}, torch::kFloat64));
+  CHECK(noise.scales_counted > 500);
+  CHECK(noise.scales_counted < 1499);
 }
 
 TEST_CASE("AMPD equals the O(N^2) scalogram on periodic signals", "[peaks]") {
