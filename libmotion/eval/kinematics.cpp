@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 
 #include "libmotion/core/error.h"
 #include "libmotion/eval/metrics.h"
@@ -16,49 +17,134 @@ void KinematicsOptions::validate() const {
   if (bins < 1) throw UsageError("kinematics: bins must be >= 1");
 }
 
-torch::Tensor finite_difference(const torch::Tensor& x_in, int64_t order, double fps) {
-  auto x = as_frames(x_in, "finite_difference");
-  if (order < 0) throw UsageError("finite_difference: order must be >= 0");
-  if (x.size(0) <= order)
-    throw ShapeError("finite_difference: order " + std::to_string(order) + " needs more than " +
-                     std::to_string(order) + " frames, got " + std::to_string(x.size(0)));
-  auto d = x;
-  for (int64_t i = 0; i < order; ++i) d = d.slice(0, 1) - d.slice(0, 0, d.size(0) - 1);
-  return d * std::pow(fps, static_cast<double>(order));
-}
-
 namespace {
 
-DerivativeStats stats(const torch::Tensor& d, int64_t joint_dims) {
+// One np.diff along frames of a row-major [rows, D] block: [rows − 1, D] (left uninitialised
+// before it is written: these buffers are large).
+std::unique_ptr<double[]> diff_rows(const double* x, int64_t rows, int64_t D) {
+  std::unique_ptr<double[]> d(new double[static_cast<size_t>(std::max<int64_t>(rows - 1, 0) * D)]);
+  for (int64_t t = 0; t + 1 < rows; ++t) {
+    const double* a = x + t * D;
+    const double* b = a + D;
+    double* o = d.get() + t * D;
+    for (int64_t c = 0; c < D; ++c) o[c] = b[c] - a[c];
+  }
+  return d;
+}
+
+// Magnitudes per joint of the difference rows d [rows, D] scaled by `scale`, with their mean,
+// max, and mean and max per joint, in one pass.
+DerivativeStats stats(const double* d, int64_t rows, int64_t D, int64_t joint_dims, double scale) {
+  const int64_t J = D / joint_dims;
   DerivativeStats s;
-  s.magnitude = d.reshape({d.size(0), -1, joint_dims}).norm(2, 2).contiguous();  // [T', J]
-  s.mean = s.magnitude.mean().item<double>();
-  s.max = s.magnitude.max().item<double>();
-  auto pj = s.magnitude.mean(0).contiguous();
-  for (int64_t j = 0; j < pj.size(0); ++j) s.per_joint.push_back(pj[j].item<double>());
+  s.magnitude = torch::empty({rows, J}, torch::kFloat64);
+  double* m = s.magnitude.data_ptr<double>();
+  std::vector<double> sum(static_cast<size_t>(J), 0.0);
+  s.per_joint_max.assign(static_cast<size_t>(J), 0.0);
+  for (int64_t t = 0; t < rows; ++t) {
+    const double* row = d + t * D;
+    for (int64_t j = 0; j < J; ++j) {
+      double ss = 0;
+      for (int64_t c = 0; c < joint_dims; ++c) {
+        const double v = row[j * joint_dims + c] * scale;
+        ss += v * v;
+      }
+      const double mag = std::sqrt(ss);
+      m[t * J + j] = mag;
+      sum[j] += mag;
+      // NaN propagates into the maximum (and then fails the histogram range check).
+      if (!(mag <= s.per_joint_max[j])) s.per_joint_max[j] = mag;
+    }
+  }
+  double total = 0;
+  for (int64_t j = 0; j < J; ++j) {
+    s.per_joint.push_back(sum[j] / static_cast<double>(rows));
+    total += sum[j];
+    if (j == 0 || !(s.per_joint_max[j] <= s.max)) s.max = s.per_joint_max[j];
+  }
+  s.mean = total / static_cast<double>(rows * J);
   return s;
 }
 
-void shared_histograms(const torch::Tensor& a, const torch::Tensor& b, int64_t bins, Histogram& ha,
-                       Histogram& hb) {
-  const double hi = std::max(a.max().item<double>(), b.max().item<double>());
-  ha = histogram(a, 0.0, hi, bins);
-  hb = histogram(b, 0.0, hi, bins);
+// Bin of x ≥ 0 among `bins` equal bins of `width` from 0; the upper edge goes to the last bin
+// (numpy.histogram).
+inline int64_t bin_of(double x, double width, int64_t bins) {
+  const int64_t b = width > 0 ? static_cast<int64_t>(x / width) : 0;
+  return std::min(b, bins - 1);
+}
+
+// Speed histograms of every joint of a and b [rows, J], joint j over [0, max of both streams'
+// joint j], all joints in one pass per stream; the Hellinger distance per joint.
+std::vector<double> per_joint_hellinger(const DerivativeStats& a, const DerivativeStats& b, int64_t bins) {
+  const int64_t J = a.magnitude.size(1);
+  std::vector<double> hi(static_cast<size_t>(J)), width(static_cast<size_t>(J));
+  for (int64_t j = 0; j < J; ++j) {
+    hi[j] = std::max(a.per_joint_max[j], b.per_joint_max[j]);
+    width[j] = hi[j] / static_cast<double>(bins);
+  }
+  auto count = [&](const DerivativeStats& s) {
+    std::vector<double> c(static_cast<size_t>(J * bins), 0.0);
+    const double* m = s.magnitude.data_ptr<double>();
+    const int64_t rows = s.magnitude.size(0);
+    for (int64_t t = 0; t < rows; ++t)
+      for (int64_t j = 0; j < J; ++j) {
+        const double x = m[t * J + j];
+        if (!(x >= 0 && x <= hi[j]))
+          throw ShapeError("histogram: value " + std::to_string(x) + " outside [0, " + std::to_string(hi[j]) + "]");
+        c[static_cast<size_t>(j * bins + bin_of(x, width[j], bins))] += 1;
+      }
+    for (auto& v : c) v /= static_cast<double>(rows);
+    return c;
+  };
+  const auto ca = count(a), cb = count(b);
+  std::vector<double> h;
+  for (int64_t j = 0; j < J; ++j) {
+    const std::vector<double> p(ca.begin() + j * bins, ca.begin() + (j + 1) * bins);
+    const std::vector<double> q(cb.begin() + j * bins, cb.begin() + (j + 1) * bins);
+    h.push_back(hellinger(p, q));
+  }
+  return h;
 }
 
 }  // namespace
 
+torch::Tensor finite_difference(const torch::Tensor& x_in, int64_t order, double fps) {
+  auto x = as_frames(x_in, "finite_difference").contiguous();
+  if (order < 0) throw UsageError("finite_difference: order must be >= 0");
+  const int64_t T = x.size(0), D = x.size(1);
+  if (T <= order)
+    throw ShapeError("finite_difference: order " + std::to_string(order) + " needs more than " +
+                     std::to_string(order) + " frames, got " + std::to_string(T));
+  std::unique_ptr<double[]> d;
+  const double* prev = x.data_ptr<double>();
+  for (int64_t i = 0; i < order; ++i) {
+    d = diff_rows(prev, T - i, D);
+    prev = d.get();
+  }
+  const double scale = std::pow(fps, static_cast<double>(order));
+  auto out = torch::empty({T - order, D}, torch::kFloat64);
+  double* o = out.data_ptr<double>();
+  for (int64_t i = 0; i < (T - order) * D; ++i) o[i] = prev[i] * scale;
+  return out;
+}
+
 Kinematics kinematics(const torch::Tensor& x_in, const KinematicsOptions& options) {
   options.validate();
-  auto x = as_frames(x_in, "kinematics");
-  if (x.size(0) < 4) throw ShapeError("kinematics: need at least 4 frames, got " + std::to_string(x.size(0)));
-  if (x.size(1) % options.joint_dims != 0)
-    throw ShapeError("kinematics: " + std::to_string(x.size(1)) + " columns are not a multiple of " +
-                     std::to_string(options.joint_dims) + " per joint");
+  auto x = as_frames(x_in, "kinematics").contiguous();
+  const int64_t T = x.size(0), D = x.size(1), jd = options.joint_dims;
+  if (T < 4) throw ShapeError("kinematics: need at least 4 frames, got " + std::to_string(T));
+  if (D % jd != 0)
+    throw ShapeError("kinematics: " + std::to_string(D) + " columns are not a multiple of " + std::to_string(jd) +
+                     " per joint");
+  if (D == 0) throw ShapeError("kinematics: no columns");
+  // np.diff 1, 2, 3 times, unscaled (each order as finite_difference), scaled by fps^order.
+  const auto d1 = diff_rows(x.data_ptr<double>(), T, D);
+  const auto d2 = diff_rows(d1.get(), T - 1, D);
+  const auto d3 = diff_rows(d2.get(), T - 2, D);
   Kinematics k;
-  k.velocity = stats(finite_difference(x, 1, options.fps), options.joint_dims);
-  k.acceleration = stats(finite_difference(x, 2, options.fps), options.joint_dims);
-  k.jerk = stats(finite_difference(x, 3, options.fps), options.joint_dims);
+  k.velocity = stats(d1.get(), T - 1, D, jd, options.fps);
+  k.acceleration = stats(d2.get(), T - 2, D, jd, std::pow(options.fps, 2.0));
+  k.jerk = stats(d3.get(), T - 3, D, jd, std::pow(options.fps, 3.0));
   return k;
 }
 
@@ -78,9 +164,7 @@ Histogram histogram(const torch::Tensor& values, double lo, double hi, int64_t b
     if (!(x >= lo && x <= hi))
       throw ShapeError("histogram: value " + std::to_string(x) + " outside [" + std::to_string(lo) +
                        ", " + std::to_string(hi) + "]");
-    int64_t b = width > 0 ? static_cast<int64_t>((x - lo) / width) : 0;
-    b = std::min(b, bins - 1);
-    counts[static_cast<size_t>(b)] += 1;
+    counts[static_cast<size_t>(bin_of(x - lo, width, bins))] += 1;
   }
   h.p = counts;
   if (h.count > 0)
@@ -105,19 +189,18 @@ KinematicsComparison compare_kinematics(const torch::Tensor& ref_in, const torch
   KinematicsComparison c;
   c.ref = kinematics(ref, options);
   c.pred = kinematics(pred, options);
-  shared_histograms(c.ref.velocity.magnitude, c.pred.velocity.magnitude, options.bins, c.speed_ref, c.speed_pred);
-  shared_histograms(c.ref.acceleration.magnitude, c.pred.acceleration.magnitude, options.bins,
-                    c.acceleration_ref, c.acceleration_pred);
-  shared_histograms(c.ref.jerk.magnitude, c.pred.jerk.magnitude, options.bins, c.jerk_ref, c.jerk_pred);
-  c.hellinger_speed = hellinger(c.speed_ref.p, c.speed_pred.p);
-  c.hellinger_acceleration = hellinger(c.acceleration_ref.p, c.acceleration_pred.p);
-  c.hellinger_jerk = hellinger(c.jerk_ref.p, c.jerk_pred.p);
-  for (int64_t j = 0; j < c.ref.velocity.magnitude.size(1); ++j) {
-    Histogram a, b;
-    shared_histograms(c.ref.velocity.magnitude.select(1, j), c.pred.velocity.magnitude.select(1, j),
-                      options.bins, a, b);
-    c.hellinger_speed_per_joint.push_back(hellinger(a.p, b.p));
-  }
+  // Pooled over joints, one histogram per stream on edges shared by reference and prediction.
+  auto shared = [&](const DerivativeStats& a, const DerivativeStats& b, Histogram& ha, Histogram& hb) {
+    const double hi = std::max(a.max, b.max);
+    ha = histogram(a.magnitude, 0.0, hi, options.bins);
+    hb = histogram(b.magnitude, 0.0, hi, options.bins);
+    return hellinger(ha.p, hb.p);
+  };
+  c.hellinger_speed = shared(c.ref.velocity, c.pred.velocity, c.speed_ref, c.speed_pred);
+  c.hellinger_acceleration =
+      shared(c.ref.acceleration, c.pred.acceleration, c.acceleration_ref, c.acceleration_pred);
+  c.hellinger_jerk = shared(c.ref.jerk, c.pred.jerk, c.jerk_ref, c.jerk_pred);
+  c.hellinger_speed_per_joint = per_joint_hellinger(c.ref.velocity, c.pred.velocity, options.bins);
   return c;
 }
 

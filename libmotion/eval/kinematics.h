@@ -34,6 +34,7 @@ struct DerivativeStats {
   double mean = 0;                 // mean magnitude over frames and joints
   double max = 0;
   std::vector<double> per_joint;   // mean magnitude per joint
+  std::vector<double> per_joint_max;  // largest magnitude per joint
 };
 
 struct Kinematics {

@@ -115,6 +115,45 @@ TEST_CASE("Histograms and the Hellinger distance", "[kinematics]") {
   CHECK(fast.pred.velocity.mean == Approx(2 * fast.ref.velocity.mean));
 }
 
+TEST_CASE("Kinematics and histograms per joint agree with tensor ops", "[kinematics]") {
+  // Reference path: torch::diff and torch's norm over each joint's columns; per-joint
+  // histograms through histogram() on one joint at a time; the pooled one by torch::histc.
+  torch::manual_seed(6);
+  const double fps = 25;
+  auto ref = torch::randn({400, 9}, torch::kFloat64).cumsum(0);
+  auto pred = ref.clone();
+  pred.slice(1, 3, 9) = torch::randn({400, 6}, torch::kFloat64).cumsum(0) * 1.5;  // joints 1, 2 differ
+  KinematicsOptions o;
+  o.fps = fps;
+  o.joint_dims = 3;
+  o.bins = 20;
+  auto c = compare_kinematics(ref, pred, o);
+  for (int64_t order = 1; order <= 3; ++order) {
+    auto mag = (torch::diff(ref, order, 0) * std::pow(fps, order)).reshape({400 - order, 3, 3}).norm(2, 2);
+    const auto& s = order == 1 ? c.ref.velocity : order == 2 ? c.ref.acceleration : c.ref.jerk;
+    CHECK(torch::allclose(s.magnitude, mag, 1e-12, 0));
+    CHECK(s.mean == Approx(mag.mean().item<double>()).epsilon(1e-12));
+    CHECK(s.max == mag.max().item<double>());
+    for (int64_t j = 0; j < 3; ++j) {
+      CHECK(s.per_joint[j] == Approx(mag.select(1, j).mean().item<double>()).epsilon(1e-12));
+      CHECK(s.per_joint_max[j] == mag.select(1, j).max().item<double>());
+    }
+  }
+  REQUIRE(c.hellinger_speed_per_joint.size() == 3);
+  CHECK(c.hellinger_speed_per_joint[0] == Approx(0.0).margin(1e-7));
+  for (int64_t j = 0; j < 3; ++j) {
+    auto a = c.ref.velocity.magnitude.select(1, j), b = c.pred.velocity.magnitude.select(1, j);
+    const double hi = std::max(a.max().item<double>(), b.max().item<double>());
+    const double h = hellinger(histogram(a, 0, hi, 20).p, histogram(b, 0, hi, 20).p);
+    CHECK(c.hellinger_speed_per_joint[j] == Approx(h).margin(1e-12));
+    if (j > 0) CHECK(h > 0.1);
+  }
+  // Pooled speed histogram against numpy-style counting of all magnitudes.
+  const double hi = std::max(c.ref.velocity.max, c.pred.velocity.max);
+  auto counts = torch::histc(c.ref.velocity.magnitude, 20, 0, hi);
+  CHECK(torch::allclose(torch::tensor(c.speed_ref.p, torch::kFloat64), counts / counts.sum(), 0, 1e-12));
+}
+
 TEST_CASE("Symmetric KL: identical sets 0, closed form on two bins, symmetric", "[divergence]") {
   torch::manual_seed(4);
   auto p = torch::randn({500, 4}, torch::kFloat64);
