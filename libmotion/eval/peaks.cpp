@@ -11,34 +11,57 @@
 namespace motion::eval {
 namespace {
 
-// Number of maxima at scale k: i in [k, n-1-k] with x_i > x_{i-k} and x_i > x_{i+k}, i.e.
-// x_i > max(x_{i-k}, x_{i+k}) (one max and one compare per vector). C is the accumulator: each
-// addend is 0 or 1 and m < 2^15 (int16 ranks) or m < 2^31 (int32 ranks), so it cannot wrap.
+// Number of maxima at scale k among i = k + begin .. k + end − 1: x_i > x_{i-k} and
+// x_i > x_{i+k}, i.e. x_i > max(x_{i-k}, x_{i+k}) (one max and one compare per vector). C is the
+// accumulator: each addend is 0 or 1 and end − begin ≤ kChunk < 2^16, so it cannot wrap.
+constexpr int64_t kChunk = 4096;
 template <typename T, typename C>
-[[gnu::always_inline]] inline int64_t count_maxima_body(const T* x, int64_t n, int64_t k) {
-  const T* c = x + k;
-  const T* lo = x;
-  const T* hi = x + 2 * k;
-  const int64_t m = n - 2 * k;
+[[gnu::always_inline]] inline int64_t count_maxima_body(const T* x, int64_t k, int64_t begin, int64_t end) {
+  const T* c = x + k + begin;
+  const T* lo = x + begin;
+  const T* hi = x + 2 * k + begin;
+  const int64_t m = end - begin;
   C count = 0;
   for (int64_t i = 0; i < m; ++i) count += static_cast<C>(c[i] > std::max(lo[i], hi[i]));
   return static_cast<int64_t>(count);
 }
 
 template <typename T>
-using CountFn = int64_t (*)(const T*, int64_t, int64_t);
+using CountFn = int64_t (*)(const T*, int64_t, int64_t, int64_t);
 
 // One instance per instruction set; the body is inlined, so each is vectorised for its target.
-int64_t count16_baseline(const int16_t* x, int64_t n, int64_t k) { return count_maxima_body<int16_t, uint16_t>(x, n, k); }
-int64_t count32_baseline(const int32_t* x, int64_t n, int64_t k) { return count_maxima_body<int32_t, uint32_t>(x, n, k); }
-int64_t count_float64(const double* x, int64_t n, int64_t k) { return count_maxima_body<double, int64_t>(x, n, k); }
+int64_t count16_baseline(const int16_t* x, int64_t k, int64_t b, int64_t e) { return count_maxima_body<int16_t, uint16_t>(x, k, b, e); }
+int64_t count32_baseline(const int32_t* x, int64_t k, int64_t b, int64_t e) { return count_maxima_body<int32_t, uint32_t>(x, k, b, e); }
+int64_t count_float64(const double* x, int64_t k, int64_t b, int64_t e) { return count_maxima_body<double, int64_t>(x, k, b, e); }
 #if defined(__x86_64__) && defined(__GNUC__)
 #define MOTION_AMPD_X86 1
-[[gnu::target("avx2")]] int64_t count16_avx2(const int16_t* x, int64_t n, int64_t k) { return count_maxima_body<int16_t, uint16_t>(x, n, k); }
-[[gnu::target("avx2")]] int64_t count32_avx2(const int32_t* x, int64_t n, int64_t k) { return count_maxima_body<int32_t, uint32_t>(x, n, k); }
-[[gnu::target("avx512f,avx512bw")]] int64_t count16_avx512(const int16_t* x, int64_t n, int64_t k) { return count_maxima_body<int16_t, uint16_t>(x, n, k); }
-[[gnu::target("avx512f,avx512bw")]] int64_t count32_avx512(const int32_t* x, int64_t n, int64_t k) { return count_maxima_body<int32_t, uint32_t>(x, n, k); }
+[[gnu::target("avx2")]] int64_t count16_avx2(const int16_t* x, int64_t k, int64_t b, int64_t e) { return count_maxima_body<int16_t, uint16_t>(x, k, b, e); }
+[[gnu::target("avx2")]] int64_t count32_avx2(const int32_t* x, int64_t k, int64_t b, int64_t e) { return count_maxima_body<int32_t, uint32_t>(x, k, b, e); }
+[[gnu::target("avx512f,avx512bw")]] int64_t count16_avx512(const int16_t* x, int64_t k, int64_t b, int64_t e) { return count_maxima_body<int16_t, uint16_t>(x, k, b, e); }
+[[gnu::target("avx512f,avx512bw")]] int64_t count32_avx512(const int32_t* x, int64_t k, int64_t b, int64_t e) { return count_maxima_body<int32_t, uint32_t>(x, k, b, e); }
 #endif
+
+// Upper bound on the maxima at scale k among M consecutive positions i: in each residue class
+// mod k they are consecutive members (q or q + 1 of them), never two adjacent ones.
+int64_t tail_bound(int64_t M, int64_t k) {
+  const int64_t q = M / k, rem = M % k;
+  return rem * ((q + 2) / 2) + (k - rem) * ((q + 1) / 2);
+}
+
+// c_k counted chunk by chunk; −2 as soon as the maxima still possible in the rest of the row
+// cannot lift the count above `floor` (then c_k ≤ floor). `compared` gets the positions tested.
+template <typename T>
+int64_t count_row(const T* x, int64_t n, int64_t k, int64_t floor, CountFn<T> count, int64_t& compared) {
+  const int64_t m = n - 2 * k;
+  int64_t c = 0;
+  for (int64_t s = 0; s < m; s += kChunk) {
+    const int64_t e = std::min(m, s + kChunk);
+    c += count(x, k, s, e);
+    compared += e - s;
+    if (e < m && c + tail_bound(m - e, k) <= floor) return -2;
+  }
+  return c;
+}
 
 AmpdKernel resolve(AmpdKernel kernel) {
   if (kernel != AmpdKernel::kAuto) {
@@ -81,8 +104,8 @@ std::vector<T> dense_ranks(const double* p, int64_t n) {
   return r;
 }
 
-// Bound (a): within each residue class mod k (length n_r) the maxima are interior local maxima
-// of that subsequence, never adjacent, so at most ⌊(n_r − 1)/2⌋.
+// Bound (a) for a whole row: within each residue class mod k (length n_r) the maxima are
+// interior local maxima of that subsequence, never adjacent, so at most ⌊(n_r − 1)/2⌋.
 int64_t residue_bound(int64_t n, int64_t k) {
   const int64_t q = n / k, rem = n % k;
   return rem * (q / 2) + (k - rem) * ((q - 1) / 2);
@@ -138,29 +161,66 @@ std::vector<int64_t> count_bounds(const T* x, int64_t n, int64_t L) {
   return bound;
 }
 
-// Steps 2–4 on the comparison-equivalent samples x (ranks or the float64 values).
-template <typename T>
-void search_scales(const T* x, int64_t n, int64_t L, CountFn<T> count, AmpdResult& result) {
-  const auto bound = count_bounds(x, n, L);
+// Counts rows on the float64 samples at first and on their ranks (built once, on the first
+// call of use_ranks) after that: a search that ends within a few rows needs no sort.
+class RowCounter {
+ public:
+  RowCounter(const double* p, int64_t n, AmpdKernel kernel) : p_(p), n_(n), kernel_(kernel) {}
+  void use_ranks() {
+    if (mode_ != Mode::kSamples || kernel_ == AmpdKernel::kFloat64) return;
+    if (n_ < 32768) {
+      r16_ = dense_ranks<int16_t>(p_, n_);
+      mode_ = Mode::kRanks16;
+    } else {
+      if (n_ > std::numeric_limits<int32_t>::max()) throw ShapeError("ampd: more than 2^31 - 1 samples");
+      r32_ = dense_ranks<int32_t>(p_, n_);
+      mode_ = Mode::kRanks32;
+    }
+  }
+  int64_t operator()(int64_t k, int64_t floor, int64_t& compared) const {
+    switch (mode_) {
+      case Mode::kRanks16: return count_row(r16_.data(), n_, k, floor, kernel16(kernel_), compared);
+      case Mode::kRanks32: return count_row(r32_.data(), n_, k, floor, kernel32(kernel_), compared);
+      default: return count_row(p_, n_, k, floor, count_float64, compared);
+    }
+  }
+
+ private:
+  enum class Mode { kSamples, kRanks16, kRanks32 };
+  const double* p_;
+  int64_t n_;
+  AmpdKernel kernel_;
+  Mode mode_ = Mode::kSamples;
+  std::vector<int16_t> r16_;
+  std::vector<int32_t> r32_;
+};
+
+// Steps 2–4 on the float64 samples p.
+void search_scales(const double* p, int64_t n, int64_t L, AmpdKernel kernel, AmpdResult& result) {
+  const auto bound = count_bounds(p, n, L);
   // Suffix maxima of the bound: once the best count reaches it, no later scale can win.
   std::vector<int64_t> suffix(static_cast<size_t>(L + 2), 0);
   for (int64_t k = L; k >= 1; --k) suffix[k] = std::max(suffix[k + 1], bound[k]);
 
-  std::vector<int64_t> counts(static_cast<size_t>(L + 1), -1);
+  RowCounter counter(p, n, kernel);
+  std::vector<int64_t> counts(static_cast<size_t>(L + 1), -1), compared(static_cast<size_t>(L + 1), 0);
   int64_t best = 0, best_k = 0;
   // Blocks of 1, 2, 4, … 64 rows: the first rows set the floor for the bound early (a signal
   // with one maximum per scale stops after row 1), later blocks give the threads enough work.
   for (int64_t k0 = 1, block = 1; k0 <= L; k0 += block, block = std::min<int64_t>(2 * block, 64)) {
     if (suffix[k0] <= best) break;
+    if (block >= 8) counter.use_ranks();
     const int64_t k1 = std::min(L + 1, k0 + block);
     const int64_t floor_count = best;
-    // A row whose bound is ≤ the best count of an earlier scale cannot be the (first) argmax.
+    // A row whose bound is ≤ the best count of an earlier scale cannot be the (first) argmax;
+    // neither can one abandoned by count_row (c_k ≤ floor_count).
     at::parallel_for(k0, k1, 1, [&](int64_t b, int64_t e) {
       for (int64_t k = b; k < e; ++k)
-        if (bound[k] > floor_count) counts[k] = count(x, n, k);
+        if (bound[k] > floor_count) counts[k] = counter(k, floor_count, compared[k]);
     });
     for (int64_t k = k0; k < k1; ++k) {
-      if (counts[k] >= 0) ++result.scales_counted;
+      if (counts[k] != -1) ++result.scales_counted;
+      result.comparisons += compared[k];
       if (counts[k] > best) best = counts[k], best_k = k;
     }
   }
@@ -170,11 +230,11 @@ void search_scales(const T* x, int64_t n, int64_t L, CountFn<T> count, AmpdResul
   // Peaks: maxima at every scale 1..λ. Candidates shrink scale by scale.
   std::vector<int64_t> cand;
   for (int64_t i = 1; i + 1 < n; ++i)
-    if (x[i] > x[i - 1] && x[i] > x[i + 1]) cand.push_back(i);
+    if (p[i] > p[i - 1] && p[i] > p[i + 1]) cand.push_back(i);
   for (int64_t k = 2; k <= best_k && !cand.empty(); ++k) {
     size_t w = 0;
     for (int64_t i : cand)
-      if (i >= k && i + k < n && x[i] > x[i - k] && x[i] > x[i + k]) cand[w++] = i;
+      if (i >= k && i + k < n && p[i] > p[i - k] && p[i] > p[i + k]) cand[w++] = i;
     cand.resize(w);
   }
   result.peaks = std::move(cand);
@@ -275,16 +335,7 @@ AmpdResult ampd(const torch::Tensor& signal, const AmpdOptions& options) {
     if (i + 1 >= n) return result;
   }
 
-  if (kernel == AmpdKernel::kFloat64) {
-    search_scales<double>(p, n, L, count_float64, result);
-  } else if (n < 32768) {
-    const auto r = dense_ranks<int16_t>(p, n);
-    search_scales<int16_t>(r.data(), n, L, kernel16(kernel), result);
-  } else {
-    if (n > std::numeric_limits<int32_t>::max()) throw ShapeError("ampd: more than 2^31 - 1 samples");
-    const auto r = dense_ranks<int32_t>(p, n);
-    search_scales<int32_t>(r.data(), n, L, kernel32(kernel), result);
-  }
+  search_scales(p, n, L, kernel, result);
   return result;
 }
 

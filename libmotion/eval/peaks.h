@@ -17,8 +17,10 @@
 // Cost: the scalogram is never stored (O(N) memory). The search compares the samples' dense
 // ranks (equal values share a rank, so every comparison, ties included, is unchanged) as int16
 // when N < 32768, else int32, with the widest vector unit of the CPU (AVX-512BW, AVX2 or the
-// x86-64 baseline SSE2, chosen at run time). Rows whose upper bound on c_k cannot beat the best
-// count so far are skipped exactly. Two bounds, both computed for every k in O(N log N) before
+// x86-64 baseline SSE2, chosen at run time; the first 7 rows compare the float64 samples, so a
+// search that ends there sorts nothing). Rows whose upper bound on c_k cannot beat the best
+// count so far are skipped exactly, and a row being counted is abandoned (in chunks of 4096
+// positions) once its count plus the most maxima the rest of the row can hold cannot. Two bounds, both computed for every k in O(N log N) before
 // the search: (a) no two maxima at scale k are k apart, so c_k ≤ Σ_r ⌊(n_r − 1)/2⌋ over the k
 // residue classes of lengths n_r; (b) a maximum at scale k at i needs a smaller sample within
 // distance k on each side, i.e. k ≥ max(i − pl_i, nl_i − i) for the nearest smaller samples
@@ -61,7 +63,8 @@ struct AmpdResult {
   std::vector<int64_t> peaks;  // ascending sample indices
   int64_t scale = 0;           // λ (0 when there are no maxima)
   int64_t max_scale = 0;       // the L actually searched
-  int64_t scales_counted = 0;  // rows k whose c_k was counted (the others were bounded out)
+  int64_t scales_counted = 0;  // rows k whose counting began (the others were bounded out)
+  int64_t comparisons = 0;     // positions i tested over all rows (the search's cost)
 };
 
 // AMPD of a 1-D signal (any floating dtype, computed in float64). ShapeError unless 1-D.

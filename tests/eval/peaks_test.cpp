@@ -99,7 +99,7 @@ TEST_CASE("detrend_linear removes the least-squares line", "[peaks]") {
 
 TEST_CASE("AMPD equals the O(N^2) scalogram on random signals", "[peaks]") {
   torch::manual_seed(7);
-  for (int64_t n : {0, 1, 2, 3, 4, 5, 10, 37, 200, 1001, 4000}) {
+  for (int64_t n : {0, 1, 2, 3, 4, 5, 10, 37, 200, 1001, 4000, 9000}) {
     INFO("n = " << n);
     check_against_naive(torch::randn({n}, torch::kFloat64));
     // Random walks: long-range structure, larger λ.
@@ -163,11 +163,17 @@ TEST_CASE("AMPD scale bounds prune a line with one spike to one counted scale", 
   const auto bound = motion::eval::ampd_count_bounds(motion::eval::detrend_linear(x));
   for (int64_t k = 1; k <= 1500; ++k) CHECK(bound[k] == (k <= 1000 ? 1 : 0));
   // White noise: both bounds are far above c_k ≈ (N − 2k)/3 at small k, so rows are counted
-  // until bound (a) falls to c_1 (about k ≈ N/3).
+  // until bound (a) falls to the best count (about k ≈ N/3), but a row is abandoned once its
+  // count plus what the rest of the row can hold stays ≤ the best count of earlier rows.
   torch::manual_seed(19);
-  auto noise = ampd(torch::randn({3000}, torch::kFloat64));
-  CHECK(noise.scales_counted > 500);
-  CHECK(noise.scales_counted < 1499);
+  const int64_t n = 20000;
+  auto noise = ampd(torch::randn({n}, torch::kFloat64));
+  CHECK(noise.scales_counted > n / 6);
+  CHECK(noise.scales_counted < n / 2 - 1);
+  int64_t whole_rows = 0;  // the most K counted rows could cost without abandoning any
+  for (int64_t k = 1; k <= noise.scales_counted; ++k) whole_rows += n - 2 * k;
+  CHECK(noise.comparisons < whole_rows * 9 / 10);
+  CHECK(noise.comparisons > whole_rows / 2);
 }
 
 TEST_CASE("AMPD equals the O(N^2) scalogram on periodic signals", "[peaks]") {
