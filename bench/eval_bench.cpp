@@ -1,10 +1,14 @@
-// Evaluation benchmarks: AMPD peaks of a 30 000-frame signal (a random signal, where the
-// exact scale-search pruning helps least, and a smooth head-motion-like signal), TWV matching
-// of ~3 000 peaks, and kinematics + histograms of a 30 000 × 45 body stream.
+// Evaluation benchmarks: AMPD peaks of 30 000-sample signals (five kinds, below) with each
+// counting kernel (auto = the CPU's widest; avx2; baseline = SSE2 on int16 ranks; float64 =
+// SSE2 on the samples), TWV matching of the smooth signal's peaks, and kinematics + histograms
+// of a 30 000 × 45 body stream (reference + prediction).
 // Threads: MOTION_INTRA_OP_THREADS (default 1). Run with bench/eval_bench.sh, which also runs
 // the numpy counterpart bench/eval_bench.py.
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
+
+#include <cstdio>
+#include <string>
 
 #include "libmotion/core/threads.h"
 #include "libmotion/eval/kinematics.h"
@@ -20,45 +24,69 @@ torch::Tensor smooth_signal(int64_t n) {
   return torch::conv1d(x, k, {}, 1, 12).reshape({-1}).contiguous();
 }
 
-void BM_AmpdRandom(benchmark::State& state) {
-  torch::manual_seed(0);
-  auto x = torch::randn({state.range(0)}, torch::kFloat64);
-  int64_t peaks = 0;
-  for (auto _ : state) peaks = static_cast<int64_t>(motion::eval::find_peaks(x).size());
-  state.SetLabel("N=" + std::to_string(state.range(0)) + " peaks=" + std::to_string(peaks));
-}
-BENCHMARK(BM_AmpdRandom)->Arg(30000)->Unit(benchmark::kMillisecond)->UseRealTime();
+// The signals of the AMPD cases (N samples):
+//   random  white noise: c_k ≈ (N − 2k)/3, bound (a) ≈ (N − k)/2 prunes from k ≈ N/3;
+//   smooth  25-sample moving average of white noise (head-motion-like; λ = 140);
+//   spike   a line with one spike: after detrending one maximum at every scale; bound (b)
+//           leaves the spike as the only candidate, so one scale is counted;
+//   valley  bound (b)'s weak case: a parabola with a noisy bottom and the two end samples
+//           pulled far down, so every bottom sample has a smaller one within a few samples and
+//           another at the ends, while c_k is small at every k: all ≈ N/2 scales are counted;
+//   still   a constant (valley-shaped: one O(N) pass, no search).
+enum AmpdSignal : int64_t { kRandom, kSmooth, kSpike, kValley, kStill };
+const char* const kSignalNames[] = {"random", "smooth", "spike", "valley", "still"};
 
-void BM_AmpdSmooth(benchmark::State& state) {
-  auto x = smooth_signal(state.range(0));
-  motion::eval::AmpdResult r;
-  for (auto _ : state) r = motion::eval::ampd(x);
-  state.SetLabel("N=" + std::to_string(state.range(0)) + " lambda=" + std::to_string(r.scale) +
-                 " peaks=" + std::to_string(r.peaks.size()));
+torch::Tensor ampd_signal(int64_t which, int64_t n) {
+  switch (which) {
+    case kRandom:
+      torch::manual_seed(0);
+      return torch::randn({n}, torch::kFloat64);
+    case kSmooth:
+      return smooth_signal(n);
+    case kSpike: {
+      auto x = torch::arange(n, torch::kFloat64) * 0.01;
+      x[n / 2] += 1000;
+      return x;
+    }
+    case kValley: {
+      torch::manual_seed(0);
+      auto t = (torch::arange(n, torch::kFloat64) - n / 2) / (n / 2);
+      auto x = t.pow(2) + 1e-6 * torch::randn({n}, torch::kFloat64);
+      x[0] = x[n - 1] = -10;
+      return x;
+    }
+    default:
+      return torch::full({n}, 0.3, torch::kFloat64);
+  }
 }
-BENCHMARK(BM_AmpdSmooth)->Arg(30000)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// The exact scale search's worst case: a line with one spike (after detrending, one maximum
-// at every scale, so no scale's bound falls below the best count and all L = N/2 scales are
-// counted: ~N^2/4 comparisons).
-void BM_AmpdWorst(benchmark::State& state) {
-  auto x = torch::arange(state.range(0), torch::kFloat64) * 0.01;
-  x[state.range(0) / 2] += 1000;
+// Args: signal, kernel (motion::eval::AmpdKernel).
+void BM_Ampd(benchmark::State& state) {
+  const auto kernel = static_cast<motion::eval::AmpdKernel>(state.range(1));
+  if (!motion::eval::ampd_kernel_supported(kernel)) {
+    state.SkipWithError("kernel not supported by this CPU");
+    return;
+  }
+  const int64_t n = 30000;
+  auto x = ampd_signal(state.range(0), n);
+  motion::eval::AmpdOptions o;
+  o.kernel = kernel;
   motion::eval::AmpdResult r;
-  for (auto _ : state) r = motion::eval::ampd(x);
-  state.SetLabel("N=" + std::to_string(state.range(0)) + " lambda=" + std::to_string(r.scale) +
-                 " peaks=" + std::to_string(r.peaks.size()) + " scales=" + std::to_string(r.max_scale));
+  for (auto _ : state) r = motion::eval::ampd(x, o);
+  const auto used = kernel == motion::eval::AmpdKernel::kAuto ? motion::eval::ampd_auto_kernel() : kernel;
+  state.SetLabel(std::string(kSignalNames[state.range(0)]) + " N=" + std::to_string(n) + " kernel=" +
+                 motion::eval::ampd_kernel_name(used) + " lambda=" + std::to_string(r.scale) +
+                 " peaks=" + std::to_string(r.peaks.size()) + " scales_counted=" +
+                 std::to_string(r.scales_counted) + "/" + std::to_string(r.max_scale) +
+                 " comparisons=" + std::to_string(r.comparisons));
 }
-BENCHMARK(BM_AmpdWorst)->Arg(30000)->Unit(benchmark::kMillisecond)->UseRealTime();
-
-// A still prediction (constant angle): valley-shaped, answered in O(N).
-void BM_AmpdStill(benchmark::State& state) {
-  auto x = torch::full({state.range(0)}, 0.3, torch::kFloat64);
-  motion::eval::AmpdResult r;
-  for (auto _ : state) r = motion::eval::ampd(x);
-  state.SetLabel("N=" + std::to_string(state.range(0)) + " peaks=" + std::to_string(r.peaks.size()));
+void ampd_args(benchmark::internal::Benchmark* b) {
+  using K = motion::eval::AmpdKernel;
+  for (int64_t s : {kRandom, kSmooth, kSpike, kValley})
+    for (K k : {K::kAuto, K::kAvx2, K::kBaseline, K::kFloat64}) b->Args({s, static_cast<int64_t>(k)});
+  b->Args({kStill, static_cast<int64_t>(K::kAuto)});
 }
-BENCHMARK(BM_AmpdStill)->Arg(30000)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Ampd)->Apply(ampd_args)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_Twv(benchmark::State& state) {
   auto ref = motion::eval::find_peaks(smooth_signal(30000));
@@ -78,8 +106,11 @@ void BM_Kinematics(benchmark::State& state) {
   motion::eval::KinematicsOptions o;
   o.fps = 20;
   o.joint_dims = 3;
-  for (auto _ : state) benchmark::DoNotOptimize(motion::eval::compare_kinematics(ref, pred, o).hellinger_speed);
-  state.SetLabel("30000x45, 15 joints, ref+pred");
+  double h = 0;
+  for (auto _ : state) h = motion::eval::compare_kinematics(ref, pred, o).hellinger_speed;
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6f", h);
+  state.SetLabel(std::string("30000x45, 15 joints, ref+pred hellinger_speed=") + buf);
 }
 BENCHMARK(BM_Kinematics)->Unit(benchmark::kMillisecond)->UseRealTime();
 

@@ -1,17 +1,22 @@
 #!/usr/bin/python3
-"""numpy counterpart of bench/eval_bench.cpp, same inputs, single-threaded.
+"""numpy counterpart of bench/eval_bench.cpp, on the same inputs, single-threaded.
 
-AMPD: the same algorithm as libmotion's (detrend, count maxima per scale, λ = first argmax of
-the count, peaks = maxima at every scale ≤ λ), one vectorised numpy pass per scale over all
-L = ceil(N/2) - 1 scales (O(N) memory; the whole scalogram would be N·L ≈ 450 M cells), without
-the bound-based skipping. Its peaks are checked equal to libmotion's through `motion peaks` by
-tests/cli/eval_test.sh. Kinematics: np.diff 1, 2, 3 times, per-joint norms, histograms.
-Times: wall per call, median of 3 runs.
+The inputs are drawn with torch's generator under the same seeds as the C++ benchmark (torch is
+used for nothing else), so λ and the peak counts printed here can be compared with the C++
+labels. AMPD: the same algorithm as libmotion's (detrend, count maxima per scale, λ = first
+argmax of the count, peaks = maxima at every scale ≤ λ), one vectorised numpy pass per scale
+over all L = ceil(N/2) - 1 scales (O(N) memory; the whole scalogram would be N·L ≈ 450 M cells),
+without ranks or bounds. Its peaks are checked equal to libmotion's through `motion peaks` by
+tests/cli/eval_test.sh. Kinematics: np.diff 1, 2, 3 times, per-joint norms, their means and
+maxima, pooled histograms with shared edges and the Hellinger distance, and the speed
+histograms and Hellinger distance per joint (what compare_kinematics computes).
+Times: wall and CPU (process) time per call, medians of 3 runs.
 """
 import statistics
 import time
 
 import numpy as np
+import torch
 from scipy.signal import detrend
 
 
@@ -37,21 +42,30 @@ def ampd(x):
     return np.nonzero(keep)[0], best_k
 
 
-def smooth(n):
-    rng = np.random.default_rng(0)
-    return np.convolve(rng.standard_normal(n), np.ones(25) / 25, mode="same")
+def hellinger(p, q):
+    return np.sqrt(max(0.0, 1 - np.sum(np.sqrt(p * q))))
 
 
 def kinematics(ref, pred, fps=20.0, bins=50):
-    out = []
-    for order in (1, 2, 3):
-        a = np.linalg.norm((np.diff(ref, order, axis=0) * fps ** order).reshape(len(ref) - order, -1, 3), axis=2)
-        b = np.linalg.norm((np.diff(pred, order, axis=0) * fps ** order).reshape(len(pred) - order, -1, 3), axis=2)
-        hi = max(a.max(), b.max())
+    out = {}
+    for order, name in ((1, "speed"), (2, "acceleration"), (3, "jerk")):
+        mags = []
+        for x in (ref, pred):
+            m = np.linalg.norm((np.diff(x, order, axis=0) * fps ** order).reshape(len(x) - order, -1, 3), axis=2)
+            mags.append((m, m.mean(), m.max(), m.mean(0), m.max(0)))
+        (a, _, amax, _, ajmax), (b, _, bmax, _, bjmax) = mags
+        hi = max(amax, bmax)
         pa, _ = np.histogram(a, bins, (0, hi))
         pb, _ = np.histogram(b, bins, (0, hi))
-        pa, pb = pa / pa.sum(), pb / pb.sum()
-        out.append(np.sqrt(max(0.0, 1 - np.sum(np.sqrt(pa * pb)))))
+        out[name] = hellinger(pa / pa.sum(), pb / pb.sum())
+        if order == 1:
+            per_joint = []
+            for j in range(a.shape[1]):
+                hj = max(ajmax[j], bjmax[j])
+                pa, _ = np.histogram(a[:, j], bins, (0, hj))
+                pb, _ = np.histogram(b[:, j], bins, (0, hj))
+                per_joint.append(hellinger(pa / pa.sum(), pb / pb.sum()))
+            out["speed_per_joint"] = per_joint
     return out
 
 
@@ -85,27 +99,56 @@ def twv(ref, pred, t_speech, half=25, guard_half=10):
 
 
 def timeit(name, f, label):
-    times = []
+    wall, cpu = [], []
     for _ in range(3):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         f()
-        times.append(time.perf_counter() - t)
-    ms = statistics.median(times) * 1e3
-    print("%-22s %10.2f ms   %s" % (name, ms, label))
+        wall.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
+    print("%-22s %10.2f ms wall %10.2f ms CPU   %s" % (name, statistics.median(wall) * 1e3,
+                                                     statistics.median(cpu) * 1e3, label))
 
 
-rng = np.random.default_rng(0)
-xr = rng.standard_normal(30000)
-timeit("ampd_random/30000", lambda: ampd(xr), "numpy, one pass per scale")
-xs = smooth(30000)
-peaks, lam = ampd(xs)
-timeit("ampd_smooth/30000", lambda: ampd(xs), "lambda=%d peaks=%d" % (lam, len(peaks)))
-xw = np.arange(30000) * 0.01
-xw[15000] += 1000
-peaks_w, lam_w = ampd(xw)
-timeit("ampd_worst/30000", lambda: ampd(xw), "line + spike, lambda=%d peaks=%d" % (lam_w, len(peaks_w)))
+N = 30000
+
+
+def smooth(n):
+    torch.manual_seed(0)
+    x = torch.randn(1, 1, n, dtype=torch.float64)
+    k = torch.ones(1, 1, 25, dtype=torch.float64) / 25
+    return torch.conv1d(x, k, padding=12).reshape(-1).numpy()
+
+
+def signal(name, n=N):
+    if name == "random":
+        torch.manual_seed(0)
+        return torch.randn(n, dtype=torch.float64).numpy()
+    if name == "smooth":
+        return smooth(n)
+    if name == "spike":
+        x = np.arange(n) * 0.01
+        x[n // 2] += 1000
+        return x
+    if name == "valley":
+        torch.manual_seed(0)
+        t = (torch.arange(n, dtype=torch.float64) - n // 2) / (n // 2)
+        x = (t.pow(2) + 1e-6 * torch.randn(n, dtype=torch.float64)).numpy()
+        x[0] = x[n - 1] = -10
+        return x
+    raise ValueError(name)
+
+
+for name in ("random", "smooth", "spike", "valley"):
+    x = signal(name)
+    p, lam = ampd(x)
+    timeit("ampd_%s/%d" % (name, N), lambda: ampd(x),
+           "lambda=%d peaks=%d scales_counted=%d" % (lam, len(p), (N + 1) // 2 - 1))
+peaks, lam = ampd(signal("smooth"))
 pred = np.unique(np.array([p + (i % 41) - 20 for i, p in enumerate(peaks)]))
-timeit("twv", lambda: twv(list(peaks), list(pred), 30000), "%d peaks" % len(peaks))
-r1 = np.cumsum(np.random.default_rng(1).standard_normal((30000, 45)), 0)
-r2 = np.cumsum(np.random.default_rng(2).standard_normal((30000, 45)), 0)
-timeit("kinematics", lambda: kinematics(r1, r2), "30000x45, 15 joints, ref+pred")
+timeit("twv", lambda: twv(list(peaks), list(pred), N), "%d peaks" % len(peaks))
+torch.manual_seed(1)
+r1 = torch.randn(N, 45, dtype=torch.float64).cumsum(0).numpy()
+r2 = torch.randn(N, 45, dtype=torch.float64).cumsum(0).numpy()
+k = kinematics(r1, r2)
+timeit("kinematics", lambda: kinematics(r1, r2),
+       "30000x45, 15 joints, ref+pred hellinger_speed=%.6f" % k["speed"])
