@@ -3,6 +3,7 @@
 #include <torch/torch.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -12,6 +13,8 @@
 #include "libmotion/core/tensor_io.h"
 #include "libmotion/export/model.h"
 #include "libmotion/nn/cccae.h"
+#include "libmotion/nn/dcccae.h"
+#include "libmotion/nn/frame_to_sequence.h"
 #include "libmotion/nn/factory.h"
 #include "libmotion/nn/postfilter.h"
 #include "libmotion/nn/regressor.h"
@@ -120,6 +123,44 @@ nlohmann::json yaml_to_json(const YAML::Node& n) {
   return n.Scalar();
 }
 
+// export.yaml of a run directory with format, format_version and a known system checked.
+core::ConfigNode open_manifest(const std::string& run_dir) {
+  if (!fs::is_directory(run_dir)) throw IoError(run_dir, "not a directory");
+  const std::string path = join(run_dir, kRunManifest);
+  if (!fs::exists(path))
+    throw IoError(run_dir, std::string("no ") + kRunManifest +
+                               ": not an exportable run directory (a recipe's export stage writes it "
+                               "beside the trained networks; docs/export.md)");
+  const auto cfg = core::ConfigNode::load_file(path);
+  if (cfg.required<std::string>("format") != kRunFormatName)
+    cfg.fail("format", std::string("expected '") + kRunFormatName + "'");
+  const auto version = cfg.required<int64_t>("format_version");
+  if (version != kRunFormatVersion)
+    cfg.fail("format_version", "unknown version " + std::to_string(version) + " (this libmotion reads " +
+                                   std::to_string(kRunFormatVersion) + ")");
+  const auto system = cfg.required<std::string>("system");
+  if (system != kHeadSystem && system != kBodySystem)
+    cfg.fail("system", std::string("unknown system (this libmotion exports: ") + kHeadSystem + ", " + kBodySystem + ")");
+  return cfg;
+}
+
+// encoder / regressor / postfilter: {dir, model}.
+void read_network_entry(const core::ConfigNode& cfg, const char* key, std::string& dir, core::ConfigNode& model) {
+  const auto n = cfg.child(key);
+  if (!n.defined()) cfg.fail(key, "required key is missing");
+  n.check_keys({"dir", "model"});
+  dir = n.required<std::string>("dir");
+  model = n.child("model");
+  if (!model.defined()) n.fail("model", "required key is missing");
+}
+
+YAML::Node network_entry(const std::string& dir, const core::ConfigNode& model) {
+  YAML::Node n(YAML::NodeType::Map);
+  n["dir"] = dir;
+  n["model"] = YAML::Clone(model.raw());
+  return n;
+}
+
 }  // namespace
 
 std::vector<Layer> network_layers(nn::NetworkImpl& net) {
@@ -130,6 +171,12 @@ std::vector<Layer> network_layers(nn::NetworkImpl& net) {
     return mlp_layers(*c->encoder());
   }
   if (auto* p = dynamic_cast<nn::PostFilterAeImpl*>(&net)) return mlp_layers(*p->network());
+  if (auto* dd = dynamic_cast<nn::DoubleDcccaeImpl*>(&net)) return network_layers(*dd->wave());
+  if (auto* f = dynamic_cast<nn::FrameToSequenceImpl*>(&net)) {
+    auto out = mlp_layers(*f->regressor());
+    for (auto& l : mlp_layers(*f->decoder())) out.push_back(std::move(l));
+    return out;
+  }
   if (auto* r = dynamic_cast<nn::RegressorImpl*>(&net)) {
     // Registration order: hidden0..hiddenK-1 (Linear or LSTM), output, pre-training heads.
     std::vector<Layer> out;
@@ -229,20 +276,14 @@ void write_run_manifest(const std::string& run_dir, const RunManifest& m,
   YAML::Node root(YAML::NodeType::Map);
   root["format"] = kRunFormatName;
   root["format_version"] = kRunFormatVersion;
-  root["system"] = "waveform_head";
+  root["system"] = kHeadSystem;
   root["sample_rate"] = m.sample_rate;
   root["fps"] = m.fps;
   root["channels"] = m.channels;
   root["representation"] = m.representation;
-  auto net = [](const std::string& dir, const core::ConfigNode& model) {
-    YAML::Node n(YAML::NodeType::Map);
-    n["dir"] = dir;
-    n["model"] = YAML::Clone(model.raw());
-    return n;
-  };
-  root["encoder"] = net(m.encoder_dir, m.encoder_model);
-  root["regressor"] = net(m.regressor_dir, m.regressor_model);
-  root["postfilter"] = net(m.postfilter_dir, m.postfilter_model);
+  root["encoder"] = network_entry(m.encoder_dir, m.encoder_model);
+  root["regressor"] = network_entry(m.regressor_dir, m.regressor_model);
+  root["postfilter"] = network_entry(m.postfilter_dir, m.postfilter_model);
   YAML::Node norms(YAML::NodeType::Map);
   norms["wave"] = m.wave_norm;
   norms["embedding"] = m.embedding_norm;
@@ -258,40 +299,25 @@ void write_run_manifest(const std::string& run_dir, const RunManifest& m,
   });
 }
 
+std::string run_system(const std::string& run_dir) {
+  return open_manifest(run_dir).required<std::string>("system");
+}
+
 RunManifest read_run_manifest(const std::string& run_dir) {
-  if (!fs::is_directory(run_dir)) throw IoError(run_dir, "not a directory");
-  const std::string path = join(run_dir, kRunManifest);
-  if (!fs::exists(path))
-    throw IoError(run_dir, std::string("no ") + kRunManifest +
-                               ": not an exportable run directory (a recipe's export stage writes it "
-                               "beside the trained networks; docs/export.md)");
-  const auto cfg = core::ConfigNode::load_file(path);
+  const auto cfg = open_manifest(run_dir);
+  if (cfg.required<std::string>("system") != kHeadSystem)
+    cfg.fail("system", std::string("expected ") + kHeadSystem + " here (a " + kBodySystem +
+                           " run directory loads with load_body_run)");
   cfg.check_keys({"format", "format_version", "system", "sample_rate", "fps", "channels", "representation",
                   "encoder", "regressor", "postfilter", "normalizers", "info"});
-  if (cfg.required<std::string>("format") != kRunFormatName)
-    cfg.fail("format", std::string("expected '") + kRunFormatName + "'");
-  const auto version = cfg.required<int64_t>("format_version");
-  if (version != kRunFormatVersion)
-    cfg.fail("format_version", "unknown version " + std::to_string(version) + " (this libmotion reads " +
-                                   std::to_string(kRunFormatVersion) + ")");
-  if (cfg.required<std::string>("system") != "waveform_head")
-    cfg.fail("system", "unknown system (this libmotion exports: waveform_head)");
   RunManifest m;
   m.sample_rate = cfg.required<double>("sample_rate");
   m.fps = cfg.required<double>("fps");
   m.channels = cfg.required<std::vector<std::string>>("channels");
   m.representation = cfg.required<std::string>("representation");
-  auto net = [&](const char* key, std::string& dir, core::ConfigNode& model) {
-    const auto n = cfg.child(key);
-    if (!n.defined()) cfg.fail(key, "required key is missing");
-    n.check_keys({"dir", "model"});
-    dir = n.required<std::string>("dir");
-    model = n.child("model");
-    if (!model.defined()) n.fail("model", "required key is missing");
-  };
-  net("encoder", m.encoder_dir, m.encoder_model);
-  net("regressor", m.regressor_dir, m.regressor_model);
-  net("postfilter", m.postfilter_dir, m.postfilter_model);
+  read_network_entry(cfg, "encoder", m.encoder_dir, m.encoder_model);
+  read_network_entry(cfg, "regressor", m.regressor_dir, m.regressor_model);
+  read_network_entry(cfg, "postfilter", m.postfilter_dir, m.postfilter_model);
   const auto norms = cfg.child("normalizers");
   if (!norms.defined()) cfg.fail("normalizers", "required key is missing");
   norms.check_keys({"wave", "embedding", "motion"});
@@ -320,11 +346,173 @@ WaveformHeadSystem load_run(const std::string& run_dir) {
   return s;
 }
 
+PipelineSpec body_pipeline(const BodySystem& sys) {
+  auto* dd = dynamic_cast<nn::DoubleDcccaeImpl*>(sys.encoder.get());
+  auto* f2s = dynamic_cast<nn::FrameToSequenceImpl*>(sys.regressor.get());
+  auto* post = dynamic_cast<nn::PostFilterAeImpl*>(sys.postfilter.get());
+  if (!dd) throw UsageError("body system: the encoder must be a double DCCCAE (type: double_dcccae)");
+  if (!f2s) throw UsageError("body system: the regressor must be type: frame_to_sequence");
+  if (!post) throw UsageError("body system: the post-filter must be type: postfilter");
+  check_standardizer(sys.wave_norm, "wave");
+  check_standardizer(sys.embedding_norm, "embedding");
+  check_standardizer(sys.motion_norm, "motion");
+  const double hop_d = sys.sample_rate / sys.fps;
+  if (!(sys.fps > 0) || !(sys.sample_rate > 0) || hop_d != std::floor(hop_d))
+    throw ShapeError("body system: sample_rate / fps must be a whole number of samples, got " +
+                     std::to_string(sys.sample_rate) + " / " + std::to_string(sys.fps));
+  const auto& d = dd->options();
+  const auto& f = f2s->options();
+  const auto& po = post->options();
+  auto need = [](bool ok, const std::string& what) {
+    if (!ok) throw ShapeError("body system: " + what);
+  };
+  const int64_t dm = sys.motion_norm.mean.size(0);
+  const auto D = static_cast<int64_t>(sys.channels.size());
+  need(sys.wave_norm.mean.size(0) == d.wave_frame_dim(),
+       "wave normaliser of " + std::to_string(sys.wave_norm.mean.size(0)) + " dims for frames of " +
+           std::to_string(d.wave_frame_dim()) + " samples");
+  need(d.wave_embedding() == f.wave_embedding() && sys.embedding_norm.mean.size(0) == f.wave_embedding(),
+       "wave embedding " + std::to_string(d.wave_embedding()) + ", embedding normaliser " +
+           std::to_string(sys.embedding_norm.mean.size(0)) + ", frame-to-sequence input " +
+           std::to_string(f.wave_embedding()) + " differ");
+  need(f.motion_dim() == dm && po.dim() == dm,
+       "frame-to-sequence motion_dim " + std::to_string(f.motion_dim()) + ", post-filter dim " +
+           std::to_string(po.dim()) + " and motion normaliser " + std::to_string(dm) + " differ");
+  need(sys.modelled.defined() && sys.modelled.dim() == 1 && sys.modelled.size(0) == dm,
+       "the modelled column list must have " + std::to_string(dm) + " entries");
+  need(sys.values.defined() && sys.values.dim() == 1 && sys.values.size(0) == D && D >= dm,
+       "the column values must be one per channel (" + std::to_string(D) + ")");
+  const auto layout = f2s->layout();
+  PipelineSpec spec;
+  spec.sample_rate = sys.sample_rate;
+  spec.fps = sys.fps;
+  spec.stages.push_back(Stage::framing(d.wave_frame_dim(), static_cast<int64_t>(hop_d)));
+  spec.stages.push_back(Stage::normalize(stat32(sys.wave_norm.mean), stat32(sys.wave_norm.std), "wave_norm"));
+  spec.stages.push_back(Stage::context(d.wave_context(), d.wave_context()));
+  spec.stages.push_back(Stage::network(network_layers(*dd), "wave_encoder"));
+  spec.stages.push_back(
+      Stage::normalize(stat32(sys.embedding_norm.mean), stat32(sys.embedding_norm.std), "embedding_norm"));
+  spec.stages.push_back(Stage::network(network_layers(*f2s), "frame_to_sequence"));
+  spec.stages.push_back(Stage::block_overlap(layout.target_before, layout.target_after, "block_overlap"));
+  const int64_t n = po.window();
+  auto w = torch::sin((torch::arange(n, torch::kDouble) + 0.5) * (M_PI / static_cast<double>(n)))
+               .pow(2)
+               .to(torch::kFloat32);
+  spec.stages.push_back(Stage::window_filter(n, po.hop(), network_layers(*post), w, "postfilter"));
+  spec.stages.push_back(
+      Stage::denormalize(stat32(sys.motion_norm.mean), stat32(sys.motion_norm.std), "motion_denorm"));
+  spec.stages.push_back(Stage::fill_columns(sys.modelled.to(torch::kLong).contiguous(), stat32(sys.values), "columns"));
+  spec.channels = sys.channels;
+  spec.representation = sys.representation;
+  spec.info = sys.info;
+  spec.validate();
+  return spec;
+}
+
+void write_body_run_manifest(const std::string& run_dir, const BodyRunManifest& m,
+                             const train::Standardizer& wave_norm, const train::Standardizer& embedding_norm,
+                             const train::Standardizer& motion_norm, const torch::Tensor& values) {
+  for (const auto* d : {&m.encoder_dir, &m.regressor_dir, &m.postfilter_dir}) {
+    const std::string weights = join(join(run_dir, *d), "model.pt");
+    if (!fs::exists(weights)) throw IoError(weights, "missing: train the network before writing the manifest");
+  }
+  check_standardizer(wave_norm, "wave");
+  check_standardizer(embedding_norm, "embedding");
+  check_standardizer(motion_norm, "motion");
+  if (motion_norm.mean.size(0) != static_cast<int64_t>(m.modelled.size()))
+    throw ShapeError("body manifest: motion normaliser of " + std::to_string(motion_norm.mean.size(0)) +
+                     " dims for " + std::to_string(m.modelled.size()) + " modelled columns");
+  for (const auto& c : m.modelled)
+    if (std::find(m.channels.begin(), m.channels.end(), c) == m.channels.end())
+      throw ShapeError("body manifest: modelled column '" + c + "' is not a channel");
+  if (!values.defined() || values.dim() != 1 || values.size(0) != static_cast<int64_t>(m.channels.size()))
+    throw ShapeError("body manifest: column values must be [" + std::to_string(m.channels.size()) + "]");
+  write_standardizer(join(run_dir, "normalizers/wave"), wave_norm);
+  write_standardizer(join(run_dir, "normalizers/embedding"), embedding_norm);
+  write_standardizer(join(run_dir, "normalizers/motion"), motion_norm);
+  core::write_npy(join(run_dir, "normalizers/columns.npy"), values.to(torch::kFloat64));
+
+  YAML::Node root(YAML::NodeType::Map);
+  root["format"] = kRunFormatName;
+  root["format_version"] = kRunFormatVersion;
+  root["system"] = kBodySystem;
+  root["sample_rate"] = m.sample_rate;
+  root["fps"] = m.fps;
+  root["channels"] = m.channels;
+  root["representation"] = m.representation;
+  root["encoder"] = network_entry(m.encoder_dir, m.encoder_model);
+  root["regressor"] = network_entry(m.regressor_dir, m.regressor_model);
+  root["postfilter"] = network_entry(m.postfilter_dir, m.postfilter_model);
+  YAML::Node norms(YAML::NodeType::Map);
+  norms["wave"] = "normalizers/wave";
+  norms["embedding"] = "normalizers/embedding";
+  norms["motion"] = "normalizers/motion";
+  root["normalizers"] = norms;
+  YAML::Node cols(YAML::NodeType::Map);
+  cols["modelled"] = m.modelled;
+  cols["values"] = "normalizers/columns.npy";
+  root["columns"] = cols;
+  root["info"] = YAML::Load(m.info.dump());
+  YAML::Emitter e;
+  e << root;
+  core::write_file_atomic(join(run_dir, kRunManifest), [&](std::ostream& o) {
+    o << "# The trained body system of this run directory for `motion export --run` (docs/export.md).\n"
+      << e.c_str() << "\n";
+  });
+}
+
+BodySystem load_body_run(const std::string& run_dir) {
+  const auto cfg = open_manifest(run_dir);
+  if (cfg.required<std::string>("system") != kBodySystem)
+    cfg.fail("system", std::string("expected ") + kBodySystem + " here");
+  cfg.check_keys({"format", "format_version", "system", "sample_rate", "fps", "channels", "representation",
+                  "encoder", "regressor", "postfilter", "normalizers", "columns", "info"});
+  BodySystem s;
+  s.sample_rate = cfg.required<double>("sample_rate");
+  s.fps = cfg.required<double>("fps");
+  s.channels = cfg.required<std::vector<std::string>>("channels");
+  s.representation = cfg.required<std::string>("representation");
+  if (s.channels.empty()) cfg.fail("channels", "no channels");
+  std::string edir, rdir, pdir;
+  core::ConfigNode emodel, rmodel, pmodel;
+  read_network_entry(cfg, "encoder", edir, emodel);
+  read_network_entry(cfg, "regressor", rdir, rmodel);
+  read_network_entry(cfg, "postfilter", pdir, pmodel);
+  const auto norms = cfg.child("normalizers");
+  if (!norms.defined()) cfg.fail("normalizers", "required key is missing");
+  norms.check_keys({"wave", "embedding", "motion"});
+  const auto cols = cfg.child("columns");
+  if (!cols.defined()) cfg.fail("columns", "required key is missing");
+  cols.check_keys({"modelled", "values"});
+  const auto modelled = cols.required<std::vector<std::string>>("modelled");
+  std::vector<int64_t> idx;
+  for (const auto& c : modelled) {
+    const auto it = std::find(s.channels.begin(), s.channels.end(), c);
+    if (it == s.channels.end()) cols.fail("modelled", "column '" + c + "' is not one of channels");
+    idx.push_back(it - s.channels.begin());
+  }
+  s.modelled = torch::tensor(idx, torch::kLong);
+  const std::string values = join(run_dir, cols.required<std::string>("values"));
+  if (!fs::exists(values)) throw IoError(values, "missing (the values of the unmodelled columns)");
+  s.values = core::read_npy(values).to(torch::kFloat64);
+  if (s.values.dim() != 1 || s.values.size(0) != static_cast<int64_t>(s.channels.size()))
+    throw IoError(values, "expected [" + std::to_string(s.channels.size()) + "] values, got " + c10::str(s.values.sizes()));
+  s.encoder = load_network(emodel, join(run_dir, edir), "double_dcccae", "encoder");
+  s.regressor = load_network(rmodel, join(run_dir, rdir), "frame_to_sequence", "regressor");
+  s.postfilter = load_network(pmodel, join(run_dir, pdir), "postfilter", "postfilter");
+  s.wave_norm = read_standardizer(join(run_dir, norms.required<std::string>("wave")));
+  s.embedding_norm = read_standardizer(join(run_dir, norms.required<std::string>("embedding")));
+  s.motion_norm = read_standardizer(join(run_dir, norms.required<std::string>("motion")));
+  if (cfg.has("info")) s.info = yaml_to_json(cfg.child("info").raw());
+  s.info["run_dir"] = fs::absolute(run_dir).lexically_normal().string();
+  return s;
+}
+
 nlohmann::json export_run(const std::string& run_dir, const std::string& out_path) {
-  const WaveformHeadSystem sys = load_run(run_dir);
   PipelineSpec spec;
   try {
-    spec = waveform_head_pipeline(sys);
+    spec = run_system(run_dir) == kBodySystem ? body_pipeline(load_body_run(run_dir))
+                                              : waveform_head_pipeline(load_run(run_dir));
   } catch (const ShapeError& e) {
     throw ShapeError(join(run_dir, kRunManifest) + ": " + e.what());
   }

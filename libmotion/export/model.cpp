@@ -158,6 +158,30 @@ torch::jit::Module build_stage(const PipelineSpec& spec, const Stage& s, size_t 
       m.define(src.str());
       return m;
     }
+    case Stage::Kind::kBlockOverlap: {
+      // Frame j of block t lands on frame t + j - left; accumulate into T + F - 1 rows
+      // starting at frame -left, divide by how many block frames fell on each row.
+      torch::jit::Module m(class_name(cls));
+      const int64_t nb = s.window;
+      std::ostringstream src;
+      src << "def forward(self, x: Tensor) -> Tensor:\n"
+          << "    t = x.size(0)\n    d = x.size(1) // " << nb << "\n"
+          << "    idx = (torch.arange(t).unsqueeze(1) + torch.arange(" << nb << ").unsqueeze(0)).reshape(-1)\n"
+          << "    acc = torch.zeros([t + " << nb - 1 << ", d], dtype=x.dtype).index_add_(0, idx, x.reshape(t * " << nb << ", d))\n"
+          << "    cnt = torch.zeros([t + " << nb - 1 << "], dtype=x.dtype).index_add_(0, idx, torch.ones([t * " << nb << "], dtype=x.dtype))\n"
+          << "    return (acc / cnt.unsqueeze(1)).narrow(0, " << s.left << ", t)\n";
+      m.define(src.str());
+      return m;
+    }
+    case Stage::Kind::kFillColumns: {
+      torch::jit::Module m(class_name(cls));
+      m.register_buffer("columns", s.columns.to(torch::kLong).contiguous().clone());
+      m.register_buffer("values", f32(s.values));
+      m.define("def forward(self, x: Tensor) -> Tensor:\n"
+               "    y = self.values.unsqueeze(0).repeat(x.size(0), 1)\n"
+               "    return y.index_copy_(1, self.columns, x)\n");
+      return m;
+    }
   }
   throw ShapeError("unknown stage kind");
 }
@@ -194,6 +218,15 @@ nlohmann::json stage_meta(const Stage& s) {
       j["window"] = s.window;
       j["hop"] = s.hop;
       j["pad"] = "edge";
+      break;
+    case Stage::Kind::kBlockOverlap:
+      j["before"] = s.left;
+      j["after"] = s.right;
+      j["window"] = s.window;
+      break;
+    case Stage::Kind::kFillColumns:
+      j["in"] = s.columns.size(0);
+      j["out"] = s.values.size(0);
       break;
   }
   return j;

@@ -168,6 +168,24 @@ Stage Stage::window_filter(int64_t window, int64_t hop, std::vector<Layer> layer
   return s;
 }
 
+Stage Stage::block_overlap(int64_t before, int64_t after, std::string name) {
+  Stage s;
+  s.kind = Kind::kBlockOverlap;
+  s.name = std::move(name);
+  s.left = before;
+  s.right = after;
+  s.window = before + 1 + after;
+  return s;
+}
+Stage Stage::fill_columns(torch::Tensor columns, torch::Tensor values, std::string name) {
+  Stage s;
+  s.kind = Kind::kFillColumns;
+  s.name = std::move(name);
+  s.columns = std::move(columns);
+  s.values = std::move(values);
+  return s;
+}
+
 bool Stage::stateful() const {
   if (kind != Kind::kNetwork) return false;
   return std::any_of(layers.begin(), layers.end(), [](const Layer& l) { return l.kind == Layer::Kind::kLstm; });
@@ -181,6 +199,8 @@ const char* Stage::kind_name() const {
     case Kind::kNetwork: return "network";
     case Kind::kContext: return "context";
     case Kind::kWindowFilter: return "window_filter";
+    case Kind::kBlockOverlap: return "block_overlap";
+    case Kind::kFillColumns: return "fill_columns";
   }
   return "?";
 }
@@ -232,6 +252,30 @@ void PipelineSpec::validate() const {
         if (!(s.weights.min().item<double>() > 0)) throw ShapeError(where + ": weights must be positive");
         break;
       }
+      case Stage::Kind::kBlockOverlap: {
+        if (s.left < 0 || s.right < 0 || s.window != s.left + 1 + s.right)
+          throw ShapeError(where + ": need before, after >= 0 and a block of before + 1 + after frames");
+        if (dim % s.window != 0)
+          throw ShapeError(where + ": input width " + std::to_string(dim) + " is not a multiple of the block length " +
+                           std::to_string(s.window));
+        dim /= s.window;
+        break;
+      }
+      case Stage::Kind::kFillColumns: {
+        check_vector(s.columns, dim, where + " columns");
+        check_vector(s.values, -1, where + " values");
+        const int64_t out = s.values.size(0);
+        if (s.columns.scalar_type() != torch::kLong) throw ShapeError(where + ": columns must be int64");
+        if (dim > 0) {
+          const auto sorted = std::get<0>(s.columns.sort());
+          if (sorted[0].item<int64_t>() < 0 || sorted[-1].item<int64_t>() >= out)
+            throw ShapeError(where + ": columns must lie in [0, " + std::to_string(out) + ")");
+          if (dim > 1 && !(sorted.slice(0, 1) > sorted.slice(0, 0, dim - 1)).all().item<bool>())
+            throw ShapeError(where + ": columns must be distinct");
+        }
+        dim = out;
+        break;
+      }
     }
   }
   if (!channels.empty() && static_cast<int64_t>(channels.size()) != dim)
@@ -246,6 +290,8 @@ int64_t PipelineSpec::output_dim() const {
     if (s.kind == Stage::Kind::kFraming) dim = s.window;
     else if (s.kind == Stage::Kind::kNetwork) dim = s.layers.back().out_features();
     else if (s.kind == Stage::Kind::kContext) dim *= s.left + s.right + 1;
+    else if (s.kind == Stage::Kind::kBlockOverlap) dim /= s.window;
+    else if (s.kind == Stage::Kind::kFillColumns) dim = s.values.size(0);
   }
   return dim;
 }
@@ -255,6 +301,7 @@ int64_t PipelineSpec::latency_frames() const {
   for (const Stage& s : stages) {
     if (s.kind == Stage::Kind::kContext) frames += s.right;
     if (s.kind == Stage::Kind::kWindowFilter) frames += s.window - 1;
+    if (s.kind == Stage::Kind::kBlockOverlap) frames += s.left;
   }
   return frames;
 }
@@ -332,6 +379,30 @@ torch::Tensor run_reference(const PipelineSpec& spec, const torch::Tensor& wavef
           }
         }
         x = acc / wsum.unsqueeze(1);
+        break;
+      }
+      case Stage::Kind::kBlockOverlap: {
+        // Output frame u gathers frame j of block t = u + left - j, for every such t in 0..T-1.
+        const int64_t t_len = x.size(0), nb = s.window, d = x.size(1) / nb;
+        torch::Tensor out = torch::zeros({t_len, d});
+        for (int64_t u = 0; u < t_len; ++u) {
+          int64_t count = 0;
+          for (int64_t j = 0; j < nb; ++j) {
+            const int64_t t = u + s.left - j;
+            if (t < 0 || t >= t_len) continue;
+            out[u] += x[t].slice(0, j * d, (j + 1) * d);
+            ++count;
+          }
+          out[u] /= static_cast<double>(count);
+        }
+        x = out;
+        break;
+      }
+      case Stage::Kind::kFillColumns: {
+        torch::Tensor out = s.values.to(torch::kFloat32).unsqueeze(0).repeat({x.size(0), 1});
+        auto idx = s.columns.accessor<int64_t, 1>();
+        for (int64_t i = 0; i < x.size(1); ++i) out.select(1, idx[i]).copy_(x.select(1, i));
+        x = out;
         break;
       }
     }

@@ -21,6 +21,14 @@
 //                  through a network, and overlap-added with per-frame weights w[N]:
 //                  y_t = sum_k w[t - kH] f_k[t - kH] / sum_k w[t - kH]. The sequence is padded at
 //                  the end with its last frame to K = 1 + ceil(max(0, T - N) / H) windows.
+//   block_overlap  [T, F * D] -> [T, D]: the chapter-5 frame-to-sequence output (SPEC §5: "decode
+//                  to 30-frame blocks, overlap-add"). Row t is a block of F = L + 1 + R frames
+//                  (frame-major) holding frames t - L .. t + R; output frame u is the mean of the
+//                  block frames that fall on it, y_u = sum_{t=u-R}^{u+L} b_t[u - t + L] / count,
+//                  block frames outside 0..T-1 dropped (nn::overlap_blocks with before = L).
+//   fill_columns   [T, D_in] -> [T, D_out]: the modelled columns put back among all columns of
+//                  the dataset: y[:, columns[i]] = x[:, i]; every other column holds values[c]
+//                  (columns constant over the training frames keep their training value).
 #include <torch/types.h>
 
 #include <nlohmann/json.hpp>
@@ -51,7 +59,9 @@ struct Layer {
 const std::vector<std::string>& supported_activations();
 
 struct Stage {
-  enum class Kind { kFraming, kNormalize, kDenormalize, kNetwork, kContext, kWindowFilter };
+  enum class Kind {
+    kFraming, kNormalize, kDenormalize, kNetwork, kContext, kWindowFilter, kBlockOverlap, kFillColumns
+  };
   Kind kind = Kind::kNetwork;
   std::string name;  // free text for meta.json, e.g. "encoder"
 
@@ -59,9 +69,11 @@ struct Stage {
   int64_t hop = 0;     // framing: samples; window_filter: frames
   torch::Tensor mean, std;  // normalize / denormalize: [D]
   std::vector<Layer> layers;  // network; window_filter's network on [K, N * D]
-  int64_t left = 0, right = 0;  // context frames before / after
+  int64_t left = 0, right = 0;  // context / block_overlap: frames before / after t
   bool zero_pad = false;        // context: zeros instead of the edge frames
   torch::Tensor weights;        // window_filter: overlap-add weights [N] (all > 0)
+  torch::Tensor columns;        // fill_columns: [D_in] int64, distinct output columns in [0, D_out)
+  torch::Tensor values;         // fill_columns: [D_out] values of the columns not filled from x
 
   static Stage framing(int64_t window, int64_t hop);
   static Stage normalize(torch::Tensor mean, torch::Tensor std, std::string name = "normalize");
@@ -72,6 +84,10 @@ struct Stage {
   // weights undefined: uniform (plain averaging of the overlapping windows).
   static Stage window_filter(int64_t window, int64_t hop, std::vector<Layer> layers,
                              torch::Tensor weights = {}, std::string name = "postfilter");
+  // Blocks of before + 1 + after frames, block t holding frames t - before .. t + after.
+  static Stage block_overlap(int64_t before, int64_t after, std::string name = "block_overlap");
+  static Stage fill_columns(torch::Tensor columns, torch::Tensor values,
+                            std::string name = "fill_columns");
 
   bool stateful() const;  // a network with an LSTM layer
   const char* kind_name() const;
@@ -90,7 +106,8 @@ struct PipelineSpec {
   // Output dimension (D of the last stage).
   int64_t output_dim() const;
   // Algorithmic latency in seconds: the future input a frame needs (docs/export.md):
-  //   (sum of context `right` + sum of (window_filter N - 1)) / fps + (W - floor(W/2)) / sample_rate
+  //   (sum of context `right` + sum of (window_filter N - 1) + sum of block_overlap `left`) / fps
+  //   + (W - floor(W/2)) / sample_rate
   double latency_seconds() const;
   // Latency in frames (the frame part of the formula above).
   int64_t latency_frames() const;

@@ -48,6 +48,7 @@ InputAudio load_audio_for_model(const std::string& path, double target_rate, int
 
 torch::Tensor synthesize(const Model& model, const torch::Tensor& waveform, double block_seconds) {
   if (!waveform.defined() || waveform.dim() != 1) throw ShapeError(model.path() + ": the waveform must be 1-D");
+  if (!unstreamed_stage(model).empty()) return model.forward(waveform);
   const auto block = std::max<int64_t>(1, std::llround(block_seconds * model.sample_rate()));
   Streamer s(model);
   std::vector<torch::Tensor> parts;
@@ -68,6 +69,62 @@ motion::Bvh head_neck_skeleton() {
   return motion::parse_bvh(text, "<head-and-neck skeleton>");
 }
 
+std::string unstreamed_stage(const Model& model) {
+  for (const auto& s : model.meta().at("stages")) {
+    const std::string kind = s.value("kind", "");
+    if (kind == "block_overlap" || kind == "fill_columns") return kind;
+  }
+  return "";
+}
+
+namespace {
+
+// The skeleton a BVH output of `model` is written into and the clip's channel names (checked:
+// every driven joint exists in the skeleton).
+std::pair<motion::Bvh, std::vector<std::string>> bvh_target(const std::string& path, const Model& model,
+                                                           const std::string& skeleton_path) {
+  if (model.representation() != "rotvec")
+    throw UsageError(path + ": BVH output needs a rotation-vector model; this model's representation is '" +
+                     model.representation() + "' (write .csv or .npy)");
+  const std::vector<std::string> channels = model.channels();
+  const bool head = channels.size() == 3 && channels[0].find('_') == std::string::npos;
+  std::vector<std::string> names = head ? std::vector<std::string>{"Head_rx", "Head_ry", "Head_rz"} : channels;
+  if (!head && skeleton_path.empty())
+    throw UsageError(path + ": body motion needs --skeleton REF.bvh (the skeleton the model was trained on)");
+  if (names.size() % 3 != 0)
+    throw UsageError(model.path() + ": " + std::to_string(names.size()) +
+                     " channels are not rotation vectors of joints (3 per joint)");
+  motion::Bvh skeleton = skeleton_path.empty() ? head_neck_skeleton() : motion::read_bvh(skeleton_path);
+  const std::string where = skeleton_path.empty() ? std::string("the built-in head skeleton") : skeleton_path;
+  std::vector<std::string> missing;
+  for (size_t k = 0; k < names.size(); k += 3) {
+    const std::string& ch = names[k];
+    if (ch.size() < 4 || ch.compare(ch.size() - 3, 3, "_rx") != 0 || names[k + 1] != ch.substr(0, ch.size() - 3) + "_ry" ||
+        names[k + 2] != ch.substr(0, ch.size() - 3) + "_rz")
+      throw UsageError(model.path() + ": channels " + ch + ", " + names[k + 1] + ", " + names[k + 2] +
+                       " are not <joint>_rx, _ry, _rz");
+    const std::string joint = ch.substr(0, ch.size() - 3);
+    const auto joints = skeleton.joint_names();
+    if (std::find(joints.begin(), joints.end(), joint) == joints.end()) missing.push_back(joint);
+  }
+  if (!missing.empty()) {
+    std::string list;
+    for (const auto& j : missing) list += (list.empty() ? "" : ", ") + j;
+    throw IoError(where, "has no joint " + list + " (the model " + model.path() + " drives " +
+                             std::to_string(names.size() / 3) + " joints)");
+  }
+  return {std::move(skeleton), std::move(names)};
+}
+
+}  // namespace
+
+void check_output(const std::string& path, const Model& model, const std::string& skeleton_path) {
+  const std::string ext = extension(path);
+  if (ext == ".npy" || ext == ".csv") return;
+  if (ext != ".bvh") throw UsageError(path + ": unknown output type '" + ext + "' (.csv, .npy or .bvh)");
+  bvh_target(path, model, skeleton_path);
+}
+
 void write_motion(const std::string& path, const torch::Tensor& motion, const Model& model,
                   const std::string& skeleton_path) {
   const std::string ext = extension(path);
@@ -80,22 +137,12 @@ void write_motion(const std::string& path, const torch::Tensor& motion, const Mo
     torch::Tensor time = torch::arange(motion.size(0), torch::kFloat64).unsqueeze(1) / model.fps();
     core::write_csv(path, torch::cat({time, motion.to(torch::kFloat64)}, 1), cols);
   } else if (ext == ".bvh") {
-    if (model.representation() != "rotvec")
-      throw UsageError(path + ": BVH output needs a rotation-vector model; this model's representation is '" +
-                       model.representation() + "' (write .csv or .npy)");
+    auto [skeleton, names] = bvh_target(path, model, skeleton_path);
     motion::Clip clip;
     clip.data = motion.to(torch::kFloat64);
     clip.fps = model.fps();
     clip.representation = motion::Representation::kRotvec;
-    const bool head = channels.size() == 3 && channels[0].find('_') == std::string::npos;
-    if (head) {
-      clip.channels = {"Head_rx", "Head_ry", "Head_rz"};
-    } else {
-      clip.channels = channels;
-      if (skeleton_path.empty())
-        throw UsageError(path + ": body motion needs --skeleton REF.bvh (the skeleton the model was trained on)");
-    }
-    const motion::Bvh skeleton = skeleton_path.empty() ? head_neck_skeleton() : motion::read_bvh(skeleton_path);
+    clip.channels = names;
     motion::Bvh out = motion::bvh_from_rotvec_clip(skeleton, clip);
     motion::write_bvh(path, out);
   } else {

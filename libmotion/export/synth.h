@@ -24,19 +24,32 @@ InputAudio load_audio_for_model(const std::string& path, double target_rate, int
 
 // The whole signal through the model in blocks of `block_seconds` through the streaming path
 // (equal to Model::forward to float rounding, with memory bounded by the block size instead
-// of the signal length). waveform [n] at model.sample_rate(); returns [T, D].
+// of the signal length). Models with a stage the streaming path does not process
+// (unstreamed_stage) run through Model::forward on the whole signal instead.
+// waveform [n] at model.sample_rate(); returns [T, D].
 torch::Tensor synthesize(const Model& model, const torch::Tensor& waveform, double block_seconds = 60);
 
 // A two-joint skeleton for head rotation: ROOT Neck (3 position + ZXY rotation channels, at
 // rest) and its child Head (ZXY rotation) with an End Site; units cm, Y up.
 motion::Bvh head_neck_skeleton();
 
+// The kind of the first stage of `model` that the streaming path (stream.h) does not process,
+// "" when it streams: the body models' block_overlap and fill_columns stages.
+std::string unstreamed_stage(const Model& model);
+
+// Checks, before any synthesis, that `path` can be written for `model` (what write_motion
+// checks): a known extension, and for .bvh a rotation-vector model, --skeleton for a body
+// model, and a skeleton with every joint the model drives. UsageError / IoError naming the
+// file (the skeleton's when a joint is missing).
+void check_output(const std::string& path, const Model& model, const std::string& skeleton_path = "");
+
 // Writes motion [T, D] of `model`:
 //  .csv: a header `time,<channels>`, time = t / fps in seconds;  .npy: the [T, D] array;
 //  .bvh: rotation-vector models only. Head models (3 channels) drive the Head joint of
 //        head_neck_skeleton() or, given a reference skeleton, its joint named "Head"; body models
 //        name their channels "<joint>_rx/_ry/_rz" and need `skeleton_path` (e.g. the dataset's
-//        BVH); frame time = 1 / fps.
+//        BVH): those joints take the motion, every other joint the skeleton's first frame;
+//        frame time = 1 / fps.
 // UsageError for an unknown extension or a BVH request the model cannot satisfy.
 void write_motion(const std::string& path, const torch::Tensor& motion, const Model& model,
                   const std::string& skeleton_path = "");

@@ -30,6 +30,7 @@
 #include "libmotion/eval/cca.h"
 #include "libmotion/eval/evaluate.h"
 #include "libmotion/eval/report.h"
+#include "libmotion/export/from_run.h"
 #include "libmotion/motion/bvh.h"
 #include "libmotion/nn/dcccae.h"
 #include "libmotion/nn/frame_to_sequence.h"
@@ -285,11 +286,14 @@ ConfigNode ddcccae_model(const Context& c, const BodyData& d, double beta) {
                            {"beta_embedding", std::to_string(beta)}});
 }
 
+std::string ddcccae_dir(const Context& c, const BodyData& d, double beta, const std::string& name) {
+  return model_dir(c, d, name, c.dd.dump() + std::to_string(beta));
+}
+
 std::shared_ptr<motion::nn::NetworkImpl> train_ddcccae(const Context& c, BodyData& d, double beta,
                                                        const std::string& name) {
   return mr::train_network(ddcccae_model(c, d, beta), c.dd.child("train"), d.parts["train"]["wave"],
-                           d.parts["valid"]["wave"],
-                           model_dir(c, d, name, c.dd.dump() + std::to_string(beta)),
+                           d.parts["valid"]["wave"], ddcccae_dir(c, d, beta, name),
                            d.representation + "/" + name);
 }
 
@@ -325,11 +329,16 @@ struct DdSystem {
   std::shared_ptr<motion::nn::NetworkImpl> encoder, regressor;
   motion::train::Standardizer embedding_norm;
   int64_t frames = 0, before = 0;
+  // Where the networks live and their architectures (for the export manifest).
+  std::string encoder_dir, regressor_dir;
+  ConfigNode encoder_model, regressor_model;
 };
 
 DdSystem train_dd_system(const Context& c, BodyData& d, double beta, const std::string& name) {
   DdSystem s;
   s.encoder = train_ddcccae(c, d, beta, name);
+  s.encoder_dir = ddcccae_dir(c, d, beta, name);
+  s.encoder_model = ddcccae_model(c, d, beta);
   auto& dd = dynamic_cast<motion::nn::DoubleDcccaeImpl&>(*s.encoder);
   const auto& o = dd.options();
   auto seqs = with_features(d, embed_all(*s.encoder, d), s.embedding_norm);
@@ -339,9 +348,10 @@ DdSystem train_dd_system(const Context& c, BodyData& d, double beta, const std::
                               {"motion_dim", std::to_string(o.motion_dim())},
                               {"motion_frames", std::to_string(o.motion_frames())}});
   const std::string rname = "M_" + name;
+  s.regressor_dir = model_dir(c, d, rname, c.dd.dump() + std::to_string(beta) + c.fs_.dump());
+  s.regressor_model = m;
   s.regressor = mr::train_network(
-      m, c.fs_.child("train"), seqs["train"], seqs["valid"],
-      model_dir(c, d, rname, c.dd.dump() + std::to_string(beta) + c.fs_.dump()), d.representation + "/" + rname,
+      m, c.fs_.child("train"), seqs["train"], seqs["valid"], s.regressor_dir, d.representation + "/" + rname,
       [&](motion::nn::NetworkImpl& net) {
         dynamic_cast<motion::nn::FrameToSequenceImpl&>(net).load_decoder(dd);
       });
@@ -356,10 +366,44 @@ torch::Tensor dd_predict(DdSystem& s, const torch::Tensor& wave, int64_t dim) {
   return motion::nn::overlap_blocks(mr::run_frames(*s.regressor, emb), s.frames, dim, s.before);
 }
 
+ConfigNode postfilter_model(const Context& c, const BodyData& d) {
+  return model_node(c.pf, {{"dim", std::to_string(d.motion_dims())}});
+}
+std::string postfilter_dir(const Context& c, const BodyData& d) { return model_dir(c, d, "postfilter", c.pf.dump()); }
+
 std::shared_ptr<motion::nn::NetworkImpl> train_postfilter(const Context& c, BodyData& d) {
-  auto m = model_node(c.pf, {{"dim", std::to_string(d.motion_dims())}});
-  return mr::train_network(m, c.pf.child("train"), d.parts["train"]["wave"], d.parts["valid"]["wave"],
-                           model_dir(c, d, "postfilter", c.pf.dump()), d.representation + "/postfilter");
+  return mr::train_network(postfilter_model(c, d), c.pf.child("train"), d.parts["train"]["wave"],
+                           d.parts["valid"]["wave"], postfilter_dir(c, d), d.representation + "/postfilter");
+}
+
+// The run directory `motion export --run` turns into one model file (docs/export.md, system
+// body_ddcccae): export.yaml naming the networks' folders and architectures, and the
+// normalisers — waveform frames at `sample_rate` Hz, `fps` motion frames per second, the
+// modelled columns and the training value of the others. Returns the folder.
+std::string write_export_dir(const Context& c, const BodyData& d, const DdSystem& s, const std::string& system,
+                             double sample_rate, double fps, const std::string& dir) {
+  if (!(sample_rate > 0))
+    throw motion::ConfigError(c.cfg.file(), c.cfg.line(), "data.features.wave.sample_rate",
+                              "an exported system needs a fixed waveform rate (> 0)");
+  fs::create_directories(dir);
+  auto rel = [&](const std::string& p) { return fs::relative(p, dir).generic_string(); };
+  motion::exporting::BodyRunManifest m;
+  m.encoder_dir = rel(s.encoder_dir);
+  m.regressor_dir = rel(s.regressor_dir);
+  m.postfilter_dir = rel(postfilter_dir(c, d));
+  m.encoder_model = s.encoder_model;
+  m.regressor_model = s.regressor_model;
+  m.postfilter_model = postfilter_model(c, d);
+  m.sample_rate = sample_rate;
+  m.fps = fps;
+  m.channels = d.all_channels;
+  m.modelled = d.channels;
+  m.representation = d.representation;
+  m.info = {{"recipe", "ch5_body_ddcccae"}, {"system", system + " + post-filter"},
+            {"joints", d.joints()}, {"modelled_columns", d.motion_dims()}};
+  motion::exporting::write_body_run_manifest(dir, m, d.feature_norm.at("wave"), s.embedding_norm, d.motion_norm,
+                                             d.all_mean);
+  return dir;
 }
 
 // Metrics of a system over sequences (means over sequences).
@@ -718,6 +762,16 @@ int main(int argc, char** argv) {
       auto fc = lc.features;
       fc.kind = motion::audio::FeatureKind::kWave;
       fc.fps = fps;
+      // The exportable run directory of this system (`motion export --run RUN/export/M_D-DCCCAE`),
+      // and, when the tables' systems are on rotations too, of the cross-embedding variant.
+      json exports = json::object();
+      exports["M_D-DCCCAE"] = write_export_dir(c, rot, s, "M_D-DCCCAE", fc.wave.sample_rate, fps,
+                                               runner.path("export/M_D-DCCCAE"));
+      if (rep == synth_rep) {
+        auto v = train_dd_system(c, rot, beta_variant, "D-DCCCAE+emb");
+        exports["M_D-DCCCAE+emb"] = write_export_dir(c, rot, v, "M_D-DCCCAE+emb", fc.wave.sample_rate, fps,
+                                                     runner.path("export/M_D-DCCCAE+emb"));
+      }
       json files = json::array();
       for (const auto& wav : audio) {
         const auto a = motion::audio::read_audio(wav);
@@ -727,8 +781,11 @@ int main(int argc, char** argv) {
           torch::NoGradGuard ng;
           z = filter.apply(dd_predict(s, wave, rot.motion_dims()));
         }
+        const torch::Tensor full = rot.to_full(z);
+        // The motion itself ([T, D] rotation vectors, radians, columns as channels in export.yaml).
+        motion::core::write_npy(runner.path("synth/" + fs::path(wav).stem().string() + ".npy"), full);
         motion::motion::Clip clip;
-        clip.data = rot.to_full(z).to(torch::kFloat64);
+        clip.data = full.to(torch::kFloat64);
         clip.fps = fps;
         clip.channels = rot.all_channels;
         clip.representation = motion::motion::Representation::kRotvec;
@@ -745,12 +802,15 @@ int main(int argc, char** argv) {
                          {"joints", back.joints.size()}, {"seconds", secs}});
         spdlog::info("synthesised {} ({:.1f} s) -> {}", wav, secs, path);
       }
-      return json{{"files", files}, {"skeleton", rot.skeleton_bvh}};
+      return json{{"files", files}, {"skeleton", rot.skeleton_bvh}, {"export", exports}};
     });
 
     std::cout << motion::core::read_file(out + "/results.md") << "\n";
     std::cout << "report:  " << out << "/results.md (and results.json, figures/)\n";
     for (const auto& f : synth["files"]) std::cout << "motion:  " << f["bvh"].get<std::string>() << "\n";
+    if (synth.contains("export"))
+      for (const auto& [name, dir] : synth["export"].items())
+        std::cout << "export:  motion export --run " << dir.get<std::string>() << " --out " << name << ".pt\n";
     return 0;
   } catch (...) {
     return motion::core::report_current_exception();

@@ -17,7 +17,9 @@
 #include "libmotion/data/recording.h"
 #include "libmotion/export/from_run.h"
 #include "libmotion/export/model.h"
+#include "libmotion/export/synth.h"
 #include "libmotion/nn/factory.h"
+#include "libmotion/nn/frame_to_sequence.h"
 #include "libmotion/nn/postfilter.h"
 #include "libmotion/nn/regressor.h"
 #include "libmotion/train/dataset.h"
@@ -25,7 +27,7 @@
 
 using namespace motion;
 namespace fs = std::filesystem;
-namespace ex = motion::exporting;
+namespace ex = ::motion::exporting;
 
 namespace {
 
@@ -197,4 +199,132 @@ TEST_CASE("export --run: a run directory that lacks a piece is a clear error", "
       "{type: cccae, input_dim: 100, hidden: [20], bottleneck: 6}", "other"));
   train::save_weights(*other, r.dir + "/cccae6/model.pt");
   expect_error("cccae6/model.pt");
+}
+
+namespace {
+
+struct TinyBodyRun {
+  std::string dir;
+  ex::BodyRunManifest manifest;
+  std::shared_ptr<nn::NetworkImpl> encoder, regressor, postfilter;
+  train::Standardizer wave, embedding, motion;
+  torch::Tensor values;                // [9] column values
+  std::vector<int64_t> modelled{0, 1, 2, 4, 7};  // channel index of each modelled column
+};
+
+// A chapter-5 body run directory: small randomly initialised double DCCCAE, frame-to-sequence
+// and post-filter (the recipe's architectures, smaller), 3 joints of which 5 columns are modelled.
+TinyBodyRun make_body_run(const std::string& name) {
+  TinyBodyRun r;
+  r.dir = scratch_dir(name);
+  auto& m = r.manifest;
+  m.encoder_dir = "D-DCCCAE";
+  m.regressor_dir = "M_D-DCCCAE";
+  m.postfilter_dir = "postfilter";
+  m.encoder_model = core::ConfigNode::load_string(
+      "{type: double_dcccae, wave_frame_dim: 50, wave_context: 3, wave_hidden: [16], wave_embedding: 6, "
+      "motion_dim: 5, motion_frames: 6, motion_hidden: [12], motion_embedding: 4, activation: tanh}", "encoder");
+  m.regressor_model = core::ConfigNode::load_string(
+      "{type: frame_to_sequence, wave_embedding: 6, hidden: [8], motion_embedding: 4, decoder_hidden: [12], "
+      "motion_dim: 5, motion_frames: 6, activation: tanh}", "regressor");
+  m.postfilter_model = core::ConfigNode::load_string(
+      "{type: postfilter, window: 10, hop: 5, dim: 5, hidden: [16], bottleneck: 8, activation: tanh}", "postfilter");
+  m.sample_rate = 2000;
+  m.fps = 20;
+  for (const char* j : {"Hips", "Spine", "Head"})
+    for (const char* a : {"_rx", "_ry", "_rz"}) m.channels.push_back(std::string(j) + a);
+  for (auto i : r.modelled) m.modelled.push_back(m.channels[i]);
+  m.info = {{"recipe", "test"}};
+  torch::manual_seed(21);
+  r.encoder = nn::build_network(m.encoder_model);
+  r.regressor = nn::build_network(m.regressor_model);
+  r.postfilter = nn::build_network(m.postfilter_model);
+  for (auto& [net, sub] : {std::pair{r.encoder, m.encoder_dir}, std::pair{r.regressor, m.regressor_dir},
+                           std::pair{r.postfilter, m.postfilter_dir}}) {
+    fs::create_directories(r.dir + "/" + sub);
+    train::save_weights(*net, r.dir + "/" + sub + "/model.pt");
+    net->eval();
+  }
+  r.wave = random_norm(50, 0.2);
+  r.embedding = random_norm(6, 1.0);
+  r.motion = random_norm(5, 0.3);
+  r.values = torch::randn({9}, torch::kFloat64);
+  ex::write_body_run_manifest(r.dir, m, r.wave, r.embedding, r.motion, r.values);
+  return r;
+}
+
+}  // namespace
+
+TEST_CASE("export --run: a body (D-DCCCAE) run directory equals its networks run as the recipe runs them",
+          "[export][run][body]") {
+  TinyBodyRun r = make_body_run("body");
+  const std::string out = r.dir + "/../body.pt";
+  const auto j = ex::export_run(r.dir, out);
+  REQUIRE(j["max_abs_diff_vs_reference"].get<double>() < 1e-5);
+  const ex::Model model = ex::Model::load(out);
+  REQUIRE(model.sample_rate() == 2000);
+  REQUIRE(model.fps() == 20);
+  REQUIRE(model.channels() == r.manifest.channels);
+  REQUIRE(model.representation() == "rotvec");
+  // Latency: stacking 3 + the blocks' 3 future frames (6 frames, 3 before t) + post-filter 9.
+  REQUIRE(model.meta()["latency_frames"] == 15);
+  REQUIRE(ex::unstreamed_stage(model) == "block_overlap");
+  // Signals of many frames and of fewer frames than a block.
+  for (int64_t n : {2000 * 4 + 37, 250}) {
+    INFO("samples: " << n);
+    torch::Tensor wave = test::test_waveform(n, 2000, 9);
+    torch::NoGradGuard g;
+    audio::WaveConfig wc;
+    wc.sample_rate = 2000;
+    wc.window_ms = 25;
+    torch::Tensor x = r.wave.apply(audio::wave_features(wave, 2000, 20, wc));
+    torch::Tensor e = r.embedding.apply(per_frame(*r.encoder, x));
+    torch::Tensor blocks = per_frame(*r.regressor, e);
+    torch::Tensor z = nn::overlap_blocks(blocks, 6, 5, r.regressor->layout().target_before);
+    nn::AutoencoderFilter pf(std::dynamic_pointer_cast<nn::PostFilterAeImpl>(r.postfilter));
+    torch::Tensor y = r.motion.invert(pf.apply(z)).to(torch::kFloat64);
+    torch::Tensor want = r.values.unsqueeze(0).repeat({y.size(0), 1});
+    want.index_copy_(1, torch::tensor(r.modelled, torch::kLong), y);
+    torch::Tensor got = model.forward(wave);
+    REQUIRE(got.sizes() == want.sizes());
+    REQUIRE(got.size(0) == n * 20 / 2000);
+    const double diff = (got.to(torch::kFloat64) - want).abs().max().item<double>();
+    INFO("max |exported - networks| = " << diff);
+    REQUIRE(diff < 1e-5);
+    // Unmodelled columns hold their value exactly (float32).
+    for (int64_t c : {3, 5, 6, 8})
+      REQUIRE((got.select(1, c) == static_cast<float>(r.values[c].item<double>())).all().item<bool>());
+    REQUIRE((ex::synthesize(model, wave) - got).abs().max().item<double>() == 0);
+  }
+}
+
+TEST_CASE("export --run: body run directory errors name the file and key", "[export][run][body]") {
+  TinyBodyRun r = make_body_run("body_errors");
+  const std::string out = r.dir + "/../bad_body.pt";
+  const std::string manifest = r.dir + "/export.yaml";
+  const std::string text = core::read_file(manifest);
+  auto rewrite = [&](const std::string& from, const std::string& to) {
+    std::string t = text;
+    const auto at = t.find(from);
+    REQUIRE(at != std::string::npos);
+    t.replace(at, from.size(), to);
+    std::ofstream(manifest) << t;
+  };
+  auto expect_error = [&](const std::string& what) {
+    REQUIRE_THROWS_WITH(ex::export_run(r.dir, out), Catch::Contains(what));
+    REQUIRE(!fs::exists(out));
+  };
+  rewrite("    - Head_ry\n  values", "    - Head_yr\n  values");
+  expect_error("columns.modelled");
+  rewrite("type: frame_to_sequence", "type: postfilter");
+  expect_error("regressor.model");
+  rewrite("columns:", "colums:");
+  expect_error("colums");
+  std::ofstream(manifest) << text;
+  fs::remove(r.dir + "/normalizers/columns.npy");
+  expect_error("columns.npy");
+  REQUIRE_THROWS_WITH(ex::read_run_manifest(r.dir), Catch::Contains("body_ddcccae"));
+  // Sizes that do not chain: a motion normaliser for 4 columns.
+  REQUIRE_THROWS_AS(ex::write_body_run_manifest(r.dir, r.manifest, r.wave, r.embedding, random_norm(4, 1.0), r.values),
+                    ShapeError);
 }
