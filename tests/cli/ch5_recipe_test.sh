@@ -2,10 +2,12 @@
 # The chapter-5 recipe end to end on its tiny configuration: every row and column of tables 5.2
 # and 5.3 appears, the synthesised BVH is valid (an independent Python parser here, and
 # Blender's importer when Blender is installed), a rerun skips every stage, a second run with
-# the same seed in another folder gives the same numbers, a run on an existing corpus root with
-# an audio-only take gives them too, and a bad key fails naming its path.
+# the same seeds in another folder, on an existing corpus root with an audio-only take, gives
+# the same numbers and BVH, and a bad key fails naming its path. The synthesis system
+# exported from its run directory (`motion export --run`) gives, through `motion synth`, the
+# recipe's own motion and BVH; Python's torch.jit.load runs the file; bad synth input fails.
 set -euo pipefail
-: "${MOTION_BUILD_DIR:?}"
+: "${MOTION_BUILD_DIR:?}" "${MOTION:?}" "${MOTION_PYTHON:?}"
 recipe="$MOTION_BUILD_DIR/bin/ch5_body_ddcccae"
 cfg="$MOTION_SOURCE_DIR/recipes/ch5_body_ddcccae/tiny.yaml"
 rm -rf "$MOTION_SCRATCH"
@@ -83,21 +85,79 @@ w = wave.open(sys.argv[3])
 secs = w.getnframes() / w.getframerate()
 assert abs(n - secs * 20) <= 1, (n, secs)
 PY
+# Export the synthesis system from the run directory the recipe wrote; synthesise the held-out
+# take's audio (44.1 kHz, resampled by synth) and compare with the recipe's own motion
+# (run1/synth/*.npy: its networks, nn::overlap_blocks and post-filter, not the export code) and
+# with the recipe's BVH (same skeleton, same numbers as printed).
+[ -s run1/export/M_D-DCCCAE/export.yaml ] || fail "the recipe wrote no export run directory"
+"$MOTION" export --run run1/export/M_D-DCCCAE --out body.pt > export.json || fail "export --run"
+audio=run1/corpus/Audio/Recording_003.wav ref=run1/corpus/Motion/Recording_001.bvh
+"$MOTION" synth --model body.pt --audio $audio --out body.npy > synth_npy.json || fail "synth .npy"
+"$MOTION" synth --model body.pt --audio $audio --out body.bvh --skeleton $ref > synth_bvh.json || fail "synth .bvh"
+"$MOTION" bvh info body.bvh > body_info.json || fail "motion bvh info (read_bvh) cannot read the synthesised BVH"
+"$MOTION_PYTHON" - run1/synth/Recording_003.npy "$bvh" body_info.json <<'PY'
+import json, sys, numpy as np
+e = json.load(open("export.json"))
+assert e["max_abs_diff_vs_reference"] < 1e-5, e
+got, want = np.load("body.npy"), np.load(sys.argv[1])
+assert got.shape == want.shape == (1200, 45), (got.shape, want.shape)
+d = np.abs(got - want).max()
+assert d < 1e-5, "exported vs the recipe's synthesis: max |diff| %g" % d
+print("export --run vs the recipe's synthesis: %d frames x %d, max |diff| %.2e" % (got.shape + (d,)))
+def bvh(path):
+    lines = open(path).read().split("\n")
+    i = lines.index("MOTION")
+    return lines[:i], float(lines[i + 2].split()[2]), np.array([[float(v) for v in l.split()] for l in lines[i + 3:] if l.strip()])
+h1, ft1, a = bvh("body.bvh")
+h2, ft2, b = bvh(sys.argv[2])
+assert h1 == h2 and ft1 == ft2 == 0.05 and a.shape == b.shape, (ft1, ft2, a.shape, b.shape)
+d = np.abs(a - b).max()
+assert d < 1e-4, "synth BVH vs the recipe's BVH: max |diff| %g" % d
+info = json.load(open(sys.argv[3]))
+assert info["frames"] == 1200 and abs(info["frame_time"] - 0.05) < 1e-12 and len(info["joints"]) == 64, info
+print("synth BVH vs the recipe's: %d channels, max |diff| %.1e" % (a.shape[1], d))
+PY
+# Python loads the file and gives the C++ output (samples at the model's 2 kHz as .npy).
+"$MOTION_PYTHON" -c "
+import numpy as np
+t = np.arange(16000) / 2000.0
+np.save('w2k.npy', (0.3 * np.sin(2 * np.pi * 150 * t) * np.sin(2 * np.pi * 2 * t) + 0.05 * np.random.RandomState(1).randn(16000)).astype(np.float32))"
+"$MOTION" synth --model body.pt --audio w2k.npy --out w2k_motion.npy > /dev/null || fail "synth w2k.npy"
+"$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/export/check_torchscript.py" body.pt w2k.npy w2k_motion.npy \
+  || [ $? -eq 3 ] || fail "python check of the body model"
+# Bad synth input: one error line, non-zero exit, no output file.
+set +e
+"$MOTION" synth --model body.pt --audio $audio --out bad.bvh 2> err.txt; rc=$?
+[ $rc -ne 0 ] && grep -q -- "--skeleton" err.txt || fail "body BVH without --skeleton: rc $rc $(cat err.txt)"
+sed 's/JOINT LeftForeArm$/JOINT LeftLowerArm/' $ref > noforearm.bvh
+"$MOTION" synth --model body.pt --audio $audio --out bad.bvh --skeleton noforearm.bvh 2> err.txt; rc=$?
+[ $rc -ne 0 ] && grep -q "noforearm.bvh" err.txt && grep -q "LeftForeArm" err.txt \
+  || fail "skeleton without a joint: rc $rc $(cat err.txt)"
+"$MOTION" synth --model body.pt --audio $audio --out bad.npy --stream 2> err.txt; rc=$?
+[ $rc -ne 0 ] && grep -q "stream" err.txt || fail "--stream of a body model: rc $rc $(cat err.txt)"
+set -e
+[ ! -e bad.bvh ] && [ ! -e bad.npy ] || fail "an output was written for bad input"
+
 frames=$(sed -n 's/^Frames: *//p' "$bvh")
 if command -v blender > /dev/null; then
   # Debian's Blender 3.4 importer opens files with mode 'rU', which its Python 3.11 rejects:
   # strip the 'U' (as tests/cli/export_test.sh does; no other change to the importer).
+  # Both the recipe's BVH and the one `motion synth` wrote, in one Blender session.
   timeout 300 blender -b --factory-startup --python-exit-code 1 --python-expr "
 import builtins, bpy
 _o = builtins.open
 builtins.open = lambda f, mode='r', *a, **k: _o(f, mode.replace('U', ''), *a, **k)
-bpy.ops.import_anim.bvh(filepath='$PWD/$bvh', update_scene_fps=True, update_scene_duration=True)
-arm = [o for o in bpy.data.objects if o.type == 'ARMATURE']
-assert len(arm) == 1, arm
-r = arm[0].animation_data.action.frame_range
-print('BLENDER_BVH', len(arm[0].data.bones), int(round(r[1] - r[0] + 1)), bpy.context.scene.render.fps)
+for name, path in (('recipe', '$PWD/$bvh'), ('synth', '$PWD/body.bvh')):
+    before = set(bpy.data.objects)
+    bpy.ops.import_anim.bvh(filepath=path, update_scene_fps=True, update_scene_duration=True)
+    arm = [o for o in bpy.data.objects if o.type == 'ARMATURE' and o not in before]
+    assert len(arm) == 1, arm
+    r = arm[0].animation_data.action.frame_range
+    print('BLENDER_BVH', name, len(arm[0].data.bones), int(round(r[1] - r[0] + 1)), bpy.context.scene.render.fps)
 " > blender.txt 2>&1 || { tail -5 blender.txt >&2; fail "blender could not import the BVH"; }
-  grep -q "BLENDER_BVH 64 $frames 20\$" blender.txt || fail "blender import: $(grep BLENDER blender.txt)"
+  for name in recipe synth; do
+    grep -q "BLENDER_BVH $name 64 $frames 20\$" blender.txt || fail "blender import ($name): $(grep BLENDER blender.txt)"
+  done
 else
   echo "skipped: blender is not installed (BVH import check)"
 fi
@@ -109,16 +169,10 @@ if grep -q "running" log1b.txt; then fail "rerun ran stages: $(grep running log1
 "$recipe" --config "$cfg" --out run1 --stage report --force > /dev/null 2> log1c.txt || fail "--stage report failed"
 [ "$(grep -c 'running' log1c.txt)" = 1 ] || fail "--stage report ran: $(grep running log1c.txt)"
 
-# Same seed, another folder: the same numbers.
-"$recipe" --config "$cfg" --out run2 > out2.txt 2> log2.txt || { cat log2.txt >&2; fail "second run failed"; }
-"$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/same_numbers.py" run1/results.json run2/results.json \
-  stacking dcccae ddcccae results || fail "the second run's numbers differ"
-cmp <(sed 1,/MOTION/d run1/synth/Recording_003.bvh) <(sed 1,/MOTION/d run2/synth/Recording_003.bvh) \
-  || fail "the synthesised motion differs between runs"
-
-# The same recipe on an existing Trinity root (corpus.root): run1's corpus with the held-out
-# take's motion removed, as GENEA's test takes have audio only. The scored takes and the seeds
-# are run1's, so every number and the BVH synthesised from the audio-only take are run1's too.
+# The same recipe in another folder on an existing Trinity root (corpus.root): run1's corpus
+# with the held-out take's motion removed, as GENEA's test takes have audio only. The scored
+# takes and the seeds are run1's, so every number and the BVH synthesised from the audio-only
+# take are run1's too (this is also the same-seed rerun check).
 cp -r run1/corpus real
 rm real/Motion/Recording_003.bvh
 "$recipe" --config "$cfg" --out run4 --root real --set 'split.test=[]' > out4.txt 2> log4.txt \
