@@ -7,6 +7,13 @@
 //   BM_StreamChunk/<ms>:       one live chunk; counters p50/p90/p99/max ms and share of the
 //                              chunk's duration (p99_share).
 //   BM_Load:                   start-up: torch::jit::load of the file and meta.json.
+//   BM_SynthBody/<seconds>/<variant>: the chapter-5 body system (export/from_run.h
+//                              body_pipeline, random weights) through synthesize (one batch:
+//                              body models do not stream); variant 0 = ch5.yaml's sizes (500-sample
+//                              frames at 4 kHz, 20 fps, 7 x 500 -> 1024 -> 512 -> 256, FNN 256 -> 512
+//                              -> 512 -> 90, decoder 90 -> 256 -> 512 -> 1350 = 30 x 45, post-filter
+//                              30 x 45 -> 512 -> 128), 1 = tiny.yaml's (50 samples at 2 kHz, 37 of 45
+//                              columns modelled, 10-frame blocks).
 // peak_rss_mb counters: the process's peak resident memory so far (getrusage).
 // Counterpart: bench/export_bench.py (the same file in Python torch); bench/export_bench.sh
 // runs both, single-threaded.
@@ -19,9 +26,13 @@
 #include <filesystem>
 
 #include "libmotion/core/threads.h"
+#include "libmotion/export/from_run.h"
 #include "libmotion/export/model.h"
 #include "libmotion/export/stream.h"
 #include "libmotion/export/synth.h"
+#include "libmotion/nn/dcccae.h"
+#include "libmotion/nn/frame_to_sequence.h"
+#include "libmotion/nn/postfilter.h"
 
 namespace ex = motion::exporting;
 
@@ -153,6 +164,82 @@ void BM_StreamChunk(benchmark::State& state) {
   state.counters["peak_rss_mb"] = peak_rss_mb();
 }
 BENCHMARK(BM_StreamChunk)->Args({10, 0})->Args({40, 0})->Args({100, 0})->Args({40, 1})->Args({40, 2})->Iterations(1000)->Unit(benchmark::kMillisecond);
+
+// The body system's file (variant 0: ch5.yaml sizes, 1: tiny.yaml sizes), random weights.
+const std::string& body_model_path(int variant) {
+  static std::string paths[2];
+  std::string& p = paths[variant];
+  if (!p.empty()) return p;
+  namespace nn = motion::nn;
+  const bool tiny = variant == 1;
+  torch::manual_seed(3);
+  const int64_t frame = tiny ? 50 : 500, emb = tiny ? 16 : 256, memb = tiny ? 8 : 90, blocks = tiny ? 10 : 30;
+  const int64_t dim = tiny ? 37 : 45;
+  const std::vector<int64_t> mhidden = tiny ? std::vector<int64_t>{64} : std::vector<int64_t>{512, 256};
+  ex::BodySystem b;
+  b.encoder = nn::DoubleDcccae(nn::DoubleDcccaeOptions()
+                                   .wave_frame_dim(frame)
+                                   .wave_hidden(tiny ? std::vector<int64_t>{64} : std::vector<int64_t>{1024, 512})
+                                   .wave_embedding(emb)
+                                   .motion_dim(dim)
+                                   .motion_frames(blocks)
+                                   .motion_hidden(mhidden)
+                                   .motion_embedding(memb)).ptr();
+  b.regressor = nn::FrameToSequence(nn::FrameToSequenceOptions()
+                                        .wave_embedding(emb)
+                                        .hidden(tiny ? std::vector<int64_t>{32} : std::vector<int64_t>{512, 512})
+                                        .motion_embedding(memb)
+                                        .decoder_hidden(mhidden)
+                                        .motion_dim(dim)
+                                        .motion_frames(blocks)).ptr();
+  b.postfilter = nn::PostFilterAe(nn::PostFilterOptions()
+                                      .window(tiny ? 10 : 30)
+                                      .hop(tiny ? 5 : 15)
+                                      .dim(dim)
+                                      .hidden(std::vector<int64_t>{tiny ? 64 : 512})
+                                      .bottleneck(tiny ? 16 : 128)).ptr();
+  for (auto* n : {&b.encoder, &b.regressor, &b.postfilter}) (*n)->eval();
+  auto norm = [](int64_t d, double scale) {
+    motion::train::Standardizer s;
+    s.mean = torch::zeros({d}, torch::kFloat64);
+    s.std = torch::full({d}, scale, torch::kFloat64);
+    return s;
+  };
+  b.wave_norm = norm(frame, 0.1);
+  b.embedding_norm = norm(emb, 1.0);
+  b.motion_norm = norm(dim, 0.3);
+  b.sample_rate = tiny ? 2000 : 4000;
+  b.fps = 20;
+  for (const auto& j : {"Spine", "Spine1", "Spine2", "Spine3", "Neck", "Neck1", "Head", "RightShoulder", "RightArm",
+                        "RightForeArm", "RightHand", "LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand"})
+    for (const char* a : {"_rx", "_ry", "_rz"}) b.channels.push_back(std::string(j) + a);
+  b.modelled = torch::arange(dim, torch::kLong);
+  b.values = torch::zeros({45}, torch::kFloat64);
+  p = (std::filesystem::temp_directory_path() / (tiny ? "motion_bench_body_tiny.pt" : "motion_bench_body.pt")).string();
+  ex::export_model(ex::body_pipeline(b), p);
+  return p;
+}
+
+void BM_SynthBody(benchmark::State& state) {
+  motion::core::ThreadConfig::from_env().apply();
+  const double seconds = static_cast<double>(state.range(0));
+  const ex::Model model = ex::Model::load(body_model_path(static_cast<int>(state.range(1))));
+  const torch::Tensor x = speech_like(static_cast<int64_t>(seconds * model.sample_rate()));
+  double total = 0, cpu = 0;
+  for (auto _ : state) {
+    const auto a = std::chrono::steady_clock::now();
+    const double c = cpu_seconds();
+    torch::Tensor y = ex::synthesize(model, x, 60);
+    benchmark::DoNotOptimize(y.data_ptr());
+    cpu += cpu_seconds() - c;
+    total += std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
+  }
+  state.counters["rtf"] = total / static_cast<double>(state.iterations()) / seconds;
+  state.counters["rtf_cpu"] = cpu / static_cast<double>(state.iterations()) / seconds;
+  state.counters["cpu_s"] = cpu / static_cast<double>(state.iterations());
+  state.counters["peak_rss_mb"] = peak_rss_mb();
+}
+BENCHMARK(BM_SynthBody)->Args({60, 0})->Args({60, 1})->Iterations(3)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_Load(benchmark::State& state) {
   const std::string& p = model_path(0);

@@ -12,5 +12,5 @@ echo "== C++ (libmotion)"
 "$build/bin/bench_export" ${MOTION_BENCH_FILTER:+--benchmark_filter=$MOTION_BENCH_FILTER} 2>&1 | grep -vE "^\*\*\*|^-{5,}"
 echo "== Python (torch $(/usr/bin/python3 -c 'import torch; print(torch.__version__)'))"
 tmp=${TMPDIR:-/tmp}
-/usr/bin/python3 "$root/bench/export_bench.py" "$tmp/motion_bench_m.pt" "$tmp/motion_bench_mr.pt" "$tmp/motion_bench_m_demo.pt"
+/usr/bin/python3 "$root/bench/export_bench.py" "$tmp/motion_bench_m.pt" "$tmp/motion_bench_mr.pt" "$tmp/motion_bench_m_demo.pt" "$tmp/motion_bench_body.pt"
 echo "== load average: $(cut -d' ' -f1-3 /proc/loadavg)"
