@@ -108,11 +108,10 @@ torch::Tensor speech_like(int64_t n) {
   return 0.3 * torch::sin(2 * M_PI * 180 * t) * (0.6 + 0.4 * torch::sin(2 * M_PI * 3 * t)) + 0.05 * torch::randn({n});
 }
 
-void BM_Synth(benchmark::State& state) {
-  motion::core::ThreadConfig::from_env().apply();
-  const double seconds = static_cast<double>(state.range(0));
-  const ex::Model model = ex::Model::load(model_path(static_cast<int>(state.range(1))));
-  const torch::Tensor x = speech_like(static_cast<int64_t>(seconds * 4000));
+// Times ex::synthesize of `seconds` of audio per iteration: counters rtf (wall), rtf_cpu, cpu_s,
+// peak_rss_mb.
+void time_synthesis(benchmark::State& state, const ex::Model& model, double seconds) {
+  const torch::Tensor x = speech_like(static_cast<int64_t>(seconds * model.sample_rate()));
   double total = 0, cpu = 0;
   for (auto _ : state) {
     const auto a = std::chrono::steady_clock::now();
@@ -126,6 +125,12 @@ void BM_Synth(benchmark::State& state) {
   state.counters["rtf_cpu"] = cpu / static_cast<double>(state.iterations()) / seconds;
   state.counters["cpu_s"] = cpu / static_cast<double>(state.iterations());
   state.counters["peak_rss_mb"] = peak_rss_mb();
+}
+
+void BM_Synth(benchmark::State& state) {
+  motion::core::ThreadConfig::from_env().apply();
+  const ex::Model model = ex::Model::load(model_path(static_cast<int>(state.range(1))));
+  time_synthesis(state, model, static_cast<double>(state.range(0)));
 }
 // One hour: the recipe's demo-size M (variant 2); the thesis-size M and MR over one minute
 // (one hour of those takes ~35 / ~5 MFLOP per frame x 360 000 frames; run
@@ -224,20 +229,7 @@ void BM_SynthBody(benchmark::State& state) {
   motion::core::ThreadConfig::from_env().apply();
   const double seconds = static_cast<double>(state.range(0));
   const ex::Model model = ex::Model::load(body_model_path(static_cast<int>(state.range(1))));
-  const torch::Tensor x = speech_like(static_cast<int64_t>(seconds * model.sample_rate()));
-  double total = 0, cpu = 0;
-  for (auto _ : state) {
-    const auto a = std::chrono::steady_clock::now();
-    const double c = cpu_seconds();
-    torch::Tensor y = ex::synthesize(model, x, 60);
-    benchmark::DoNotOptimize(y.data_ptr());
-    cpu += cpu_seconds() - c;
-    total += std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
-  }
-  state.counters["rtf"] = total / static_cast<double>(state.iterations()) / seconds;
-  state.counters["rtf_cpu"] = cpu / static_cast<double>(state.iterations()) / seconds;
-  state.counters["cpu_s"] = cpu / static_cast<double>(state.iterations());
-  state.counters["peak_rss_mb"] = peak_rss_mb();
+  time_synthesis(state, model, seconds);
 }
 BENCHMARK(BM_SynthBody)->Args({60, 0})->Args({60, 1})->Iterations(3)->Unit(benchmark::kMillisecond)->UseRealTime();
 

@@ -12,6 +12,7 @@
 #include "libmotion/core/error.h"
 #include "libmotion/core/tensor_io.h"
 #include "libmotion/export/model.h"
+#include "libmotion/export/spec_io.h"
 #include "libmotion/nn/cccae.h"
 #include "libmotion/nn/dcccae.h"
 #include "libmotion/nn/frame_to_sequence.h"
@@ -163,6 +164,19 @@ YAML::Node network_entry(const std::string& dir, const core::ConfigNode& model) 
 
 }  // namespace
 
+namespace {
+
+// The framing hop: sample_rate / fps, which must be a whole number of samples.
+int64_t whole_hop(double sample_rate, double fps, const std::string& what) {
+  const double hop = sample_rate / fps;
+  if (!(fps > 0) || !(sample_rate > 0) || hop != std::floor(hop))
+    throw ShapeError(what + ": sample_rate / fps must be a whole number of samples, got " +
+                     std::to_string(sample_rate) + " / " + std::to_string(fps));
+  return static_cast<int64_t>(hop);
+}
+
+}  // namespace
+
 std::vector<Layer> network_layers(nn::NetworkImpl& net) {
   if (auto* c = dynamic_cast<nn::CccaeImpl*>(&net)) {
     if (c->options().context() != 0)
@@ -218,10 +232,7 @@ PipelineSpec waveform_head_pipeline(const WaveformHeadSystem& sys) {
   check_standardizer(sys.wave_norm, "wave");
   check_standardizer(sys.embedding_norm, "embedding");
   check_standardizer(sys.motion_norm, "motion");
-  const double hop_d = sys.sample_rate / sys.fps;
-  if (!(sys.fps > 0) || !(sys.sample_rate > 0) || hop_d != std::floor(hop_d))
-    throw ShapeError("waveform head system: sample_rate / fps must be a whole number of samples, got " +
-                     std::to_string(sys.sample_rate) + " / " + std::to_string(sys.fps));
+  const int64_t hop = whole_hop(sys.sample_rate, sys.fps, "waveform head system");
   const auto& ro = regressor->options();
   const auto& po = post->options();
   if (cccae->options().bottleneck() != ro.feature_dim())
@@ -237,7 +248,7 @@ PipelineSpec waveform_head_pipeline(const WaveformHeadSystem& sys) {
   PipelineSpec spec;
   spec.sample_rate = sys.sample_rate;
   spec.fps = sys.fps;
-  spec.stages.push_back(Stage::framing(cccae->options().input_dim(), static_cast<int64_t>(hop_d)));
+  spec.stages.push_back(Stage::framing(cccae->options().input_dim(), hop));
   spec.stages.push_back(Stage::normalize(stat32(sys.wave_norm.mean), stat32(sys.wave_norm.std), "wave_norm"));
   spec.stages.push_back(Stage::network(network_layers(*cccae), "encoder"));
   spec.stages.push_back(
@@ -245,11 +256,8 @@ PipelineSpec waveform_head_pipeline(const WaveformHeadSystem& sys) {
   spec.stages.push_back(Stage::context(ro.context(), ro.context()));
   spec.stages.push_back(Stage::network(network_layers(*regressor), "regressor"));
   // nn::overlap_add's weights: w[n] = sin^2(pi (n + 1/2) / N).
-  const int64_t n = po.window();
-  auto w = torch::sin((torch::arange(n, torch::kDouble) + 0.5) * (M_PI / static_cast<double>(n)))
-               .pow(2)
-               .to(torch::kFloat32);
-  spec.stages.push_back(Stage::window_filter(n, po.hop(), network_layers(*post), w, "postfilter"));
+  spec.stages.push_back(
+      Stage::window_filter(po.window(), po.hop(), network_layers(*post), sine2_weights(po.window()), "postfilter"));
   spec.stages.push_back(
       Stage::denormalize(stat32(sys.motion_norm.mean), stat32(sys.motion_norm.std), "motion_denorm"));
   spec.channels = sys.channels;
@@ -356,10 +364,7 @@ PipelineSpec body_pipeline(const BodySystem& sys) {
   check_standardizer(sys.wave_norm, "wave");
   check_standardizer(sys.embedding_norm, "embedding");
   check_standardizer(sys.motion_norm, "motion");
-  const double hop_d = sys.sample_rate / sys.fps;
-  if (!(sys.fps > 0) || !(sys.sample_rate > 0) || hop_d != std::floor(hop_d))
-    throw ShapeError("body system: sample_rate / fps must be a whole number of samples, got " +
-                     std::to_string(sys.sample_rate) + " / " + std::to_string(sys.fps));
+  const int64_t hop = whole_hop(sys.sample_rate, sys.fps, "body system");
   const auto& d = dd->options();
   const auto& f = f2s->options();
   const auto& po = post->options();
@@ -386,7 +391,7 @@ PipelineSpec body_pipeline(const BodySystem& sys) {
   PipelineSpec spec;
   spec.sample_rate = sys.sample_rate;
   spec.fps = sys.fps;
-  spec.stages.push_back(Stage::framing(d.wave_frame_dim(), static_cast<int64_t>(hop_d)));
+  spec.stages.push_back(Stage::framing(d.wave_frame_dim(), hop));
   spec.stages.push_back(Stage::normalize(stat32(sys.wave_norm.mean), stat32(sys.wave_norm.std), "wave_norm"));
   spec.stages.push_back(Stage::context(d.wave_context(), d.wave_context()));
   spec.stages.push_back(Stage::network(network_layers(*dd), "wave_encoder"));
@@ -394,11 +399,8 @@ PipelineSpec body_pipeline(const BodySystem& sys) {
       Stage::normalize(stat32(sys.embedding_norm.mean), stat32(sys.embedding_norm.std), "embedding_norm"));
   spec.stages.push_back(Stage::network(network_layers(*f2s), "frame_to_sequence"));
   spec.stages.push_back(Stage::block_overlap(layout.target_before, layout.target_after, "block_overlap"));
-  const int64_t n = po.window();
-  auto w = torch::sin((torch::arange(n, torch::kDouble) + 0.5) * (M_PI / static_cast<double>(n)))
-               .pow(2)
-               .to(torch::kFloat32);
-  spec.stages.push_back(Stage::window_filter(n, po.hop(), network_layers(*post), w, "postfilter"));
+  spec.stages.push_back(
+      Stage::window_filter(po.window(), po.hop(), network_layers(*post), sine2_weights(po.window()), "postfilter"));
   spec.stages.push_back(
       Stage::denormalize(stat32(sys.motion_norm.mean), stat32(sys.motion_norm.std), "motion_denorm"));
   spec.stages.push_back(Stage::fill_columns(sys.modelled.to(torch::kLong).contiguous(), stat32(sys.values), "columns"));

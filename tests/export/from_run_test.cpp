@@ -70,6 +70,16 @@ torch::Tensor per_frame(nn::NetworkImpl& net, const torch::Tensor& x) {
   return net.predict(all.get(torch::arange(t, torch::kLong)).input);
 }
 
+// Saves each network as training saves it (dir/<folder>/model.pt) and puts it in eval mode.
+void save_networks(const std::string& dir,
+                   const std::vector<std::pair<std::shared_ptr<nn::NetworkImpl>, std::string>>& nets) {
+  for (const auto& [net, sub] : nets) {
+    fs::create_directories(dir + "/" + sub);
+    train::save_weights(*net, dir + "/" + sub + "/model.pt");
+    net->eval();
+  }
+}
+
 struct TinyRun {
   std::string dir;
   ex::RunManifest manifest;
@@ -100,12 +110,7 @@ TinyRun make_run(const std::string& name, bool recurrent) {
   r.encoder = nn::build_network(m.encoder_model);
   r.regressor = nn::build_network(m.regressor_model);
   r.postfilter = nn::build_network(m.postfilter_model);
-  for (auto& [net, sub] : {std::pair{r.encoder, m.encoder_dir}, std::pair{r.regressor, m.regressor_dir},
-                           std::pair{r.postfilter, m.postfilter_dir}}) {
-    fs::create_directories(r.dir + "/" + sub);
-    train::save_weights(*net, r.dir + "/" + sub + "/model.pt");
-    net->eval();
-  }
+  save_networks(r.dir, {{r.encoder, m.encoder_dir}, {r.regressor, m.regressor_dir}, {r.postfilter, m.postfilter_dir}});
   r.wave = random_norm(100, 0.2);
   r.embedding = random_norm(6, 1.0);
   r.motion = random_norm(3, 0.3);
@@ -239,12 +244,7 @@ TinyBodyRun make_body_run(const std::string& name) {
   r.encoder = nn::build_network(m.encoder_model);
   r.regressor = nn::build_network(m.regressor_model);
   r.postfilter = nn::build_network(m.postfilter_model);
-  for (auto& [net, sub] : {std::pair{r.encoder, m.encoder_dir}, std::pair{r.regressor, m.regressor_dir},
-                           std::pair{r.postfilter, m.postfilter_dir}}) {
-    fs::create_directories(r.dir + "/" + sub);
-    train::save_weights(*net, r.dir + "/" + sub + "/model.pt");
-    net->eval();
-  }
+  save_networks(r.dir, {{r.encoder, m.encoder_dir}, {r.regressor, m.regressor_dir}, {r.postfilter, m.postfilter_dir}});
   r.wave = random_norm(50, 0.2);
   r.embedding = random_norm(6, 1.0);
   r.motion = random_norm(5, 0.3);
