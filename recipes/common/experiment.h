@@ -26,17 +26,38 @@ struct Sequence {
   int64_t begin = 0;
 };
 
+// How train_network treats finished weights already in its folder.
+enum class Reuse {
+  // The folder belongs to this training: `dir/key.txt` records the training key (a hash of the
+  // architecture, the trainer options, `extra_key` and the training and validation data). With
+  // the same key the finished weights are loaded (or an interrupted run resumed); with another
+  // key (a changed setting or changed data) the folder's weights, checkpoints and metrics are
+  // removed and the network is trained afresh.
+  keyed,
+  // The folder is another run's (e.g. chapter 4 reusing chapter 3's embeddings): its finished
+  // `model.pt` is loaded whatever it was trained on, and never modified. IoError when absent.
+  load_only,
+};
+
 // Trains the network described by `model` (an architecture node, models/*.yaml) with the
 // trainer options `train` on `train_set` (items centred on speaking & valid frames) with
-// validation on `valid_set`; checkpoints live in `dir` (resumed when present). `init`, when
-// given, runs on the freshly built network before training starts (e.g. to copy pre-trained
-// layers into it); it is not run when finished weights are loaded.
+// validation on `valid_set`; checkpoints live in `dir` (resumed when present and of the same
+// training key, see Reuse). `init`, when given, runs on the freshly built network before
+// training starts (e.g. to copy pre-trained layers into it); it is not run when finished
+// weights are loaded — whatever `init` depends on belongs in `extra_key`.
 // Returns the trained network in eval mode.
 std::shared_ptr<nn::NetworkImpl> train_network(
     const core::ConfigNode& model, const core::ConfigNode& train,
     const std::vector<Sequence>& train_set, const std::vector<Sequence>& valid_set,
     const std::string& dir, const std::string& label,
-    const std::function<void(nn::NetworkImpl&)>& init = {});
+    const std::function<void(nn::NetworkImpl&)>& init = {}, Reuse reuse = Reuse::keyed,
+    const std::string& extra_key = "");
+
+// The training key train_network records in `dir/key.txt`: XXH3-128 of the architecture and
+// trainer nodes, `extra_key`, and the bytes, shapes and masks of every sequence of both sets.
+std::string training_key(const core::ConfigNode& model, const core::ConfigNode& train,
+                         const std::vector<Sequence>& train_set, const std::vector<Sequence>& valid_set,
+                         const std::string& extra_key = "");
 
 // Runs `net` on every frame of `x` [T, dx] (context frames clamp at the ends, as in training),
 // in batches: returns [T, out]. A recurrent regressor (layout().sequence_length > 0) runs over

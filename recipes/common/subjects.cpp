@@ -126,8 +126,8 @@ nlohmann::json train_embeddings(const Subject& s, const std::vector<EmbeddingSpe
     model.apply_override("alpha=" + std::to_string(e.alpha));
     model.apply_override("input_dim=" + std::to_string(wave.front().x.size(1)));
     auto net = train_network(model, cccae.child("train"), wave, s.parts.at("valid").at("wave"),
-                             root + "/" + s.name + "/" + e.name,
-                             s.name + "/" + e.name);
+                             root + "/" + s.name + "/" + e.name, s.name + "/" + e.name, {},
+                             models_root.empty() ? Reuse::keyed : Reuse::load_only);
     auto emb = embed(s, *net, "wave");
     for (const auto& part : split_parts()) {
       j["table"][e.name][part] = {{"nmse", recon_nmse(*net, s.parts.at(part).at("wave"))},

@@ -40,6 +40,22 @@ PY
 "$recipe" --config "$cfg" --out run1 > out1b.txt 2> log1b.txt || fail "rerun failed"
 if grep -q "running" log1b.txt; then fail "rerun ran stages: $(grep running log1b.txt)"; fi
 
+# A changed regressor setting retrains the regressors (their folders' weights are not reused)
+# and leaves the embeddings, whose settings did not change, as they were.
+# (On a copy of run1, which the same-seed check below still needs as it is.)
+cp -r run1 run1c
+sums() { (cd run1c && find models -name model.pt | sort | xargs md5sum); }
+sums > sums_before.txt
+"$recipe" --config "$cfg" --out run1c --set regressor.train.learning_rate=3.0e-3 > out1c.txt 2> log1c.txt \
+  || { cat log1c.txt >&2; fail "rerun with a changed setting failed"; }
+sums > sums_after.txt
+grep -q "training again" log1c.txt || fail "changed setting: no regressor was retrained"
+changed=$(diff sums_before.txt sums_after.txt | grep '^>' | grep -c '/M_' || true)
+[ "$changed" -eq 8 ] || fail "changed setting: $changed of the 8 regressor weight files changed"
+if diff sums_before.txt sums_after.txt | grep '^>' | grep -q 'cccae\|/ae'; then
+  fail "changed regressor setting retrained an embedding"
+fi
+
 # Same seed, another folder: the same numbers.
 "$recipe" --config "$cfg" --out run2 > out2.txt 2> log2.txt || { cat log2.txt >&2; fail "second run failed"; }
 "$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/same_numbers.py" run1/results.json run2/results.json results embedding \
