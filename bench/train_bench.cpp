@@ -13,6 +13,7 @@
 
 #include <chrono>
 
+#include "libmotion/core/allocator.h"
 #include "libmotion/nn/cccae.h"
 #include "libmotion/nn/dcccae.h"
 #include "libmotion/nn/frame_to_sequence.h"
@@ -199,4 +200,14 @@ BENCHMARK(BM_LstmMR2)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Itera
 BENCHMARK(BM_PostFilter)->ArgName("intra_op")->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FrameToSequence)->ArgName("intra_op")->Arg(1)->UseRealTime()->Iterations(5)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_DoubleDcccae)->ArgName("intra_op")->Arg(1)->UseRealTime()->Iterations(1)->Unit(benchmark::kMillisecond);
-BENCHMARK_MAIN();
+// The allocator as the library's processes set it (core/allocator.h); MOTION_MALLOC=system
+// measures with the C library's defaults.
+int main(int argc, char** argv) {
+  const std::string alloc = motion::core::install_caching_allocator();
+  benchmark::AddCustomContext("allocator", alloc);
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -17,12 +17,26 @@ if [ ! -f "$build/build.ninja" ]; then
 else
   cmake -S "$root" -B "$build" "$@" > /dev/null
 fi
-# MOTION_TARGETS: build only these targets (the main job needs only the CLI and one recipe).
+# MOTION_TARGETS: build only these targets (the main job needs only one recipe).
 targets=()
 for t in ${MOTION_TARGETS:-}; do targets+=(--target "$t"); done
 cmake --build "$build" -j "$jobs" "${targets[@]}" >&2
-blas=$("$build/bin/motion" info | sed -n 's/.*"blas": "\([^"]*\)".*/\1/p')
+# The BLAS the built programs load: `motion info` reads it from the process maps; without the
+# CLI (the main job builds only the recipe), the library the dynamic loader resolves.
+if [ -z "${MOTION_TARGETS:-}" ]; then
+  blas=$("$build/bin/motion" info | sed -n 's/.*"blas": "\([^"]*\)".*/\1/p')
+else
+  first=${MOTION_TARGETS%% *}
+  [ "$first" = motion_cli ] && first=motion
+  lib=$(ldd "$build/bin/$first" | sed -n 's/.*libblas\.so\.3 => \([^ ]*\).*/\1/p')
+  real=$(readlink -f "$lib" 2>/dev/null || true)
+  case "$real" in
+    *openblas-pthread*) blas=openblas-pthread ;;
+    *openblas*) blas=openblas ;;
+    *) blas=${real:-unknown} ;;
+  esac
+fi
 case "$blas" in
   openblas*) ;;
-  *) echo "build: ERROR: motion runs on BLAS '$blas', not OpenBLAS (run scripts/setup.sh)" >&2; exit 1 ;;
+  *) echo "build: ERROR: the programs load BLAS '$blas', not OpenBLAS (run scripts/setup.sh)" >&2; exit 1 ;;
 esac

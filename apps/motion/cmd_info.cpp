@@ -2,6 +2,7 @@
 #include <torch/torch.h>
 
 #include "command.h"
+#include "libmotion/core/allocator.h"
 #include "libmotion/core/threads.h"
 #include "libmotion/core/version.h"
 
@@ -18,6 +19,7 @@ motion::app::Registrar reg("info", "Print versions, the loaded BLAS and thread s
                                j["torch"] = TORCH_VERSION;
                                j["blas"] = motion::core::loaded_blas_name();
                                j["blas_path"] = motion::core::loaded_blas_path();
+                               j["allocator"] = motion::core::allocator_summary();
                                j["threads"] = {{"intra_op", torch::get_num_threads()},
                                                {"inter_op", torch::get_num_interop_threads()}};
                                motion::app::print_json(j);

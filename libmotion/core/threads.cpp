@@ -1,5 +1,7 @@
 #include "libmotion/core/threads.h"
 
+#include "libmotion/core/allocator.h"
+
 #include <torch/torch.h>
 
 #include <cstdlib>
@@ -41,6 +43,10 @@ void ThreadConfig::validate() const {
 
 void ThreadConfig::apply() const {
   validate();
+  // Once per process, from the environment (allocator.h): the processes that set up threads
+  // are the ones that train and synthesise.
+  static const bool allocator_set = (install_caching_allocator(), true);
+  (void)allocator_set;
   torch::set_num_threads(intra_op);
   // The inter-op pool can only be sized once, before it starts; later calls are ignored.
   static bool inter_set = false;

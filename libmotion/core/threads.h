@@ -18,6 +18,8 @@ struct ThreadConfig {
   static ThreadConfig from_env(ThreadConfig base);
   static ThreadConfig from_env() { return from_env(ThreadConfig()); }
   void validate() const;
+  // Sets the thread counts; the first call also applies the allocator settings from the
+  // environment (core/allocator.h: the caching CPU allocator unless MOTION_MALLOC=system).
   void apply() const;
   std::string to_string() const;
 };
