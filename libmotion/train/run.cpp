@@ -14,6 +14,8 @@
 #include "libmotion/core/logging.h"
 #include "libmotion/core/normalizer.h"
 #include "libmotion/data/corpus.h"
+#include "libmotion/data/windows.h"
+#include "libmotion/nn/frame_to_sequence.h"
 #include "libmotion/core/tensor_io.h"
 #include "libmotion/nn/factory.h"
 #include "libmotion/nn/layers.h"
@@ -151,6 +153,59 @@ core::Normalizer fit_normalizer(const std::vector<data::Recording>& recs,
 }
 
 // A file sink on the default logger while it lives: the run's log.
+// data.embedding_run: a finished cccae or double_dcccae run (config.yaml, model.pt, optionally
+// feature_normalizer.json). Every recording's features are replaced by the run's encoder
+// output (the CCCAE bottleneck, the double DCCCAE's wave embedding) of the features
+// standardised with the run's statistics and stacked ±context frames as the run trained on
+// (clamped edges). Returns the trained network (its motion decoder can seed a
+// frame-to-sequence model).
+std::shared_ptr<nn::NetworkImpl> embed_with_run(const core::ConfigNode& data, const std::string& dir,
+                                                std::vector<data::Recording>& recs) {
+  const std::string cfg_file = dir + "/config.yaml", weights = dir + "/model.pt";
+  for (const auto& f : {cfg_file, weights})
+    if (!fs::exists(f))
+      data.fail("embedding_run", dir + " is not a finished training run (" + f + " is missing)");
+  auto run_cfg = core::ConfigNode::load_file(cfg_file);
+  if (!run_cfg.child("model").defined())
+    data.fail("embedding_run", cfg_file + " has no model: not a training run configuration");
+  auto net = nn::build_network(run_cfg.child("model"));
+  if (net->kind() != "cccae" && net->kind() != "double_dcccae")
+    data.fail("embedding_run", dir + " is a " + net->kind() +
+                                   " run, not an embedding run (cccae or double_dcccae)");
+  load_weights(*net, weights);
+  net->eval();
+  core::Normalizer norm;
+  if (fs::exists(dir + "/feature_normalizer.json"))
+    norm = core::Normalizer::load(dir + "/feature_normalizer.json");
+  const auto l = net->layout();
+  const data::WindowSpec spec{l.input_before, l.input_after};
+  torch::NoGradGuard ng;
+  for (auto& r : recs) {
+    auto x = r.features.to(torch::kFloat);
+    if (norm.fitted()) {
+      if (x.size(1) != norm.dims())
+        data.fail("embedding_run", "features of " + r.subject + "/" + r.id + " have " +
+                                       std::to_string(x.size(1)) + " values per frame, " + dir +
+                                       " was trained on " + std::to_string(norm.dims()));
+      x = norm.apply(x);
+    }
+    const int64_t t = x.size(0);
+    std::vector<torch::Tensor> parts;
+    for (int64_t b = 0; b < t; b += 2048) {
+      auto anchors = torch::arange(b, std::min(t, b + 2048), torch::kLong);
+      auto w = data::gather_windows(x, anchors, spec, data::EdgeRule::kClamp);
+      try {
+        parts.push_back(net->predict(w.reshape({w.size(0), -1})));
+      } catch (const Error& e) {
+        data.fail("embedding_run", "features of " + r.subject + "/" + r.id +
+                                       " do not fit the encoder of " + dir + " (" + e.what() + ")");
+      }
+    }
+    r.features = t > 0 ? torch::cat(parts) : torch::zeros({0, 0});
+  }
+  return net;
+}
+
 class LogFile {
  public:
   explicit LogFile(const std::string& path)
@@ -198,6 +253,8 @@ RunSummary run_training(const RunOptions& ro) {
         c["load"]["cache_dir"] = absolute(base, c["load"]["cache_dir"].as<std::string>());
     }
     if (d.IsMap() && d["split"].IsScalar()) d["split"] = absolute(base, d["split"].as<std::string>());
+    if (d.IsMap() && d["embedding_run"].IsScalar())
+      d["embedding_run"] = absolute(base, d["embedding_run"].as<std::string>());
   }
   cfg = core::ConfigNode::load_string(cfg.dump(), ro.config);  // re-read: consistent lines
   cfg.check_keys({"model", "data", "train"});
@@ -210,7 +267,7 @@ RunSummary run_training(const RunOptions& ro) {
   auto data = cfg.child("data");
   if (!data.defined()) cfg.fail("data", "required key is missing");
   data.check_keys({"corpus", "split", "train", "valid", "windows", "normalize_features",
-                   "normalize_motion"});
+                   "normalize_motion", "embedding_run"});
   const bool from_corpus = data.child("corpus").defined();
   if (from_corpus && (data.child("train").defined() || data.child("valid").defined()))
     data.fail("corpus", "give either a corpus (with a split) or train/valid array lists, not both");
@@ -260,6 +317,22 @@ RunSummary run_training(const RunOptions& ro) {
   auto corpus = from_corpus ? read_corpus(data) : read_array_lists(data, base, need_x);
   auto& recs = corpus.recordings;
   if (corpus.split.train.empty()) data.fail("split", "leaves no training recording");
+  if (std::string emb_dir; data.get("embedding_run", emb_dir)) {
+    if (!need_x) data.fail("embedding_run", "the model trains on motion alone (no features)");
+    spdlog::info("train: features = the encoder output of {}", emb_dir);
+    auto emb = embed_with_run(data, emb_dir, recs);
+    auto* f2s = dynamic_cast<nn::FrameToSequenceImpl*>(model.get());
+    auto* dd = dynamic_cast<nn::DoubleDcccaeImpl*>(emb.get());
+    if (f2s && dd) {  // SPEC §5: the decoder starts from the double DCCCAE's motion decoder
+      try {
+        f2s->load_decoder(*dd);
+      } catch (const Error& e) {
+        data.fail("embedding_run", std::string("the model's motion decoder does not match the "
+                                               "double DCCCAE's (") + e.what() + ")");
+      }
+      spdlog::info("train: motion decoder seeded from {}", emb_dir);
+    }
+  }
   // Normalisation with training-set statistics only (SPEC §3).
   core::Normalizer nx, ny;
   if (norm_x && need_x && !recs.empty() && recs.front().features.size(1) > 0)

@@ -29,6 +29,12 @@
 //       valid_only: true           # no gap frame in the target window
 //       min_length: 1              # sequence chunks shorter than this are dropped
 //     normalize_features: true
+//     embedding_run: RUN_DIR       # a finished cccae / double_dcccae run (relative to the
+//                                  # config file): the features become its encoder output
+//                                  # (wave embeddings, SPEC §5), computed from the corpus
+//                                  # features standardised with RUN_DIR's statistics and
+//                                  # stacked as it trained; a frame_to_sequence model then
+//                                  # starts from the double DCCCAE's motion decoder.
 //     normalize_motion: true
 //   train: TrainerOptions keys (trainer.h)
 // Features may be omitted (arrays) or not computed (load.compute_features: false) for networks

@@ -173,4 +173,49 @@ assert len(n["mean"]) == 3 and len(n["std"]) == 3, n
 PY
 expect_error 1 "data.corpus.layout" --config cfg_fnn.yaml --out bad7 --set data.corpus.layout=xyz
 expect_error 1 "nope" --config cfg_fnn.yaml --out bad8 --set data.split.lists.A.train=[nope]
+# 7. Chapter 5 from configs: a double DCCCAE run on a tiny Trinity-style corpus (125 ms waveform
+#    frames at 20 fps), then the frame-to-sequence regressor on its wave embeddings
+#    (data.embedding_run), its decoder seeded from the double DCCCAE's motion decoder. The CCA
+#    terms are off here (alpha 0): with 3 × 500 wave values per item a CCA batch would need
+#    more than 1500 rows, far beyond this corpus; the embedding plumbing does not depend on them.
+"$MOTION" datagen --layout trinity --out tcorpus --subjects 1 --recordings 3 --minutes 0.15 \
+  --seed 5 > /dev/null
+cat > trinity_base.yaml <<'YAML'
+data:
+  corpus:
+    layout: trinity
+    root: tcorpus
+    load: {features: {kind: wave, wave: {window_ms: 125}}, cache_dir: tcache}
+  split: {mode: listed, lists: {trinity: {train: [Recording_001, Recording_002], valid: [Recording_003]}}}
+train: {epochs: 2, batch_size: 64, learning_rate: 1.0e-3, seed: 3, progress: 0}
+YAML
+{ echo "model: {type: double_dcccae, wave_frame_dim: 500, wave_context: 1, wave_hidden: [32], wave_embedding: 8, motion_dim: 45, motion_frames: 10, motion_hidden: [32], motion_embedding: 6, alpha_wave: 0, alpha_motion: 0}"
+  cat trinity_base.yaml; } > cfg_dd.yaml
+"$MOTION" train --config cfg_dd.yaml --out run_dd > /dev/null 2> dd.log ||
+  { cat dd.log >&2; fail "double DCCCAE run"; }
+F2S="model: {type: frame_to_sequence, wave_embedding: 8, hidden: [16], motion_embedding: 6, decoder_hidden: [32], motion_dim: 45, motion_frames: 10}"
+{ echo "$F2S"; sed 's/^data:/data:\n  embedding_run: run_dd/' trinity_base.yaml; } > cfg_f2s.yaml
+"$MOTION" train --config cfg_f2s.yaml --out run_f2s > /dev/null 2> f2s.log ||
+  { cat f2s.log >&2; fail "frame-to-sequence run on wave embeddings"; }
+grep -q "motion decoder seeded from $PWD/run_dd" run_f2s/train.log || fail "decoder not seeded"
+grep -q "embedding_run: $PWD/run_dd" run_f2s/config.yaml || fail "embedding_run not resolved"
+"$MOTION_PYTHON" - <<'PY' || fail "frame-to-sequence run"
+import json
+# The features it trained on are the 8-dim wave embeddings, not the 500-sample frames.
+n = json.load(open("run_f2s/feature_normalizer.json"))
+assert len(n["mean"]) == 8, len(n["mean"])
+m = json.load(open("run_f2s/final_metrics.json"))
+assert m["model"] == "frame_to_sequence" and m["train_items"] > 0, m
+lines = [json.loads(l) for l in open("run_f2s/metrics.jsonl")]
+assert len(lines) == 2 and all(l["valid_loss"] == l["valid_loss"] for l in lines), lines
+print("frame_to_sequence on wave embeddings: valid loss",
+      " ".join(f"{l['valid_loss']:.4f}" for l in lines))
+PY
+expect_error 1 "is a regressor run, not an embedding run" --config cfg_f2s.yaml --out bad9 \
+  --set data.embedding_run="$PWD/run_fnn"
+expect_error 1 "is not a finished training run" --config cfg_f2s.yaml --out bad10 \
+  --set data.embedding_run="$PWD/tcorpus"
+expect_error 1 "data.embedding_run" --config cfg_f2s.yaml --out bad11 \
+  --set model.decoder_hidden=[16]
+[ ! -e bad9/model.pt ] && [ ! -e bad11/model.pt ] || fail "a failed embedding run left a model"
 echo "train CLI: ok"
