@@ -29,10 +29,6 @@ int run(const Opts& o) {
   const ex::Model model = ex::Model::load(o.model);
   // Everything the output needs (extension, --skeleton and its joints) before any work.
   ex::check_output(o.out, model, o.skeleton);
-  if (o.stream && !ex::unstreamed_stage(model).empty())
-    throw motion::UsageError("--stream: " + o.model + " has a " + ex::unstreamed_stage(model) +
-                             " stage (a body model), which the streaming path does not process; "
-                             "run without --stream");
   const ex::InputAudio audio = ex::load_audio_for_model(o.audio, model.sample_rate(), o.channel);
   const double seconds = static_cast<double>(audio.samples.size(0)) / model.sample_rate();
   torch::Tensor motion;

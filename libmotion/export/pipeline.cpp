@@ -308,8 +308,10 @@ int64_t PipelineSpec::latency_frames() const {
 
 double PipelineSpec::latency_seconds() const {
   const Stage& f = stages.at(0);
+  // Frame t's window ends at sample t * hop + W - floor(W/2), and frame t exists only once the
+  // signal reaches (t + 1) * hop samples (T = floor(n / hop)); the later of the two counts.
   return static_cast<double>(latency_frames()) / fps +
-         static_cast<double>(f.window - f.window / 2) / sample_rate;
+         static_cast<double>(std::max(f.window - f.window / 2, f.hop)) / sample_rate;
 }
 
 torch::Tensor run_reference(const PipelineSpec& spec, const torch::Tensor& waveform) {

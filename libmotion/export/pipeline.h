@@ -111,7 +111,8 @@ struct PipelineSpec {
   int64_t output_dim() const;
   // Algorithmic latency in seconds: the future input a frame needs (docs/export.md):
   //   (sum of context `right` + sum of (window_filter N - 1) + sum of block_overlap `left`) / fps
-  //   + (W - floor(W/2)) / sample_rate
+  //   + max(W - floor(W/2), hop) / sample_rate  (the end of frame t's window, or the
+  //     (t + 1) * hop samples that make frame t exist, whichever is later)
   double latency_seconds() const;
   // Latency in frames (the frame part of the formula above).
   int64_t latency_frames() const;

@@ -49,18 +49,23 @@ struct Framing : Streamer::Processor {
     start_ = keep_from;
     return f;
   }
+  int64_t frame_count(int64_t n) const {  // the frame-count rule of pipeline.h
+    return static_cast<int64_t>(std::floor(static_cast<double>(n) * fps_ / sample_rate_ + 1e-6));
+  }
   torch::Tensor push(const torch::Tensor& in) override {
     buf_ = torch::cat({buf_, in});
     n_ += in.size(0);
-    // Frame t is complete when t * hop - half + window <= n.
+    // Frame t is complete when t * hop - half + window <= n, and exists (batch synthesis has
+    // floor(n * fps / sample_rate) frames) when (t + 1) * hop <= n: with hop > W - floor(W/2)
+    // (the body models: W = 50, hop = 100) a window is complete before its frame exists.
     const int64_t avail = n_ + half_ - window_;
-    const int64_t t1 = avail < 0 ? 0 : avail / hop_ + 1;
+    const int64_t t1 = std::min(avail < 0 ? 0 : avail / hop_ + 1, frame_count(n_));
     if (t1 <= next_) return torch::zeros({0, window_});
     return frames(t1);
   }
   torch::Tensor finish(const torch::Tensor& in) override {
     if (in.defined()) push(in);
-    const auto total = static_cast<int64_t>(std::floor(static_cast<double>(n_) * fps_ / sample_rate_ + 1e-6));
+    const int64_t total = frame_count(n_);
     if (total < 1)
       throw ShapeError("stream: audio too short: " + std::to_string(n_) + " samples give no frame at " +
                        std::to_string(fps_) + " fps");
@@ -265,6 +270,61 @@ struct WindowFilter : Streamer::Processor {
   int64_t start_ = 0, n_ = 0, k_ = 0, next_ = 0, acc_start_ = 0;
 };
 
+// Frame-to-sequence blocks (block_overlap): input row t is a block of F = L + 1 + R frames
+// holding output frames t - L .. t + R; output frame u is the mean of the block frames on it,
+// over the blocks t = u - R .. u + L that exist. Each block is added to the accumulators once
+// it arrives; frame u is final when block u + L has been added (a latency of L frames), or at
+// the end of the signal, when blocks past the last input row never come (batch drops them too).
+struct BlockOverlap : Streamer::Processor {
+  BlockOverlap(int64_t before, int64_t after, int64_t dim)
+      : left_(before), right_(after), nb_(before + 1 + after), dim_(dim) {
+    acc_start_ = -left_;
+    acc_ = torch::zeros({0, dim_});
+    cnt_ = torch::zeros({0});
+  }
+  void add(const torch::Tensor& in) {  // blocks n_ .. n_ + k - 1
+    const int64_t k = in.size(0);
+    if (k == 0) return;
+    // Block t's frame j lands on frame t - L + j: the chunk covers frames n_ - L .. n_ + k - 1 + R.
+    const int64_t end = n_ + k + right_;
+    const int64_t have = acc_start_ + acc_.size(0);
+    if (end > have) {
+      acc_ = torch::cat({acc_, torch::zeros({end - have, dim_})});
+      cnt_ = torch::cat({cnt_, torch::zeros({end - have})});
+    }
+    const torch::Tensor b = in.view({k, nb_, dim_});
+    const int64_t base = n_ - left_ - acc_start_;
+    for (int64_t j = 0; j < nb_; ++j) {
+      // base >= 0: the first frame of block n_, n_ - L, is never below next_ (= n_ - L after
+      // an emit); rows of frames below 0 (acc_start_ = -L at the start) are never emitted.
+      acc_.slice(0, base + j, base + j + k) += b.select(1, j);
+      cnt_.slice(0, base + j, base + j + k) += 1;
+    }
+    n_ += k;
+  }
+  torch::Tensor emit(int64_t u1) {  // frames next_ .. u1 - 1 are final
+    if (u1 <= next_) return torch::zeros({0, dim_});
+    const int64_t a = next_ - acc_start_, b = u1 - acc_start_;
+    torch::Tensor out = rows(acc_, a, b) / rows(cnt_, a, b).unsqueeze(1);
+    next_ = u1;
+    acc_ = rows(acc_, b, acc_.size(0)).clone();
+    cnt_ = rows(cnt_, b, cnt_.size(0)).clone();
+    acc_start_ = u1;
+    return out;
+  }
+  torch::Tensor push(const torch::Tensor& in) override {
+    add(in);
+    return emit(n_ - left_);
+  }
+  torch::Tensor finish(const torch::Tensor& in) override {
+    if (in.defined()) add(in);
+    return emit(n_);
+  }
+  int64_t left_, right_, nb_, dim_;
+  torch::Tensor acc_, cnt_;  // frames acc_start_ .. : sums of block frames, how many were added
+  int64_t acc_start_ = 0, n_ = 0, next_ = 0;
+};
+
 }  // namespace detail_stream
 
 Streamer::Streamer(const Model& model, StreamOptions options) : model_(model), options_(options) {
@@ -297,7 +357,7 @@ void Streamer::build() {
       const int64_t window = s.at("window").get<int64_t>();
       procs_.push_back(std::make_unique<detail_stream::Framing>(window, hop_, model_.sample_rate(), model_.fps()));
       dim = window;
-      latency_samples_ += window - window / 2;
+      latency_samples_ += std::max(window - window / 2, hop_);  // PipelineSpec::latency_seconds
     } else if (kind == "normalize" || kind == "denormalize") {
       procs_.push_back(std::make_unique<detail_stream::FrameMap>(m, dim));
     } else if (kind == "network") {
@@ -316,6 +376,17 @@ void Streamer::build() {
       dim *= left + right + 1;
     } else if (kind == "window_filter") {
       procs_.push_back(std::make_unique<detail_stream::WindowFilter>(m, s.at("window").get<int64_t>(), s.at("hop").get<int64_t>()));
+    } else if (kind == "block_overlap") {
+      const int64_t before = s.at("before").get<int64_t>(), after = s.at("after").get<int64_t>();
+      if (before < 0 || after < 0 || dim % (before + 1 + after) != 0)
+        throw IoError(model_.path(), "meta.json: stage " + std::to_string(i) + " (block_overlap): blocks of " +
+                                         std::to_string(before) + " + 1 + " + std::to_string(after) +
+                                         " frames do not divide its input width " + std::to_string(dim));
+      dim /= before + 1 + after;
+      procs_.push_back(std::make_unique<detail_stream::BlockOverlap>(before, after, dim));
+    } else if (kind == "fill_columns") {
+      dim = s.at("out").get<int64_t>();
+      procs_.push_back(std::make_unique<detail_stream::FrameMap>(m, dim));
     } else {
       throw IoError(model_.path(), "meta.json: unknown stage kind '" + kind + "'");
     }

@@ -4,11 +4,13 @@
 // frames equal the batch output of Model::forward on the whole signal (to float rounding).
 //
 // A frame t (time t / fps) depends on the samples up to t * hop + latency_samples() - 1 with
-//   latency_samples = latency_frames * hop + (W - floor(W/2))
+//   latency_samples = latency_frames * hop + max(W - floor(W/2), hop)
 //   latency_frames  = sum of the context stages' future frames R + sum of (N - 1) over the
-//                     post-filter stages (window N)
+//                     post-filter stages (window N) + sum of the block_overlap stages' L (block
+//                     t holds frames t - L .. t + R, so frame u is complete with block u + L)
 // i.e. a fixed algorithmic latency of latency_seconds() = latency_samples / sample_rate
 // (thesis pipeline: R = 25, N = 50, W = 100 at 4 kHz, hop 40: 74 frames + 50 samples = 0.7525 s).
+// Every stage kind of pipeline.h streams: body models (block_overlap, fill_columns) too.
 // Frames that need less future (post-filter frames late in a window) come out earlier unless
 // `fixed_latency` holds every frame to exactly that delay.
 //

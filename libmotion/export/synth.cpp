@@ -48,7 +48,6 @@ InputAudio load_audio_for_model(const std::string& path, double target_rate, int
 
 torch::Tensor synthesize(const Model& model, const torch::Tensor& waveform, double block_seconds) {
   if (!waveform.defined() || waveform.dim() != 1) throw ShapeError(model.path() + ": the waveform must be 1-D");
-  if (!unstreamed_stage(model).empty()) return model.forward(waveform);
   const auto block = std::max<int64_t>(1, std::llround(block_seconds * model.sample_rate()));
   Streamer s(model);
   std::vector<torch::Tensor> parts;
@@ -67,14 +66,6 @@ motion::Bvh head_neck_skeleton() {
       "\t\tEnd Site\n\t\t{\n\t\t\tOFFSET 0 20 0\n\t\t}\n\t}\n}\n"
       "MOTION\nFrames: 1\nFrame Time: 0.01\n0 150 0 0 0 0 0 0 0\n";
   return motion::parse_bvh(text, "<head-and-neck skeleton>");
-}
-
-std::string unstreamed_stage(const Model& model) {
-  for (const auto& s : model.meta().at("stages")) {
-    const std::string kind = s.value("kind", "");
-    if (kind == "block_overlap" || kind == "fill_columns") return kind;
-  }
-  return "";
 }
 
 namespace {

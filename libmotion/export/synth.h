@@ -24,8 +24,7 @@ InputAudio load_audio_for_model(const std::string& path, double target_rate, int
 
 // The whole signal through the model in blocks of `block_seconds` through the streaming path
 // (equal to Model::forward to float rounding, with memory bounded by the block size instead
-// of the signal length). Models with a stage the streaming path does not process
-// (unstreamed_stage) run through Model::forward on the whole signal instead.
+// of the signal length), for head and body models alike.
 // waveform [n] at model.sample_rate(); returns [T, D]. The default,
 // 10 s (1 000 frames per matrix product at 100 fps), measured no slower than 60 s blocks for
 // the thesis-size M, with a sixth of the intermediate memory (its first layer's output is
@@ -35,10 +34,6 @@ torch::Tensor synthesize(const Model& model, const torch::Tensor& waveform, doub
 // A two-joint skeleton for head rotation: ROOT Neck (3 position + ZXY rotation channels, at
 // rest) and its child Head (ZXY rotation) with an End Site; units cm, Y up.
 motion::Bvh head_neck_skeleton();
-
-// The kind of the first stage of `model` that the streaming path (stream.h) does not process,
-// "" when it streams: the body models' block_overlap and fill_columns stages.
-std::string unstreamed_stage(const Model& model);
 
 // Checks, before any synthesis, that `path` can be written for `model` (what write_motion
 // checks): a known extension, and for .bvh a rotation-vector model, --skeleton for a body

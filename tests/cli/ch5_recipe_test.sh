@@ -125,6 +125,18 @@ np.save('w2k.npy', (0.3 * np.sin(2 * np.pi * 150 * t) * np.sin(2 * np.pi * 2 * t
 "$MOTION" synth --model body.pt --audio w2k.npy --out w2k_motion.npy > /dev/null || fail "synth w2k.npy"
 "$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/export/check_torchscript.py" body.pt w2k.npy w2k_motion.npy \
   || [ $? -eq 3 ] || fail "python check of the body model"
+# A body model streams: 40 ms chunks give the batch output (the recipe's own synthesis).
+"$MOTION" synth --model body.pt --audio $audio --out body_stream.npy --stream --chunk-ms 40 > stream.json \
+  || fail "synth --stream of a body model"
+"$MOTION_PYTHON" - run1/synth/Recording_003.npy <<'PY'
+import json, sys, numpy as np
+got, want = np.load("body_stream.npy"), np.load(sys.argv[1])
+assert got.shape == want.shape, (got.shape, want.shape)
+d = np.abs(got - want).max()
+assert d < 1e-5, "synth --stream vs the recipe's synthesis: max |diff| %g" % d
+lat = json.load(open("stream.json"))["stream"]["latency_s"]
+print("synth --stream (40 ms chunks) vs the recipe's synthesis: max |diff| %.2e, latency %g s" % (d, lat))
+PY
 # Bad synth input: one error line, non-zero exit, no output file.
 set +e
 "$MOTION" synth --model body.pt --audio $audio --out bad.bvh 2> err.txt; rc=$?
@@ -133,8 +145,6 @@ sed 's/JOINT LeftForeArm$/JOINT LeftLowerArm/' $ref > noforearm.bvh
 "$MOTION" synth --model body.pt --audio $audio --out bad.bvh --skeleton noforearm.bvh 2> err.txt; rc=$?
 [ $rc -ne 0 ] && grep -q "noforearm.bvh" err.txt && grep -q "LeftForeArm" err.txt \
   || fail "skeleton without a joint: rc $rc $(cat err.txt)"
-"$MOTION" synth --model body.pt --audio $audio --out bad.npy --stream 2> err.txt; rc=$?
-[ $rc -ne 0 ] && grep -q "stream" err.txt || fail "--stream of a body model: rc $rc $(cat err.txt)"
 set -e
 [ ! -e bad.bvh ] && [ ! -e bad.npy ] || fail "an output was written for bad input"
 

@@ -17,6 +17,7 @@
 #include "libmotion/data/recording.h"
 #include "libmotion/export/from_run.h"
 #include "libmotion/export/model.h"
+#include "libmotion/export/stream.h"
 #include "libmotion/export/synth.h"
 #include "libmotion/nn/factory.h"
 #include "libmotion/nn/frame_to_sequence.h"
@@ -268,7 +269,6 @@ TEST_CASE("export --run: a body (D-DCCCAE) run directory equals its networks run
   REQUIRE(model.representation() == "rotvec");
   // Latency: stacking 3 + the blocks' 3 future frames (6 frames, 3 before t) + post-filter 9.
   REQUIRE(model.meta()["latency_frames"] == 15);
-  REQUIRE(ex::unstreamed_stage(model) == "block_overlap");
   // Signals of many frames and of fewer frames than a block.
   for (int64_t n : {2000 * 4 + 37, 250}) {
     INFO("samples: " << n);
@@ -294,7 +294,55 @@ TEST_CASE("export --run: a body (D-DCCCAE) run directory equals its networks run
     // Unmodelled columns hold their value exactly (float32).
     for (int64_t c : {3, 5, 6, 8})
       REQUIRE((got.select(1, c) == static_cast<float>(r.values[c].item<double>())).all().item<bool>());
-    REQUIRE((ex::synthesize(model, wave) - got).abs().max().item<double>() == 0);
+    REQUIRE((ex::synthesize(model, wave) - got).abs().max().item<double>() < 1e-5);
+    REQUIRE((ex::synthesize(model, wave, 0.13) - got).abs().max().item<double>() < 1e-5);
+  }
+}
+
+TEST_CASE("a body model streams: chunks of 1, 7 and 400 samples give the batch rows of their index",
+          "[export][run][body][stream]") {
+  TinyBodyRun r = make_body_run("body_stream");
+  const std::string out = r.dir + "/../body_stream.pt";
+  ex::export_run(r.dir, out);
+  const ex::Model model = ex::Model::load(out);
+  // Closed form: hop 100 samples; 3 stacked future frames + block_overlap's 3 (block t holds
+  // frames t - 3 .. t + 2) + post-filter 10 - 1, and then max(50 - 25, 100) samples: frame t's
+  // 50-sample window ends at t * 100 + 25, but the frame exists only at (t + 1) * 100 samples.
+  const int64_t hop = 100, latency = (3 + 3 + 9) * hop + 100;
+  for (int64_t n : {2000 * 4 + 37, 250}) {
+    torch::Tensor wave = test::test_waveform(n, 2000, 11);
+    torch::Tensor batch = model.forward(wave);
+    REQUIRE(batch.size(0) == n / hop);
+    // Neighbouring rows differ clearly, so a stream shifted by one row cannot pass.
+    if (batch.size(0) > 1)
+      REQUIRE((batch.slice(0, 1) - batch.slice(0, 0, -1)).abs().amax(1).min().item<double>() > 1e-4);
+    for (int64_t chunk : {1, 7, 400}) {
+      for (bool fixed : {false, true}) {
+        ex::Streamer s(model, ex::StreamOptions{fixed});
+        REQUIRE(s.latency_samples() == latency);
+        std::vector<torch::Tensor> parts;
+        for (int64_t pos = 0; pos < n; pos += chunk) {
+          const int64_t end = std::min(pos + chunk, n);
+          torch::Tensor y = s.push(wave.slice(0, pos, end));
+          const int64_t k = y.size(0), last = s.frames_out();
+          if (k > 0) {
+            INFO("n " << n << ", chunk " << chunk << ", fixed " << fixed << ", rows " << last - k << ".." << last);
+            REQUIRE(y.size(1) == 9);
+            REQUIRE((y - batch.slice(0, last - k, last)).abs().max().item<double>() < 1e-5);
+          }
+          const int64_t due = std::min<int64_t>(end < latency ? 0 : (end - latency) / hop + 1, batch.size(0));
+          if (fixed)
+            REQUIRE(s.frames_out() == due);
+          else
+            REQUIRE(s.frames_out() >= due);
+          parts.push_back(y);
+        }
+        parts.push_back(s.finish());
+        torch::Tensor streamed = torch::cat(parts);
+        REQUIRE(streamed.size(0) == batch.size(0));
+        REQUIRE((streamed - batch).abs().max().item<double>() < 1e-5);
+      }
+    }
   }
 }
 
