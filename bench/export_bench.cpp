@@ -164,11 +164,10 @@ BENCHMARK(BM_Synth)
     ->Unit(benchmark::kSecond)
     ->UseRealTime();
 
-void BM_StreamChunk(benchmark::State& state) {
-  motion::core::ThreadConfig::from_env().apply();
-  const double chunk_ms = static_cast<double>(state.range(0));
-  const ex::Model model = ex::Model::load(model_path(static_cast<int>(state.range(1))));
-  const auto chunk = static_cast<int64_t>(chunk_ms * 4);
+// Live chunks of chunk_ms through a Streamer of `model`, each timed (BM_StreamChunk,
+// BM_StreamChunkBody).
+void stream_chunks(benchmark::State& state, const ex::Model& model, double chunk_ms) {
+  const auto chunk = static_cast<int64_t>(std::llround(chunk_ms * model.sample_rate() / 1000));
   ex::Streamer s(model);
   // Warm-up: one latency of audio, so that every timed chunk runs every stage.
   const int64_t warm = s.latency_samples();
@@ -201,6 +200,11 @@ void BM_StreamChunk(benchmark::State& state) {
   state.counters["p99_share"] = pct(0.99) / chunk_ms;
   state.counters["cpu_ms_mean"] = (cpu_seconds() - cpu0) * 1e3 / static_cast<double>(ms.size());
   state.counters["peak_rss_mb"] = peak_rss_mb();
+}
+void BM_StreamChunk(benchmark::State& state) {
+  motion::core::ThreadConfig::from_env().apply();
+  const ex::Model model = ex::Model::load(model_path(static_cast<int>(state.range(1))));
+  stream_chunks(state, model, static_cast<double>(state.range(0)));
 }
 BENCHMARK(BM_StreamChunk)
     ->ArgsProduct({{10, 40, 100}, {0, 1, 2}})
@@ -369,6 +373,14 @@ void BM_SynthBody(benchmark::State& state) {
   time_synthesis(state, model, seconds, 10);
 }
 BENCHMARK(BM_SynthBody)->Args({60, 0})->Args({60, 1})->Iterations(3)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// BM_StreamChunkBody/<ms>/<variant>: one live chunk of a body model (variant as body_model_path).
+void BM_StreamChunkBody(benchmark::State& state) {
+  motion::core::ThreadConfig::from_env().apply();
+  const ex::Model model = ex::Model::load(body_model_path(static_cast<int>(state.range(1))));
+  stream_chunks(state, model, static_cast<double>(state.range(0)));
+}
+BENCHMARK(BM_StreamChunkBody)->ArgsProduct({{40, 100}, {0}})->Iterations(500)->Unit(benchmark::kMillisecond);
 
 void BM_Load(benchmark::State& state) {
   const std::string& p = model_path(0);
