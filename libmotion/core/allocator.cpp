@@ -166,7 +166,8 @@ std::string install_caching_allocator(const AllocatorConfig& config) {
   if (!config.caching) {
     if (inst) {
       c10::SetAllocator(c10::DeviceType::CPU, inst->fallback(), 2);
-      inst->release_all();
+      // Blocks still in use come back to the instance later: keep none of them.
+      inst->configure(0, static_cast<size_t>(config.min_block_kb) * kKb);
     }
     g_summary = "LibTorch default";
     return g_summary;

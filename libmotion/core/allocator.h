@@ -10,8 +10,8 @@
 // LibTorch's own (c10::SetAllocator for the CPU device): blocks of at least `min_block_kb` are
 // kept on free, by size class, and handed out again for a request of the same class; smaller
 // requests go to LibTorch's allocator unchanged. At most `max_cached_mb` of free blocks are kept;
-// beyond it freed blocks go back to the system. Sizes classes: multiples of 64 KB up to 16 MB,
-// then multiples of 2 MB (at most 1/8 waste).
+// beyond it freed blocks go back to the system. Size classes: multiples of 64 KB up to 16 MB,
+// then multiples of 2 MB (at most 1/4 of a block unused at 256 KB, 1/8 above 16 MB).
 //
 // Environment: MOTION_MALLOC=system leaves LibTorch's allocator alone; MOTION_MALLOC_KEEP_MB=N
 // sets max_cached_mb.

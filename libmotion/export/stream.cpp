@@ -200,6 +200,34 @@ struct Context : Streamer::Processor {
   int64_t start_ = 0, n_ = 0, next_ = 0;
 };
 
+// Overlap-add sums over frames start .. start + n - 1: per frame the weighted sum [n, D] of what
+// was added on it and the total weight [n]. Shared by the post-filter and the block overlap-add.
+struct OverlapSums {
+  torch::Tensor sum, weight;
+  int64_t start = 0;
+  bool defined() const { return sum.defined(); }
+  void reset(int64_t first, int64_t dim) {
+    start = first;
+    sum = torch::zeros({0, dim});
+    weight = torch::zeros({0});
+  }
+  void extend_to(int64_t end) {  // rows exist for every frame below `end`
+    const int64_t have = start + sum.size(0);
+    if (end <= have) return;
+    sum = torch::cat({sum, torch::zeros({end - have, sum.size(1)})});
+    weight = torch::cat({weight, torch::zeros({end - have})});
+  }
+  // Frames from .. to - 1 as sum / weight; the rows below `to` are dropped.
+  torch::Tensor take(int64_t from, int64_t to) {
+    const int64_t a = from - start, b = to - start;
+    torch::Tensor out = rows(sum, a, b) / rows(weight, a, b).unsqueeze(1);
+    sum = rows(sum, b, sum.size(0)).clone();
+    weight = rows(weight, b, weight.size(0)).clone();
+    start = to;
+    return out;
+  }
+};
+
 // Post-filter: window k (frames kH .. kH + N - 1) is filtered once complete and overlap-added;
 // frames below the next window's start are final.
 struct WindowFilter : Streamer::Processor {
@@ -213,32 +241,20 @@ struct WindowFilter : Streamer::Processor {
     const int64_t first = k_ * hop_ - start_;
     torch::Tensor w = rows(hist_, first, first + (k1 - k_ - 1) * hop_ + window_).unfold(0, window_, hop_).transpose(1, 2);
     torch::Tensor f = m_.get_method("filter_windows")({w}).toTensor() * weights_.view({1, window_, 1});
-    // Accumulators cover frames acc_start_ .. ; extend them to the last window's end.
-    const int64_t end = (k1 - 1) * hop_ + window_;
-    const int64_t have = acc_start_ + (acc_.defined() ? acc_.size(0) : 0);
-    if (!acc_.defined()) {
-      acc_ = torch::zeros({0, d});
-      wsum_ = torch::zeros({0});
-    }
-    if (end > have) {
-      acc_ = torch::cat({acc_, torch::zeros({end - have, d})});
-      wsum_ = torch::cat({wsum_, torch::zeros({end - have})});
-    }
+    // The sums cover frames from sums_.start on; extend them to the last window's end.
+    if (!sums_.defined()) sums_.reset(0, d);
+    sums_.extend_to((k1 - 1) * hop_ + window_);
     for (int64_t k = k_; k < k1; ++k) {
-      const int64_t a = k * hop_ - acc_start_;
-      acc_.slice(0, a, a + window_) += f[k - k_];
-      wsum_.slice(0, a, a + window_) += weights_;
+      const int64_t a = k * hop_ - sums_.start;
+      sums_.sum.slice(0, a, a + window_) += f[k - k_];
+      sums_.weight.slice(0, a, a + window_) += weights_;
     }
     k_ = k1;
   }
   torch::Tensor emit(int64_t t1) {  // frames next_ .. t1-1 are final
     if (t1 <= next_) return torch::zeros({0, hist_.defined() ? hist_.size(1) : 0});
-    const int64_t a = next_ - acc_start_, b = t1 - acc_start_;
-    torch::Tensor out = rows(acc_, a, b) / rows(wsum_, a, b).unsqueeze(1);
+    torch::Tensor out = sums_.take(next_, t1);
     next_ = t1;
-    acc_ = rows(acc_, b, acc_.size(0)).clone();
-    wsum_ = rows(wsum_, b, wsum_.size(0)).clone();
-    acc_start_ = t1;
     const int64_t keep_from = k_ * hop_;
     if (keep_from > start_) {
       hist_ = rows(hist_, keep_from - start_, hist_.size(0)).clone();
@@ -266,8 +282,9 @@ struct WindowFilter : Streamer::Processor {
   }
   torch::jit::Module m_;
   int64_t window_, hop_;
-  torch::Tensor weights_, hist_, acc_, wsum_;
-  int64_t start_ = 0, n_ = 0, k_ = 0, next_ = 0, acc_start_ = 0;
+  torch::Tensor weights_, hist_;
+  OverlapSums sums_;  // weighted window frames, weights = the window's sin^2
+  int64_t start_ = 0, n_ = 0, k_ = 0, next_ = 0;
 };
 
 // Frame-to-sequence blocks (block_overlap): input row t is a block of F = L + 1 + R frames
@@ -278,38 +295,27 @@ struct WindowFilter : Streamer::Processor {
 struct BlockOverlap : Streamer::Processor {
   BlockOverlap(int64_t before, int64_t after, int64_t dim)
       : left_(before), right_(after), nb_(before + 1 + after), dim_(dim) {
-    acc_start_ = -left_;
-    acc_ = torch::zeros({0, dim_});
-    cnt_ = torch::zeros({0});
+    sums_.reset(-left_, dim_);
   }
   void add(const torch::Tensor& in) {  // blocks n_ .. n_ + k - 1
     const int64_t k = in.size(0);
     if (k == 0) return;
     // Block t's frame j lands on frame t - L + j: the chunk covers frames n_ - L .. n_ + k - 1 + R.
-    const int64_t end = n_ + k + right_;
-    const int64_t have = acc_start_ + acc_.size(0);
-    if (end > have) {
-      acc_ = torch::cat({acc_, torch::zeros({end - have, dim_})});
-      cnt_ = torch::cat({cnt_, torch::zeros({end - have})});
-    }
+    sums_.extend_to(n_ + k + right_);
     const torch::Tensor b = in.view({k, nb_, dim_});
-    const int64_t base = n_ - left_ - acc_start_;
+    const int64_t base = n_ - left_ - sums_.start;
     for (int64_t j = 0; j < nb_; ++j) {
       // base >= 0: the first frame of block n_, n_ - L, is never below next_ (= n_ - L after
-      // an emit); rows of frames below 0 (acc_start_ = -L at the start) are never emitted.
-      acc_.slice(0, base + j, base + j + k) += b.select(1, j);
-      cnt_.slice(0, base + j, base + j + k) += 1;
+      // an emit); rows of frames below 0 (the sums start at -L) are never emitted.
+      sums_.sum.slice(0, base + j, base + j + k) += b.select(1, j);
+      sums_.weight.slice(0, base + j, base + j + k) += 1;
     }
     n_ += k;
   }
   torch::Tensor emit(int64_t u1) {  // frames next_ .. u1 - 1 are final
     if (u1 <= next_) return torch::zeros({0, dim_});
-    const int64_t a = next_ - acc_start_, b = u1 - acc_start_;
-    torch::Tensor out = rows(acc_, a, b) / rows(cnt_, a, b).unsqueeze(1);
+    torch::Tensor out = sums_.take(next_, u1);
     next_ = u1;
-    acc_ = rows(acc_, b, acc_.size(0)).clone();
-    cnt_ = rows(cnt_, b, cnt_.size(0)).clone();
-    acc_start_ = u1;
     return out;
   }
   torch::Tensor push(const torch::Tensor& in) override {
@@ -321,8 +327,8 @@ struct BlockOverlap : Streamer::Processor {
     return emit(n_);
   }
   int64_t left_, right_, nb_, dim_;
-  torch::Tensor acc_, cnt_;  // frames acc_start_ .. : sums of block frames, how many were added
-  int64_t acc_start_ = 0, n_ = 0, next_ = 0;
+  OverlapSums sums_;  // sums of block frames, weight = how many were added
+  int64_t n_ = 0, next_ = 0;
 };
 
 }  // namespace detail_stream
