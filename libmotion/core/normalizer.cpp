@@ -14,6 +14,20 @@ namespace {
 
 std::string extension(const std::string& path) { return std::filesystem::path(path).extension().string(); }
 
+torch::ScalarType out_dtype(const torch::Tensor& x, std::optional<torch::ScalarType> dtype) {
+  if (dtype) return *dtype;
+  return x.is_floating_point() ? x.scalar_type() : torch::kFloat32;
+}
+
+// The rows of x [..., D] where mask [...] is true: [N, D].
+torch::Tensor masked_rows(const torch::Tensor& x, const torch::Tensor& mask, const std::string& what) {
+  if (!x.defined() || x.dim() < 1) throw ShapeError(what + ": frames must be [..., D]");
+  if (!mask.defined() || mask.sizes() != x.sizes().slice(0, x.dim() - 1))
+    throw ShapeError(what + ": mask of shape " + (mask.defined() ? c10::str(mask.sizes()) : std::string("none")) +
+                     " for frames of shape " + c10::str(x.sizes()) + " (expected the frames' shape without D)");
+  return x.index({mask.to(torch::kBool)});
+}
+
 }  // namespace
 
 Normalizer::Normalizer(torch::Tensor mean, torch::Tensor std) {
@@ -36,30 +50,59 @@ void Normalizer::accumulate(const torch::Tensor& x) {
   if (n == 0) return;
   if (!torch::isfinite(f).all().item<bool>()) throw ShapeError("Normalizer: frames contain NaN or inf");
   torch::Tensor m = f.mean(0);
-  torch::Tensor m2 = (f - m).square().sum(0);
+  torch::Tensor v = f.var(0, /*unbiased=*/false);
   if (!acc_mean_.defined()) {
     acc_mean_ = m;
-    acc_m2_ = m2;
+    acc_var_ = v;
     count_ = n;
     return;
   }
+  // Chan et al.: M2 = M2_a + M2_b + delta^2 n_a n_b / n, with M2 = n var.
   const double na = double(count_), nb = double(n), nt = na + nb;
   torch::Tensor delta = m - acc_mean_;
   acc_mean_ = acc_mean_ + delta * (nb / nt);
-  acc_m2_ = acc_m2_ + m2 + delta.square() * (na * nb / nt);
+  acc_var_ = acc_var_ * (na / nt) + v * (nb / nt) + delta.square() * (na * nb / (nt * nt));
   count_ += n;
+}
+
+void Normalizer::accumulate(const torch::Tensor& x, const torch::Tensor& mask) {
+  accumulate(masked_rows(x, mask, "Normalizer"));
 }
 
 void Normalizer::finalize(double min_std) {
   if (!acc_mean_.defined() || count_ == 0) throw ShapeError("Normalizer: no frames to fit on");
   mean_ = acc_mean_.clone();
-  torch::Tensor s = (acc_m2_ / double(count_)).sqrt();
+  torch::Tensor s = acc_var_.sqrt();
   std_ = torch::where(s < min_std, torch::ones_like(s), s);
 }
 
 Normalizer Normalizer::fit(const torch::Tensor& x, double min_std) {
   Normalizer n;
   n.accumulate(x);
+  n.finalize(min_std);
+  return n;
+}
+
+Normalizer Normalizer::fit(const std::vector<torch::Tensor>& frames, const std::vector<torch::Tensor>& masks,
+                           double min_std) {
+  if (frames.empty()) throw ShapeError("Normalizer::fit: no sequences");
+  std::vector<torch::Tensor> rows;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const auto& f = frames[i];
+    const std::string what = "Normalizer::fit: sequence " + std::to_string(i);
+    if (!f.defined() || f.dim() != 2)
+      throw ShapeError(what + " must be [T, D], got " + (f.defined() ? c10::str(f.sizes()) : std::string("none")));
+    if (f.size(1) != frames.front().size(1))
+      throw ShapeError(what + " has " + std::to_string(f.size(1)) + " dimensions, sequence 0 " +
+                       std::to_string(frames.front().size(1)));
+    const auto d = f.to(torch::kFloat64);
+    rows.push_back(i < masks.size() && masks[i].defined() ? masked_rows(d, masks[i], what) : d);
+  }
+  const torch::Tensor all = torch::cat(rows);
+  if (all.size(0) < 2)
+    throw ShapeError("Normalizer::fit: " + std::to_string(all.size(0)) + " frame(s) to fit on, at least 2 needed");
+  Normalizer n;
+  n.accumulate(all);
   n.finalize(min_std);
   return n;
 }
@@ -72,16 +115,14 @@ void Normalizer::check(const torch::Tensor& x, const char* what) const {
                      " dimensions, the normaliser " + std::to_string(mean_.size(0)));
 }
 
-torch::Tensor Normalizer::apply(const torch::Tensor& x) const {
+torch::Tensor Normalizer::apply(const torch::Tensor& x, std::optional<torch::ScalarType> dtype) const {
   check(x, "apply");
-  const auto dt = x.is_floating_point() ? x.scalar_type() : torch::kFloat32;
-  return ((x.to(torch::kFloat64) - mean_) / std_).to(dt);
+  return ((x.to(torch::kFloat64) - mean_) / std_).to(out_dtype(x, dtype));
 }
 
-torch::Tensor Normalizer::invert(const torch::Tensor& y) const {
+torch::Tensor Normalizer::invert(const torch::Tensor& y, std::optional<torch::ScalarType> dtype) const {
   check(y, "invert");
-  const auto dt = y.is_floating_point() ? y.scalar_type() : torch::kFloat32;
-  return (y.to(torch::kFloat64) * std_ + mean_).to(dt);
+  return (y.to(torch::kFloat64) * std_ + mean_).to(out_dtype(y, dtype));
 }
 
 void Normalizer::save(const std::string& path) const {
