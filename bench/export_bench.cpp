@@ -346,10 +346,7 @@ const std::string& body_model_path(int variant) {
                                       .bottleneck(tiny ? 16 : 128)).ptr();
   for (auto* n : {&b.encoder, &b.regressor, &b.postfilter}) (*n)->eval();
   auto norm = [](int64_t d, double scale) {
-    motion::train::Standardizer s;
-    s.mean = torch::zeros({d}, torch::kFloat64);
-    s.std = torch::full({d}, scale, torch::kFloat64);
-    return s;
+    return motion::core::Normalizer(torch::zeros({d}, torch::kFloat64), torch::full({d}, scale, torch::kFloat64));
   };
   b.wave_norm = norm(frame, 0.1);
   b.embedding_norm = norm(emb, 1.0);

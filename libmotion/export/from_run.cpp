@@ -48,29 +48,31 @@ torch::Tensor stat32(const torch::Tensor& t) { return t.detach().to(torch::kFloa
 
 std::string join(const std::string& dir, const std::string& rel) { return (fs::path(dir) / rel).string(); }
 
-void check_standardizer(const train::Standardizer& s, const char* what) {
-  if (!s.defined() || !s.std.defined() || s.mean.dim() != 1 || s.std.sizes() != s.mean.sizes())
-    throw ShapeError(std::string("waveform head system: the ") + what +
-                     " normaliser must have mean and std of one shape [D]");
+void check_normalizer(const core::Normalizer& n, const char* what) {
+  if (!n.fitted()) throw ShapeError(std::string("waveform head system: the ") + what + " normaliser is not fitted");
 }
 
-train::Standardizer read_standardizer(const std::string& prefix) {
-  train::Standardizer s;
+// <prefix>_mean.npy and <prefix>_std.npy: [D] each (any floating dtype, read as float64), std > 0.
+core::Normalizer read_normalizer(const std::string& prefix) {
   for (const char* part : {"_mean.npy", "_std.npy"})
     if (!fs::exists(prefix + part)) throw IoError(prefix + part, "missing (a normaliser of the run)");
-  s.mean = core::read_npy(prefix + "_mean.npy").to(torch::kFloat64);
-  s.std = core::read_npy(prefix + "_std.npy").to(torch::kFloat64);
-  if (s.mean.dim() != 1 || s.std.sizes() != s.mean.sizes())
+  const auto mean = core::read_npy(prefix + "_mean.npy"), std = core::read_npy(prefix + "_std.npy");
+  if (mean.dim() != 1 || std.sizes() != mean.sizes())
     throw IoError(prefix + "_std.npy", "normaliser mean and std must both be [D] of one size, got " +
-                                           c10::str(s.mean.sizes()) + " and " + c10::str(s.std.sizes()));
-  if (!(s.std > 0).all().item<bool>()) throw IoError(prefix + "_std.npy", "normaliser std must be > 0");
-  return s;
+                                           c10::str(mean.sizes()) + " and " + c10::str(std.sizes()));
+  if (!(std.to(torch::kFloat64) > 0).all().item<bool>())
+    throw IoError(prefix + "_std.npy", "normaliser std must be > 0");
+  try {
+    return core::Normalizer(mean, std);
+  } catch (const ShapeError& e) {  // infinite or NaN values
+    throw IoError(prefix + "_mean.npy", std::string(e.what()) + " (with " + prefix + "_std.npy)");
+  }
 }
 
-void write_standardizer(const std::string& prefix, const train::Standardizer& s) {
+void write_normalizer(const std::string& prefix, const core::Normalizer& n) {
   fs::create_directories(fs::path(prefix).parent_path());
-  core::write_npy(prefix + "_mean.npy", s.mean.to(torch::kFloat64));
-  core::write_npy(prefix + "_std.npy", s.std.to(torch::kFloat64));
+  core::write_npy(prefix + "_mean.npy", n.mean());
+  core::write_npy(prefix + "_std.npy", n.std());
 }
 
 // A network of the architecture `model` with the weights of dir/model.pt.
@@ -215,9 +217,9 @@ PipelineSpec waveform_head_pipeline(const WaveformHeadSystem& sys) {
   if (!cccae) throw UsageError("waveform head system: the encoder must be a CCCAE (type: cccae)");
   if (!regressor) throw UsageError("waveform head system: the regressor must be type: regressor");
   if (!post) throw UsageError("waveform head system: the post-filter must be type: postfilter");
-  check_standardizer(sys.wave_norm, "wave");
-  check_standardizer(sys.embedding_norm, "embedding");
-  check_standardizer(sys.motion_norm, "motion");
+  check_normalizer(sys.wave_norm, "wave");
+  check_normalizer(sys.embedding_norm, "embedding");
+  check_normalizer(sys.motion_norm, "motion");
   const int64_t hop = whole_hop(sys.sample_rate, sys.fps, "waveform head system");
   const auto& ro = regressor->options();
   const auto& po = post->options();
@@ -235,17 +237,17 @@ PipelineSpec waveform_head_pipeline(const WaveformHeadSystem& sys) {
   spec.sample_rate = sys.sample_rate;
   spec.fps = sys.fps;
   spec.stages.push_back(Stage::framing(cccae->options().input_dim(), hop));
-  spec.stages.push_back(Stage::normalize(stat32(sys.wave_norm.mean), stat32(sys.wave_norm.std), "wave_norm"));
+  spec.stages.push_back(Stage::normalize(stat32(sys.wave_norm.mean()), stat32(sys.wave_norm.std()), "wave_norm"));
   spec.stages.push_back(Stage::network(network_layers(*cccae), "encoder"));
   spec.stages.push_back(
-      Stage::normalize(stat32(sys.embedding_norm.mean), stat32(sys.embedding_norm.std), "embedding_norm"));
+      Stage::normalize(stat32(sys.embedding_norm.mean()), stat32(sys.embedding_norm.std()), "embedding_norm"));
   spec.stages.push_back(Stage::context(ro.context(), ro.context()));
   spec.stages.push_back(Stage::network(network_layers(*regressor), "regressor"));
   // nn::overlap_add's weights: w[n] = sin^2(pi (n + 1/2) / N).
   spec.stages.push_back(
       Stage::window_filter(po.window(), po.hop(), network_layers(*post), sine2_weights(po.window()), "postfilter"));
   spec.stages.push_back(
-      Stage::denormalize(stat32(sys.motion_norm.mean), stat32(sys.motion_norm.std), "motion_denorm"));
+      Stage::denormalize(stat32(sys.motion_norm.mean()), stat32(sys.motion_norm.std()), "motion_denorm"));
   spec.channels = sys.channels;
   spec.representation = sys.representation;
   spec.info = sys.info;
@@ -254,18 +256,18 @@ PipelineSpec waveform_head_pipeline(const WaveformHeadSystem& sys) {
 }
 
 void write_run_manifest(const std::string& run_dir, const RunManifest& m,
-                        const train::Standardizer& wave_norm, const train::Standardizer& embedding_norm,
-                        const train::Standardizer& motion_norm) {
+                        const core::Normalizer& wave_norm, const core::Normalizer& embedding_norm,
+                        const core::Normalizer& motion_norm) {
   for (const auto* d : {&m.encoder_dir, &m.regressor_dir, &m.postfilter_dir}) {
     const std::string weights = join(join(run_dir, *d), "model.pt");
     if (!fs::exists(weights)) throw IoError(weights, "missing: train the network before writing the manifest");
   }
-  check_standardizer(wave_norm, "wave");
-  check_standardizer(embedding_norm, "embedding");
-  check_standardizer(motion_norm, "motion");
-  write_standardizer(join(run_dir, m.wave_norm), wave_norm);
-  write_standardizer(join(run_dir, m.embedding_norm), embedding_norm);
-  write_standardizer(join(run_dir, m.motion_norm), motion_norm);
+  check_normalizer(wave_norm, "wave");
+  check_normalizer(embedding_norm, "embedding");
+  check_normalizer(motion_norm, "motion");
+  write_normalizer(join(run_dir, m.wave_norm), wave_norm);
+  write_normalizer(join(run_dir, m.embedding_norm), embedding_norm);
+  write_normalizer(join(run_dir, m.motion_norm), motion_norm);
 
   YAML::Node root(YAML::NodeType::Map);
   root["format"] = kRunFormatName;
@@ -328,9 +330,9 @@ WaveformHeadSystem load_run(const std::string& run_dir) {
   s.encoder = load_network(m.encoder_model, join(run_dir, m.encoder_dir), "cccae", "encoder");
   s.regressor = load_network(m.regressor_model, join(run_dir, m.regressor_dir), "regressor", "regressor");
   s.postfilter = load_network(m.postfilter_model, join(run_dir, m.postfilter_dir), "postfilter", "postfilter");
-  s.wave_norm = read_standardizer(join(run_dir, m.wave_norm));
-  s.embedding_norm = read_standardizer(join(run_dir, m.embedding_norm));
-  s.motion_norm = read_standardizer(join(run_dir, m.motion_norm));
+  s.wave_norm = read_normalizer(join(run_dir, m.wave_norm));
+  s.embedding_norm = read_normalizer(join(run_dir, m.embedding_norm));
+  s.motion_norm = read_normalizer(join(run_dir, m.motion_norm));
   s.sample_rate = m.sample_rate;
   s.fps = m.fps;
   s.channels = m.channels;
@@ -347,9 +349,9 @@ PipelineSpec body_pipeline(const BodySystem& sys) {
   if (!dd) throw UsageError("body system: the encoder must be a double DCCCAE (type: double_dcccae)");
   if (!f2s) throw UsageError("body system: the regressor must be type: frame_to_sequence");
   if (!post) throw UsageError("body system: the post-filter must be type: postfilter");
-  check_standardizer(sys.wave_norm, "wave");
-  check_standardizer(sys.embedding_norm, "embedding");
-  check_standardizer(sys.motion_norm, "motion");
+  check_normalizer(sys.wave_norm, "wave");
+  check_normalizer(sys.embedding_norm, "embedding");
+  check_normalizer(sys.motion_norm, "motion");
   const int64_t hop = whole_hop(sys.sample_rate, sys.fps, "body system");
   const auto& d = dd->options();
   const auto& f = f2s->options();
@@ -357,14 +359,14 @@ PipelineSpec body_pipeline(const BodySystem& sys) {
   auto need = [](bool ok, const std::string& what) {
     if (!ok) throw ShapeError("body system: " + what);
   };
-  const int64_t dm = sys.motion_norm.mean.size(0);
+  const int64_t dm = sys.motion_norm.dims();
   const auto D = static_cast<int64_t>(sys.channels.size());
-  need(sys.wave_norm.mean.size(0) == d.wave_frame_dim(),
-       "wave normaliser of " + std::to_string(sys.wave_norm.mean.size(0)) + " dims for frames of " +
+  need(sys.wave_norm.dims() == d.wave_frame_dim(),
+       "wave normaliser of " + std::to_string(sys.wave_norm.dims()) + " dims for frames of " +
            std::to_string(d.wave_frame_dim()) + " samples");
-  need(d.wave_embedding() == f.wave_embedding() && sys.embedding_norm.mean.size(0) == f.wave_embedding(),
+  need(d.wave_embedding() == f.wave_embedding() && sys.embedding_norm.dims() == f.wave_embedding(),
        "wave embedding " + std::to_string(d.wave_embedding()) + ", embedding normaliser " +
-           std::to_string(sys.embedding_norm.mean.size(0)) + ", frame-to-sequence input " +
+           std::to_string(sys.embedding_norm.dims()) + ", frame-to-sequence input " +
            std::to_string(f.wave_embedding()) + " differ");
   need(f.motion_dim() == dm && po.dim() == dm,
        "frame-to-sequence motion_dim " + std::to_string(f.motion_dim()) + ", post-filter dim " +
@@ -378,17 +380,17 @@ PipelineSpec body_pipeline(const BodySystem& sys) {
   spec.sample_rate = sys.sample_rate;
   spec.fps = sys.fps;
   spec.stages.push_back(Stage::framing(d.wave_frame_dim(), hop));
-  spec.stages.push_back(Stage::normalize(stat32(sys.wave_norm.mean), stat32(sys.wave_norm.std), "wave_norm"));
+  spec.stages.push_back(Stage::normalize(stat32(sys.wave_norm.mean()), stat32(sys.wave_norm.std()), "wave_norm"));
   spec.stages.push_back(Stage::context(d.wave_context(), d.wave_context()));
   spec.stages.push_back(Stage::network(network_layers(*dd), "wave_encoder"));
   spec.stages.push_back(
-      Stage::normalize(stat32(sys.embedding_norm.mean), stat32(sys.embedding_norm.std), "embedding_norm"));
+      Stage::normalize(stat32(sys.embedding_norm.mean()), stat32(sys.embedding_norm.std()), "embedding_norm"));
   spec.stages.push_back(Stage::network(network_layers(*f2s), "frame_to_sequence"));
   spec.stages.push_back(Stage::block_overlap(layout.target_before, layout.target_after, "block_overlap"));
   spec.stages.push_back(
       Stage::window_filter(po.window(), po.hop(), network_layers(*post), sine2_weights(po.window()), "postfilter"));
   spec.stages.push_back(
-      Stage::denormalize(stat32(sys.motion_norm.mean), stat32(sys.motion_norm.std), "motion_denorm"));
+      Stage::denormalize(stat32(sys.motion_norm.mean()), stat32(sys.motion_norm.std()), "motion_denorm"));
   spec.stages.push_back(Stage::fill_columns(sys.modelled.to(torch::kLong).contiguous(), stat32(sys.values), "columns"));
   spec.channels = sys.channels;
   spec.representation = sys.representation;
@@ -398,26 +400,26 @@ PipelineSpec body_pipeline(const BodySystem& sys) {
 }
 
 void write_body_run_manifest(const std::string& run_dir, const BodyRunManifest& m,
-                             const train::Standardizer& wave_norm, const train::Standardizer& embedding_norm,
-                             const train::Standardizer& motion_norm, const torch::Tensor& values) {
+                             const core::Normalizer& wave_norm, const core::Normalizer& embedding_norm,
+                             const core::Normalizer& motion_norm, const torch::Tensor& values) {
   for (const auto* d : {&m.encoder_dir, &m.regressor_dir, &m.postfilter_dir}) {
     const std::string weights = join(join(run_dir, *d), "model.pt");
     if (!fs::exists(weights)) throw IoError(weights, "missing: train the network before writing the manifest");
   }
-  check_standardizer(wave_norm, "wave");
-  check_standardizer(embedding_norm, "embedding");
-  check_standardizer(motion_norm, "motion");
-  if (motion_norm.mean.size(0) != static_cast<int64_t>(m.modelled.size()))
-    throw ShapeError("body manifest: motion normaliser of " + std::to_string(motion_norm.mean.size(0)) +
+  check_normalizer(wave_norm, "wave");
+  check_normalizer(embedding_norm, "embedding");
+  check_normalizer(motion_norm, "motion");
+  if (motion_norm.dims() != static_cast<int64_t>(m.modelled.size()))
+    throw ShapeError("body manifest: motion normaliser of " + std::to_string(motion_norm.dims()) +
                      " dims for " + std::to_string(m.modelled.size()) + " modelled columns");
   for (const auto& c : m.modelled)
     if (std::find(m.channels.begin(), m.channels.end(), c) == m.channels.end())
       throw ShapeError("body manifest: modelled column '" + c + "' is not a channel");
   if (!values.defined() || values.dim() != 1 || values.size(0) != static_cast<int64_t>(m.channels.size()))
     throw ShapeError("body manifest: column values must be [" + std::to_string(m.channels.size()) + "]");
-  write_standardizer(join(run_dir, "normalizers/wave"), wave_norm);
-  write_standardizer(join(run_dir, "normalizers/embedding"), embedding_norm);
-  write_standardizer(join(run_dir, "normalizers/motion"), motion_norm);
+  write_normalizer(join(run_dir, "normalizers/wave"), wave_norm);
+  write_normalizer(join(run_dir, "normalizers/embedding"), embedding_norm);
+  write_normalizer(join(run_dir, "normalizers/motion"), motion_norm);
   core::write_npy(join(run_dir, "normalizers/columns.npy"), values.to(torch::kFloat64));
 
   YAML::Node root(YAML::NodeType::Map);
@@ -488,9 +490,9 @@ BodySystem load_body_run(const std::string& run_dir) {
   s.encoder = load_network(emodel, join(run_dir, edir), "double_dcccae", "encoder");
   s.regressor = load_network(rmodel, join(run_dir, rdir), "frame_to_sequence", "regressor");
   s.postfilter = load_network(pmodel, join(run_dir, pdir), "postfilter", "postfilter");
-  s.wave_norm = read_standardizer(join(run_dir, norms.required<std::string>("wave")));
-  s.embedding_norm = read_standardizer(join(run_dir, norms.required<std::string>("embedding")));
-  s.motion_norm = read_standardizer(join(run_dir, norms.required<std::string>("motion")));
+  s.wave_norm = read_normalizer(join(run_dir, norms.required<std::string>("wave")));
+  s.embedding_norm = read_normalizer(join(run_dir, norms.required<std::string>("embedding")));
+  s.motion_norm = read_normalizer(join(run_dir, norms.required<std::string>("motion")));
   if (cfg.has("info")) s.info = yaml_to_json(cfg.child("info").raw());
   s.info["run_dir"] = fs::absolute(run_dir).lexically_normal().string();
   return s;

@@ -20,7 +20,7 @@
 //                   motion: normalizers/motion}
 //     info: {...}                       # free provenance, copied to meta.json
 //   <dir>/model.pt               final weights of each network (train::save_weights)
-//   <prefix>_mean.npy, <prefix>_std.npy   each normaliser's statistics ([D] float64)
+//   <prefix>_mean.npy, <prefix>_std.npy   each normaliser's statistics ([D] float64; std > 0)
 // Paths are relative to the run directory.
 //
 // The chapter-5 body system (SPEC §5, the D-DCCCAE "7to7" system; `system: body_ddcccae`):
@@ -45,9 +45,9 @@
 #include <vector>
 
 #include "libmotion/core/config.h"
+#include "libmotion/core/normalizer.h"
 #include "libmotion/export/pipeline.h"
 #include "libmotion/nn/network.h"
-#include "libmotion/train/dataset.h"
 
 namespace motion::exporting {
 
@@ -72,7 +72,7 @@ std::vector<Layer> network_layers(nn::NetworkImpl& net);
 // The trained pieces of a waveform head-motion system.
 struct WaveformHeadSystem {
   std::shared_ptr<nn::NetworkImpl> encoder, regressor, postfilter;  // cccae, regressor, postfilter
-  train::Standardizer wave_norm, embedding_norm, motion_norm;
+  core::Normalizer wave_norm, embedding_norm, motion_norm;
   double sample_rate = 4000;  // Hz of the waveform frames (the encoder's input_dim samples each)
   double fps = 100;
   std::vector<std::string> channels{"rx", "ry", "rz"};
@@ -88,7 +88,7 @@ PipelineSpec waveform_head_pipeline(const WaveformHeadSystem& system);
 // The trained pieces of a chapter-5 body system (`system: body_ddcccae`).
 struct BodySystem {
   std::shared_ptr<nn::NetworkImpl> encoder, regressor, postfilter;  // double_dcccae, frame_to_sequence, postfilter
-  train::Standardizer wave_norm, embedding_norm, motion_norm;       // motion_norm: modelled columns only
+  core::Normalizer wave_norm, embedding_norm, motion_norm;       // motion_norm: modelled columns only
   double sample_rate = 4000;  // Hz of the waveform frames (wave_frame_dim samples each)
   double fps = 20;
   std::vector<std::string> channels;  // every motion column, "<joint>_rx/_ry/_rz"
@@ -121,9 +121,9 @@ struct BodyRunManifest {
 // for a missing network folder; ShapeError when sizes disagree (modelled not a subset of
 // channels, values not [D], motion_norm not [Dm]).
 void write_body_run_manifest(const std::string& run_dir, const BodyRunManifest& manifest,
-                             const train::Standardizer& wave_norm,
-                             const train::Standardizer& embedding_norm,
-                             const train::Standardizer& motion_norm, const torch::Tensor& values);
+                             const core::Normalizer& wave_norm,
+                             const core::Normalizer& embedding_norm,
+                             const core::Normalizer& motion_norm, const torch::Tensor& values);
 
 // Loads the body system a run directory's export.yaml describes (ConfigError / IoError as
 // read_run_manifest).
@@ -148,9 +148,9 @@ struct RunManifest {
 // Writes export.yaml and the three normalisers into `run_dir` (atomically, each file). The
 // network folders (with model.pt) must exist already: IoError naming the missing file.
 void write_run_manifest(const std::string& run_dir, const RunManifest& manifest,
-                        const train::Standardizer& wave_norm,
-                        const train::Standardizer& embedding_norm,
-                        const train::Standardizer& motion_norm);
+                        const core::Normalizer& wave_norm,
+                        const core::Normalizer& embedding_norm,
+                        const core::Normalizer& motion_norm);
 
 // Reads export.yaml of `run_dir` (ConfigError with file, line and key for a bad manifest;
 // IoError naming the run dir when there is none) and loads every piece it names (IoError

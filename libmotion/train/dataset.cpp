@@ -112,33 +112,4 @@ torch::Tensor LayoutDataset::target_variance() const {
   return var.clamp_min(1e-12).to(torch::kFloat);
 }
 
-Standardizer Standardizer::fit(const std::vector<torch::Tensor>& frames,
-                               const std::vector<torch::Tensor>& masks) {
-  if (frames.empty()) throw ShapeError("Standardizer: no frames");
-  std::vector<torch::Tensor> rows;
-  for (size_t i = 0; i < frames.size(); ++i) {
-    auto f = frames[i].to(torch::kDouble);
-    if (f.dim() != 2) throw ShapeError("Standardizer: frames must be [T, D]");
-    if (i < masks.size() && masks[i].defined()) f = f.index({masks[i].to(torch::kBool)});
-    rows.push_back(f);
-  }
-  auto all = torch::cat(rows);
-  if (all.size(0) < 2) throw ShapeError("Standardizer: fewer than 2 frames to fit");
-  if (!torch::isfinite(all).all().item<bool>())
-    throw ShapeError("Standardizer: frames contain NaN or infinite values");
-  Standardizer s;
-  s.mean = all.mean(0);
-  s.std = all.std(0, /*unbiased=*/false);
-  s.std = torch::where(s.std < 1e-8, torch::ones_like(s.std), s.std);
-  return s;
-}
-
-torch::Tensor Standardizer::apply(const torch::Tensor& x) const {
-  return ((x.to(torch::kDouble) - mean) / std).to(torch::kFloat);
-}
-
-torch::Tensor Standardizer::invert(const torch::Tensor& z) const {
-  return (z.to(torch::kDouble) * std + mean).to(torch::kFloat);
-}
-
 }  // namespace motion::train

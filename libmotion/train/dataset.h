@@ -83,16 +83,4 @@ class LayoutDataset : public Dataset {
   std::unique_ptr<data::SequenceDataset> sequences_;
 };
 
-// Per-dimension mean and standard deviation (z-score) fitted on training frames.
-struct Standardizer {
-  torch::Tensor mean;  // [D] float64
-  torch::Tensor std;   // [D] float64; dims with std < 1e-8 get 1 (left unscaled)
-  // Fits on the concatenation of frames [T_i, D] (mask rows only, when a mask is given).
-  static Standardizer fit(const std::vector<torch::Tensor>& frames,
-                          const std::vector<torch::Tensor>& masks = {});
-  torch::Tensor apply(const torch::Tensor& x) const;   // [.., D] -> float32
-  torch::Tensor invert(const torch::Tensor& z) const;  // [.., D] -> float32
-  bool defined() const { return mean.defined(); }
-};
-
 }  // namespace motion::train

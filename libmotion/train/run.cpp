@@ -138,15 +138,16 @@ CorpusData read_corpus(const core::ConfigNode& data) {
   return out;
 }
 
-// Statistics of the frames of `segments` (only `mask` frames when given).
+// Statistics of the frames of `segments`: every feature frame, the valid motion frames.
 core::Normalizer fit_normalizer(const std::vector<data::Recording>& recs,
                                 const std::vector<data::Segment>& segments, bool motion) {
   core::Normalizer n;
   for (const auto& s : segments) {
     const auto& r = recs[s.recording];
-    auto x = (motion ? r.motion : r.features).slice(0, s.begin, s.end);
-    if (motion) x = x.index({r.valid.slice(0, s.begin, s.end)});
-    if (x.size(0) > 0) n.accumulate(x);
+    if (motion)
+      n.accumulate(r.motion.slice(0, s.begin, s.end), r.valid.slice(0, s.begin, s.end));
+    else
+      n.accumulate(r.features.slice(0, s.begin, s.end));
   }
   n.finalize();
   return n;

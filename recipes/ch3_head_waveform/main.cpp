@@ -183,7 +183,7 @@ int main(int argc, char** argv) {
                                        s.name + "/" + sys);
           for (const auto& part : {"train", "test"})
             for (const auto& q : s.parts[part][kind]) {
-              auto pred = s.motion_norm.invert(mr::run_frames(*net, q.x));
+              auto pred = s.motion_norm.invert(mr::run_frames(*net, q.x), torch::kFloat32);
               motion::core::write_npy(runner.path("predictions/" + s.name + "/" + sys + "/" + q.id + ".npy"), pred);
             }
           j[sys] = "done";
@@ -218,14 +218,14 @@ int main(int argc, char** argv) {
           for (const auto& part : {"train", "test"}) {
             std::map<std::string, std::vector<motion::eval::Evaluation>> per_filter;
             for (const auto& q : s.parts[part]["wave"]) {
-              const auto ref = s.motion_norm.invert(q.y);
+              const auto ref = s.motion_norm.invert(q.y, torch::kFloat32);
               const auto pred = motion::core::read_npy(runner.path("predictions/" + s.name + "/" + sys + "/" + q.id + ".npy"));
               for (const auto& [fname, filter] : filters) {
                 torch::Tensor out_pred = pred;
                 if (filter) {
                   torch::NoGradGuard ng;
                   // Filters work on standardised motion, like the post-filter's training data.
-                  out_pred = s.motion_norm.invert(filter->apply(s.motion_norm.apply(pred)));
+                  out_pred = s.motion_norm.invert(filter->apply(s.motion_norm.apply(pred, torch::kFloat32)), torch::kFloat32);
                 }
                 if (fname == "postfilter" && std::string(part) == "test")
                   motion::core::write_npy(runner.path("predictions/" + s.name + "/" + sys + "/postfiltered/" + q.id + ".npy"), out_pred);
@@ -361,7 +361,7 @@ int main(int argc, char** argv) {
       {
         auto& s = subjects.front();
         const auto& q = s.parts["test"]["wave"].front();
-        const auto ref = s.motion_norm.invert(q.y);
+        const auto ref = s.motion_norm.invert(q.y, torch::kFloat32);
         const auto pred = motion::core::read_npy(runner.path("predictions/" + s.name + "/M_CCCAE/postfiltered/" + q.id + ".npy"));
         motion::eval::EvalOptions eo;
         eo.fps = fps;

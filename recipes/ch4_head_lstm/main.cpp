@@ -93,7 +93,7 @@ std::string prediction_path(const mr::StageRunner& r, const std::string& subject
 }
 
 // Ground-truth motion of subject `i`'s segments in motion units (rad).
-torch::Tensor truth(const mr::Subject& s, const mr::Sequence& q) { return s.motion_norm.invert(q.y); }
+torch::Tensor truth(const mr::Subject& s, const mr::Sequence& q) { return s.motion_norm.invert(q.y, torch::kFloat32); }
 
 // The mismatched anchor for `n` frames of subject `i` (SPEC §4: natural motion of another
 // utterance, unsynchronised): the test segments of the next subject of the corpus, else the
@@ -356,7 +356,7 @@ int main(int argc, char** argv) {
               for (const std::string part : {"train", "test"})
                 for (const auto& q : s.parts.at(part).at(sys.kind))
                   motion::core::write_npy(prediction_path(runner, s.name, sys.name, q),
-                                          s.motion_norm.invert(mr::run_frames(*net, q.x)));
+                                          s.motion_norm.invert(mr::run_frames(*net, q.x), torch::kFloat32));
               j[sys.name] = {{"feature_dim", train.front().x.size(1)}};
             }
             return j;

@@ -74,8 +74,8 @@ struct BodyData {
   std::string representation;
   // part -> feature kind -> sequences (features and motion standardised with training stats)
   std::map<std::string, std::map<std::string, std::vector<mr::Sequence>>> parts;
-  std::map<std::string, motion::train::Standardizer> feature_norm;
-  motion::train::Standardizer motion_norm;
+  std::map<std::string, motion::core::Normalizer> feature_norm;
+  motion::core::Normalizer motion_norm;
   std::vector<std::string> channels;  // modelled motion columns
   // Every motion column of the corpus, and which of them are modelled: columns constant over
   // the training frames (e.g. a joint the actor never rotates) are left out of the networks
@@ -87,7 +87,7 @@ struct BodyData {
   // Standardised predictions of the modelled columns -> every column in motion units.
   torch::Tensor to_full(const torch::Tensor& z) const {
     auto full = all_mean.unsqueeze(0).repeat({z.size(0), 1});
-    full.index_copy_(1, kept, motion_norm.invert(z).to(torch::kFloat64));
+    full.index_copy_(1, kept, motion_norm.invert(z, torch::kFloat32).to(torch::kFloat64));
     return full.to(torch::kFloat32);
   }
   std::vector<std::string> held_out_audio;  // audio of the test takes and of audio-only takes
@@ -151,7 +151,7 @@ BodyData load_body(const mr::CorpusSpec& spec, const std::string& root,
   for (const auto& kind : kKinds) {
     std::vector<torch::Tensor> xs;
     for (const auto& q : d.parts["train"][kind]) xs.push_back(q.x);
-    d.feature_norm[kind] = motion::train::Standardizer::fit(xs);
+    d.feature_norm[kind] = motion::core::Normalizer::fit(xs);
   }
   {
     std::vector<torch::Tensor> rows;
@@ -160,8 +160,10 @@ BodyData load_body(const mr::CorpusSpec& spec, const std::string& root,
     d.all_mean = all.mean(0);
     const auto std = all.std(0, /*unbiased=*/false);
     std::vector<int64_t> keep;
+    // The normalisers' floor: a column below it is constant. The motion normaliser below is
+    // fitted on the same frames of the kept columns, so its floor never applies.
     for (int64_t k = 0; k < std.size(0); ++k)
-      if (std[k].item<double>() >= 1e-8) keep.push_back(k);
+      if (std[k].item<double>() >= motion::core::Normalizer::kMinStd) keep.push_back(k);
       else spdlog::info("motion column {} is constant in the training frames: not modelled", d.all_channels[k]);
     if (keep.empty()) throw motion::ShapeError(root + ": the training motion is constant");
     d.kept = torch::tensor(keep, torch::kLong);
@@ -178,12 +180,12 @@ BodyData load_body(const mr::CorpusSpec& spec, const std::string& root,
     ys.push_back(q.y);
     vs.push_back(q.valid);
   }
-  d.motion_norm = motion::train::Standardizer::fit(ys, vs);
+  d.motion_norm = motion::core::Normalizer::fit(ys, vs);
   for (auto& [part, kinds] : d.parts)
     for (auto& [kind, seqs] : kinds)
       for (auto& q : seqs) {
-        q.x = d.feature_norm[kind].apply(q.x);
-        q.y = d.motion_norm.apply(q.y);
+        q.x = d.feature_norm[kind].apply(q.x, torch::kFloat32);
+        q.y = d.motion_norm.apply(q.y, torch::kFloat32);
       }
   return d;
 }
@@ -308,15 +310,15 @@ std::map<std::string, std::vector<torch::Tensor>> embed_all(motion::nn::NetworkI
 // Sequences whose features are the given (standardised) embeddings.
 std::map<std::string, std::vector<mr::Sequence>> with_features(
     const BodyData& d, const std::map<std::string, std::vector<torch::Tensor>>& emb,
-    motion::train::Standardizer& norm) {
+    motion::core::Normalizer& norm) {
   std::vector<torch::Tensor> xs = emb.at("train");
-  norm = motion::train::Standardizer::fit(xs);
+  norm = motion::core::Normalizer::fit(xs);
   std::map<std::string, std::vector<mr::Sequence>> out;
   for (const auto& p : kParts) {
     const auto& seqs = d.parts.at(p).at("wave");
     for (size_t i = 0; i < seqs.size(); ++i) {
       mr::Sequence q = seqs[i];
-      q.x = norm.apply(emb.at(p)[i]);
+      q.x = norm.apply(emb.at(p)[i], torch::kFloat32);
       out[p].push_back(q);
     }
   }
@@ -327,7 +329,7 @@ std::map<std::string, std::vector<mr::Sequence>> with_features(
 // regressor (decoder seeded from the double DCCCAE's motion decoder).
 struct DdSystem {
   std::shared_ptr<motion::nn::NetworkImpl> encoder, regressor;
-  motion::train::Standardizer embedding_norm;
+  motion::core::Normalizer embedding_norm;
   int64_t frames = 0, before = 0;
   // Where the networks live and their architectures (for the export manifest).
   std::string encoder_dir, regressor_dir;
@@ -362,7 +364,7 @@ DdSystem train_dd_system(const Context& c, BodyData& d, double beta, const std::
 
 // Standardised wave features [T, W] -> standardised motion [T, D] through a D-DCCCAE system.
 torch::Tensor dd_predict(DdSystem& s, const torch::Tensor& wave, int64_t dim) {
-  auto emb = s.embedding_norm.apply(mr::run_frames(*s.encoder, wave));
+  auto emb = s.embedding_norm.apply(mr::run_frames(*s.encoder, wave), torch::kFloat32);
   return motion::nn::overlap_blocks(mr::run_frames(*s.regressor, emb), s.frames, dim, s.before);
 }
 
@@ -594,7 +596,7 @@ int main(int argc, char** argv) {
       }
       {
         auto net = train_dcccae(c, data, dc_width);
-        motion::train::Standardizer norm;
+        motion::core::Normalizer norm;
         fnn("M_DCCCAE", with_features(data, embed_all(*net, data), norm), 0);
         j["M_DCCCAE"]["dcccae_width"] = dc_width;
       }
@@ -775,7 +777,7 @@ int main(int argc, char** argv) {
       json files = json::array();
       for (const auto& wav : audio) {
         const auto a = motion::audio::read_audio(wav);
-        const auto wave = rot.feature_norm["wave"].apply(motion::audio::compute_features(fc, motion::audio::mix_down(a), a.sample_rate));
+        const auto wave = rot.feature_norm["wave"].apply(motion::audio::compute_features(fc, motion::audio::mix_down(a), a.sample_rate), torch::kFloat32);
         torch::Tensor z;
         {
           torch::NoGradGuard ng;

@@ -6,9 +6,9 @@
 #include <string>
 
 #include "libmotion/core/config.h"
+#include "libmotion/core/normalizer.h"
 #include "libmotion/export/pipeline.h"
 #include "libmotion/nn/network.h"
-#include "libmotion/train/dataset.h"
 
 namespace motion::recipes {
 
@@ -16,7 +16,7 @@ struct ExportInputs {
   // Run folders holding model.pt; all three in one parent folder, the run directory.
   std::string cccae_dir, regressor_dir, postfilter_dir;
   core::ConfigNode cccae_model, regressor_model, postfilter_model;  // their architectures
-  train::Standardizer wave_norm, embedding_norm, motion_norm;
+  core::Normalizer wave_norm, embedding_norm, motion_norm;
   double fps = 100;
   double sample_rate = 4000;
 };

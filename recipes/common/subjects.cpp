@@ -74,19 +74,19 @@ std::vector<Subject> load_subjects(const CorpusSpec& spec, const std::string& ro
     for (const auto& kind : kinds) {
       std::vector<torch::Tensor> xs;
       for (const auto& q : s.parts["train"][kind]) xs.push_back(q.x);
-      s.feature_norm[kind] = train::Standardizer::fit(xs);
+      s.feature_norm[kind] = core::Normalizer::fit(xs);
     }
     std::vector<torch::Tensor> ys, vs;
     for (const auto& q : s.parts["train"][ref_kind]) {
       ys.push_back(q.y);
       vs.push_back(q.valid);
     }
-    s.motion_norm = train::Standardizer::fit(ys, vs);
+    s.motion_norm = core::Normalizer::fit(ys, vs);
     for (auto& [part, by] : s.parts)
       for (auto& [kind, seqs] : by)
         for (auto& q : seqs) {
-          q.x = s.feature_norm[kind].apply(q.x);
-          q.y = s.motion_norm.apply(q.y);
+          q.x = s.feature_norm[kind].apply(q.x, torch::kFloat32);
+          q.y = s.motion_norm.apply(q.y, torch::kFloat32);
         }
     out.push_back(std::move(s));
   }
@@ -148,9 +148,9 @@ void attach_embedding(Subject& s, const std::string& name, const std::string& ki
   }
   std::vector<torch::Tensor> xs;
   for (const auto& q : s.parts["train"][kind]) xs.push_back(q.x);
-  s.feature_norm[kind] = train::Standardizer::fit(xs);
+  s.feature_norm[kind] = core::Normalizer::fit(xs);
   for (const auto& part : split_parts())
-    for (auto& q : s.parts[part][kind]) q.x = s.feature_norm[kind].apply(q.x);
+    for (auto& q : s.parts[part][kind]) q.x = s.feature_norm[kind].apply(q.x, torch::kFloat32);
 }
 
 std::map<std::string, std::vector<Sequence>> embed(const Subject& s, nn::NetworkImpl& net,

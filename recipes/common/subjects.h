@@ -11,9 +11,9 @@
 #include <vector>
 
 #include "libmotion/core/config.h"
+#include "libmotion/core/normalizer.h"
 #include "libmotion/eval/evaluate.h"
 #include "libmotion/nn/network.h"
-#include "libmotion/train/dataset.h"
 #include "recipes/common/corpus.h"
 #include "recipes/common/experiment.h"
 #include "recipes/common/stages.h"
@@ -29,8 +29,8 @@ struct Subject {
   // subject's training statistics, motion likewise). Every kind holds the same segments in the
   // same order.
   std::map<std::string, std::map<std::string, std::vector<Sequence>>> parts;
-  std::map<std::string, train::Standardizer> feature_norm;
-  train::Standardizer motion_norm;
+  std::map<std::string, core::Normalizer> feature_norm;
+  core::Normalizer motion_norm;
   std::vector<std::string> test_audio;  // recording ids of the test segments
 };
 

@@ -6,8 +6,10 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <unistd.h>
 
+#include "common/npy_literal.h"
 #include "export/test_specs.h"
 #include "libmotion/audio/wave.h"
 #include "libmotion/core/atomic_file.h"
@@ -39,11 +41,9 @@ std::string scratch_dir(const std::string& name) {
   return dir.string();
 }
 
-train::Standardizer random_norm(int64_t d, double scale) {
-  train::Standardizer s;
-  s.mean = torch::randn({d}, torch::kFloat64) * scale;
-  s.std = torch::rand({d}, torch::kFloat64) * scale + 0.5 * scale;
-  return s;
+core::Normalizer random_norm(int64_t d, double scale) {
+  auto mean = torch::randn({d}, torch::kFloat64) * scale;
+  return core::Normalizer(mean, torch::rand({d}, torch::kFloat64) * scale + 0.5 * scale);
 }
 
 // Every frame of x through `net` with the training data layout (context frames clamped at the
@@ -85,7 +85,7 @@ struct TinyRun {
   std::string dir;
   ex::RunManifest manifest;
   std::shared_ptr<nn::NetworkImpl> encoder, regressor, postfilter;
-  train::Standardizer wave, embedding, motion;
+  core::Normalizer wave, embedding, motion;
 };
 
 // A run directory with small randomly initialised networks (the recipes' architectures with
@@ -140,8 +140,8 @@ TEST_CASE("export --run: the exported file equals the trained networks run as in
     // The same audio through libmotion's training-side path.
     torch::Tensor wave = test::test_waveform(4000 * 3 + 17, 4000, 5);
     torch::NoGradGuard g;
-    torch::Tensor x = r.wave.apply(audio::wave_features(wave, 4000, 100));
-    torch::Tensor e = r.embedding.apply(per_frame(*r.encoder, x));
+    torch::Tensor x = r.wave.apply(audio::wave_features(wave, 4000, 100), torch::kFloat32);
+    torch::Tensor e = r.embedding.apply(per_frame(*r.encoder, x), torch::kFloat32);
     torch::Tensor y;
     if (!recurrent) {
       y = per_frame(*r.regressor, e);
@@ -153,7 +153,7 @@ TEST_CASE("export --run: the exported file equals the trained networks run as in
       y = std::dynamic_pointer_cast<nn::RegressorImpl>(r.regressor)->forward(torch::cat(cols, 1).unsqueeze(0)).squeeze(0);
     }
     nn::AutoencoderFilter pf(std::dynamic_pointer_cast<nn::PostFilterAeImpl>(r.postfilter));
-    torch::Tensor want = r.motion.invert(pf.apply(y));
+    torch::Tensor want = r.motion.invert(pf.apply(y), torch::kFloat32);
     torch::Tensor got = model.forward(wave);
     REQUIRE(got.sizes() == want.sizes());
     REQUIRE(got.size(0) == 300);
@@ -209,11 +209,82 @@ TEST_CASE("export --run: a run directory that lacks a piece is a clear error", "
 
 namespace {
 
+// Deterministic normaliser statistics of d dims (std > 0).
+std::vector<double> ramp(int64_t d, double first, double step) {
+  std::vector<double> v;
+  for (int64_t i = 0; i < d; ++i) v.push_back(first + step * double(i));
+  return v;
+}
+
+}  // namespace
+
+TEST_CASE("export --run: a version-1 run directory laid down by hand loads and exports", "[export][run]") {
+  // export.yaml and normalizers/<name>_{mean,std}.npy ([D] float64) written byte by byte in
+  // the format of format_version 1, the weights as training saves them.
+  const std::string dir = scratch_dir("literal");
+  const std::string enc = "{type: cccae, input_dim: 100, hidden: [16], bottleneck: 6, activation: tanh, "
+                          "bottleneck_activation: linear, alpha: 1.0}";
+  const std::string reg = "{type: regressor, feature_dim: 6, context: 3, output_dim: 3, hidden: [12, 8], activation: relu}";
+  const std::string pf = "{type: postfilter, window: 10, hop: 5, dim: 3, hidden: [16], bottleneck: 8, activation: tanh}";
+  torch::manual_seed(12);
+  save_networks(dir, {{nn::build_network(core::ConfigNode::load_string(enc, "e")), "cccae6"},
+                      {nn::build_network(core::ConfigNode::load_string(reg, "r")), "M_CCCAE"},
+                      {nn::build_network(core::ConfigNode::load_string(pf, "p")), "postfilter"}});
+  std::ofstream(dir + "/export.yaml")
+      << "# The trained system of this run directory for `motion export --run` (docs/export.md).\n"
+         "format: libmotion-export-run\nformat_version: 1\nsystem: waveform_head\nsample_rate: 4000\nfps: 100\n"
+         "channels: [rx, ry, rz]\nrepresentation: rotvec\n"
+         "encoder: {dir: cccae6, model: " << enc << "}\n"
+         "regressor: {dir: M_CCCAE, model: " << reg << "}\n"
+         "postfilter: {dir: postfilter, model: " << pf << "}\n"
+         "normalizers: {wave: normalizers/wave, embedding: normalizers/embedding, motion: normalizers/motion}\n"
+         "info: {subject: A}\n";
+  fs::create_directories(dir + "/normalizers");
+  const std::map<std::string, std::pair<std::vector<double>, std::vector<double>>> stats = {
+      {"wave", {ramp(100, -0.25, 0.005), ramp(100, 0.1, 0.002)}},
+      {"embedding", {ramp(6, -1.5, 0.5), ramp(6, 0.75, 0.125)}},
+      {"motion", {{0.125, -0.5, 2.0}, {0.3, 0.0625, 1.5}}}};
+  for (const auto& [name, ms] : stats) {
+    const std::string shape = "(" + std::to_string(ms.first.size()) + ",)";
+    test::write_npy_f8_literal(dir + "/normalizers/" + name + "_mean.npy", shape, ms.first);
+    test::write_npy_f8_literal(dir + "/normalizers/" + name + "_std.npy", shape, ms.second);
+  }
+  const auto sys = ex::load_run(dir);
+  const std::map<std::string, const core::Normalizer*> loaded = {
+      {"wave", &sys.wave_norm}, {"embedding", &sys.embedding_norm}, {"motion", &sys.motion_norm}};
+  for (const auto& [name, ms] : stats) {
+    INFO(name);
+    CHECK(torch::equal(loaded.at(name)->mean(), torch::tensor(ms.first, torch::kFloat64)));
+    CHECK(torch::equal(loaded.at(name)->std(), torch::tensor(ms.second, torch::kFloat64)));
+  }
+  // Written back, the normalisers are the same bytes.
+  const std::string again = scratch_dir("literal_again");
+  for (const char* sub : {"cccae6", "M_CCCAE", "postfilter"}) fs::copy(dir + "/" + sub, again + "/" + sub);
+  ex::write_run_manifest(again, ex::read_run_manifest(dir), sys.wave_norm, sys.embedding_norm, sys.motion_norm);
+  for (const auto& [name, ms] : stats)
+    for (const char* part : {"_mean.npy", "_std.npy"}) {
+      INFO(name << part);
+      CHECK(core::read_file(again + "/normalizers/" + name + part) == core::read_file(dir + "/normalizers/" + name + part));
+    }
+  const auto j = ex::export_run(dir, dir + "/../literal.pt");
+  CHECK(j["max_abs_diff_vs_reference"].get<double>() < 1e-5);
+  // Non-finite or non-positive statistics: an error naming the file.
+  test::write_npy_f8_literal(dir + "/normalizers/motion_std.npy", "(3,)", {0.3, 0.0, 1.5});
+  CHECK_THROWS_WITH(ex::load_run(dir), Catch::Contains("motion_std.npy") && Catch::Contains("> 0"));
+  test::write_npy_f8_literal(dir + "/normalizers/motion_std.npy", "(3,)", {0.3, 0.0625, 1.5});
+  test::write_npy_f8_literal(dir + "/normalizers/motion_mean.npy", "(3,)", {0.125, INFINITY, 2.0});
+  CHECK_THROWS_WITH(ex::load_run(dir), Catch::Contains("motion_mean.npy") && Catch::Contains("finite"));
+  test::write_npy_f8_literal(dir + "/normalizers/motion_mean.npy", "(2,)", {0.125, 2.0});
+  CHECK_THROWS_WITH(ex::load_run(dir), Catch::Contains("motion_std.npy") && Catch::Contains("one size"));
+}
+
+namespace {
+
 struct TinyBodyRun {
   std::string dir;
   ex::BodyRunManifest manifest;
   std::shared_ptr<nn::NetworkImpl> encoder, regressor, postfilter;
-  train::Standardizer wave, embedding, motion;
+  core::Normalizer wave, embedding, motion;
   torch::Tensor values;                // [9] column values
   std::vector<int64_t> modelled{0, 1, 2, 4, 7};  // channel index of each modelled column
 };
@@ -277,12 +348,12 @@ TEST_CASE("export --run: a body (D-DCCCAE) run directory equals its networks run
     audio::WaveConfig wc;
     wc.sample_rate = 2000;
     wc.window_ms = 25;
-    torch::Tensor x = r.wave.apply(audio::wave_features(wave, 2000, 20, wc));
-    torch::Tensor e = r.embedding.apply(per_frame(*r.encoder, x));
+    torch::Tensor x = r.wave.apply(audio::wave_features(wave, 2000, 20, wc), torch::kFloat32);
+    torch::Tensor e = r.embedding.apply(per_frame(*r.encoder, x), torch::kFloat32);
     torch::Tensor blocks = per_frame(*r.regressor, e);
     torch::Tensor z = nn::overlap_blocks(blocks, 6, 5, r.regressor->layout().target_before);
     nn::AutoencoderFilter pf(std::dynamic_pointer_cast<nn::PostFilterAeImpl>(r.postfilter));
-    torch::Tensor y = r.motion.invert(pf.apply(z)).to(torch::kFloat64);
+    torch::Tensor y = r.motion.invert(pf.apply(z), torch::kFloat32).to(torch::kFloat64);
     torch::Tensor want = r.values.unsqueeze(0).repeat({y.size(0), 1});
     want.index_copy_(1, torch::tensor(r.modelled, torch::kLong), y);
     torch::Tensor got = model.forward(wave);

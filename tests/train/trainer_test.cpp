@@ -148,15 +148,6 @@ TEST_CASE("LayoutDataset cuts corpus items as a network layout asks", "[train][d
   CHECK_THROWS_AS(d.get(torch::tensor({9}, torch::kLong)), ShapeError);
 }
 
-TEST_CASE("Standardizer fits masked training frames", "[train][data]") {
-  auto f = torch::tensor({{1.0, 5.0}, {3.0, 5.0}, {100.0, 5.0}}, torch::kDouble);
-  auto s = Standardizer::fit({f}, {torch::tensor({true, true, false})});
-  CHECK(s.mean[0].item<double>() == Approx(2.0));
-  CHECK(s.std[0].item<double>() == Approx(1.0));
-  CHECK(s.std[1].item<double>() == 1.0);  // constant dim left unscaled
-  CHECK(torch::allclose(s.invert(s.apply(f)).to(torch::kDouble), f, 1e-5));
-}
-
 TEST_CASE("Trainer learns, logs one JSON line per epoch and saves the final model",
           "[train]") {
   torch::manual_seed(1);
