@@ -14,6 +14,7 @@
 #include <chrono>
 
 #include "libmotion/core/allocator.h"
+#include "libmotion/core/threads.h"
 #include "libmotion/nn/cccae.h"
 #include "libmotion/nn/dcccae.h"
 #include "libmotion/nn/frame_to_sequence.h"
@@ -100,8 +101,9 @@ void BM_FnnM(benchmark::State& state) {  // ch. 3 regressor M on a 30-dim featur
             dense_step_flops(kFnnSizes, b));
 }
 
-// Where the FNN step's time goes, in process CPU ms per phase. Arg 0: torch::optim::Adam with
-// zero_grad() (zeroed gradients, accumulated into); arg 1: FusedAdam, gradients dropped.
+// Where the FNN step's time goes, per phase, in wall ms (*_ms) and process CPU ms (*_cpu_ms).
+// Arg fused 0: torch::optim::Adam with zero_grad() (zeroed gradients, accumulated into);
+// 1: FusedAdam, gradients dropped. Arg opt_threads: FusedAdam's update threads.
 void BM_FnnM_Phases(benchmark::State& state) {
   torch::set_num_threads(1);
   torch::manual_seed(0);
@@ -111,13 +113,18 @@ void BM_FnnM_Phases(benchmark::State& state) {
   const bool fused = state.range(0) == 1;
   torch::optim::Adam plain(net.parameters(), torch::optim::AdamOptions(2e-4));
   FusedAdam fast(net.parameters(), torch::optim::AdamOptions(2e-4));
-  double t[4] = {0, 0, 0, 0};
+  fast.set_threads(static_cast<int>(state.range(1)));
+  double cpu[4] = {0, 0, 0, 0}, wall[4] = {0, 0, 0, 0};
   auto step = [&](bool timed) {
-    double c = cpu_seconds();
+    double c = cpu_seconds(), w = wall_seconds();
     auto lap = [&](int i) {
-      const double now = cpu_seconds();
-      if (timed) t[i] += now - c;
-      c = now;
+      const double now_c = cpu_seconds(), now_w = wall_seconds();
+      if (timed) {
+        cpu[i] += now_c - c;
+        wall[i] += now_w - w;
+      }
+      c = now_c;
+      w = now_w;
     };
     if (fused) fast.zero_grad_to_none(); else plain.zero_grad();
     lap(0);
@@ -131,11 +138,14 @@ void BM_FnnM_Phases(benchmark::State& state) {
   step(false);
   for (auto _ : state) step(true);
   const double n = static_cast<double>(state.iterations());
-  state.counters["grad_reset_ms"] = 1e3 * t[0] / n;
-  state.counters["forward_ms"] = 1e3 * t[1] / n;
-  state.counters["backward_ms"] = 1e3 * t[2] / n;
-  state.counters["adam_ms"] = 1e3 * t[3] / n;
-  state.counters["GFLOP_per_cpu_s"] = dense_step_flops(kFnnSizes, b) / 1e9 * n / (t[0] + t[1] + t[2] + t[3]);
+  const char* names[4] = {"grad_reset", "forward", "backward", "adam"};
+  for (int i = 0; i < 4; ++i) {
+    state.counters[std::string(names[i]) + "_ms"] = 1e3 * wall[i] / n;
+    state.counters[std::string(names[i]) + "_cpu_ms"] = 1e3 * cpu[i] / n;
+  }
+  const double flops = dense_step_flops(kFnnSizes, b) / 1e9 * n;
+  state.counters["GFLOP_per_s"] = flops / (wall[0] + wall[1] + wall[2] + wall[3]);
+  state.counters["GFLOP_per_cpu_s"] = flops / (cpu[0] + cpu[1] + cpu[2] + cpu[3]);
 }
 
 void BM_LstmMR(benchmark::State& state) {  // ch. 4 MR: 32 runs of 100 frames (ours)
@@ -194,17 +204,21 @@ void BM_MatmulPeak(benchmark::State& state) {  // float32 [2048, 2048] x [2048, 
 BENCHMARK(BM_MatmulPeak)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Cccae)->ArgName("intra_op")->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FnnM)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_FnnM_Phases)->ArgName("fused")->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FnnM_Phases)->ArgNames({"fused", "opt_threads"})->Args({0, 1})->Args({1, 1})->Args({1, 2})->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LstmMR)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Iterations(3)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LstmMR2)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Iterations(3)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PostFilter)->ArgName("intra_op")->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FrameToSequence)->ArgName("intra_op")->Arg(1)->UseRealTime()->Iterations(5)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_DoubleDcccae)->ArgName("intra_op")->Arg(1)->UseRealTime()->Iterations(1)->Unit(benchmark::kMillisecond);
-// The allocator as the library's processes set it (core/allocator.h); MOTION_MALLOC=system
-// measures with the C library's defaults.
+// The allocator and the fused Adam's threads as the library's processes set them
+// (core/allocator.h, core/threads.h): MOTION_MALLOC=system measures with the C library's
+// allocator, MOTION_OPTIMIZER_THREADS=N with N update threads (intra-op threads are per case).
 int main(int argc, char** argv) {
   const std::string alloc = motion::core::install_caching_allocator();
   benchmark::AddCustomContext("allocator", alloc);
+  const int optimizer = motion::core::ThreadConfig::from_env().optimizer;
+  motion::core::set_optimizer_threads(optimizer);
+  benchmark::AddCustomContext("optimizer_threads", std::to_string(optimizer));
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();

@@ -17,3 +17,7 @@ target_compile_options(motion PRIVATE ${MOTION_WARNINGS})
 if(MOTION_USE_PCH)
   target_precompile_headers(motion PRIVATE <torch/torch.h> <string> <vector> <memory>)
 endif()
+# The Adam update loop: no LibTorch, so no precompiled header; -fno-math-errno lets the square
+# root vectorise (train/adam_kernel.h).
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/train/adam_kernel.cpp PROPERTIES
+  SKIP_PRECOMPILE_HEADERS ON COMPILE_OPTIONS "-fno-math-errno")

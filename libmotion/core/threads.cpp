@@ -4,19 +4,35 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
+#include <atomic>
 #include <cstdlib>
 #include <fstream>
 #include <string>
+#include <thread>
 
 namespace motion::core {
 
+namespace {
+std::atomic<int> g_optimizer_threads{ThreadConfig::default_optimizer_threads()};
+}  // namespace
+
+void set_optimizer_threads(int threads) { g_optimizer_threads = std::max(1, threads); }
+int optimizer_threads() { return g_optimizer_threads; }
+
+int ThreadConfig::default_optimizer_threads() {
+  return std::thread::hardware_concurrency() >= 2 ? 2 : 1;
+}
+
 ThreadConfig ThreadConfig::from_config(const ConfigNode& node) {
   ThreadConfig c;
-  node.check_keys({"intra_op", "inter_op"});
+  node.check_keys({"intra_op", "inter_op", "optimizer"});
   node.get("intra_op", c.intra_op);
   node.get("inter_op", c.inter_op);
+  node.get("optimizer", c.optimizer);
   if (c.intra_op < 1) node.fail("intra_op", "must be >= 1");
   if (c.inter_op < 1) node.fail("inter_op", "must be >= 1");
+  if (c.optimizer < 1) node.fail("optimizer", "must be >= 1");
   return c;
 }
 
@@ -32,6 +48,7 @@ ThreadConfig ThreadConfig::from_env(ThreadConfig base) {
   };
   read("MOTION_INTRA_OP_THREADS", base.intra_op);
   read("MOTION_INTER_OP_THREADS", base.inter_op);
+  read("MOTION_OPTIMIZER_THREADS", base.optimizer);
   base.validate();
   return base;
 }
@@ -39,6 +56,7 @@ ThreadConfig ThreadConfig::from_env(ThreadConfig base) {
 void ThreadConfig::validate() const {
   if (intra_op < 1) throw ConfigError("", 0, "threads.intra_op", "must be >= 1");
   if (inter_op < 1) throw ConfigError("", 0, "threads.inter_op", "must be >= 1");
+  if (optimizer < 1) throw ConfigError("", 0, "threads.optimizer", "must be >= 1");
 }
 
 void ThreadConfig::apply() const {
@@ -48,6 +66,7 @@ void ThreadConfig::apply() const {
   static const bool allocator_set = (install_caching_allocator(), true);
   (void)allocator_set;
   torch::set_num_threads(intra_op);
+  set_optimizer_threads(optimizer);
   // The inter-op pool can only be sized once, before it starts; later calls are ignored.
   static bool inter_set = false;
   if (!inter_set) {
@@ -60,7 +79,8 @@ void ThreadConfig::apply() const {
 }
 
 std::string ThreadConfig::to_string() const {
-  return "intra_op=" + std::to_string(intra_op) + " inter_op=" + std::to_string(inter_op);
+  return "intra_op=" + std::to_string(intra_op) + " inter_op=" + std::to_string(inter_op) +
+         " optimizer=" + std::to_string(optimizer);
 }
 
 std::string loaded_blas_path() {

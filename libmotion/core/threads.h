@@ -12,9 +12,17 @@ namespace motion::core {
 struct ThreadConfig {
   int intra_op = 1;  // torch::set_num_threads
   int inter_op = 1;  // torch::set_num_interop_threads (only before any parallel work)
+  // Threads of the fused Adam update (train/optim.h; set_optimizer_threads below): a
+  // memory-bound loop that runs between backward and the next forward, when LibTorch and
+  // OpenBLAS compute nothing, so its threads do not contend with theirs as a second intra-op
+  // thread does. Default: 2, or 1 on a one-CPU machine (docs/performance.md).
+  int optimizer = default_optimizer_threads();
+  static int default_optimizer_threads();
 
-  static ThreadConfig from_config(const ConfigNode& node);  // keys: intra_op, inter_op
-  // Environment overrides: MOTION_INTRA_OP_THREADS, MOTION_INTER_OP_THREADS.
+  // keys: intra_op, inter_op, optimizer
+  static ThreadConfig from_config(const ConfigNode& node);
+  // Environment overrides: MOTION_INTRA_OP_THREADS, MOTION_INTER_OP_THREADS,
+  // MOTION_OPTIMIZER_THREADS.
   static ThreadConfig from_env(ThreadConfig base);
   static ThreadConfig from_env() { return from_env(ThreadConfig()); }
   void validate() const;
@@ -23,6 +31,11 @@ struct ThreadConfig {
   void apply() const;
   std::string to_string() const;
 };
+
+// Threads of the fused Adam update for optimisers not given their own count (process-wide;
+// ThreadConfig::default_optimizer_threads() unless set; apply() sets it). Values < 1 mean 1.
+void set_optimizer_threads(int threads);
+int optimizer_threads();
 
 // The BLAS library actually mapped into this process (from /proc/self/maps), as a path,
 // or "unknown".

@@ -1,31 +1,15 @@
 #include "libmotion/train/optim.h"
 
-#include <ATen/Parallel.h>
 #include <c10/util/string_utils.h>
 #include <torch/torch.h>
 
 #include <cmath>
+#include <vector>
+
+#include "libmotion/core/threads.h"
+#include "libmotion/train/adam_kernel.h"
 
 namespace motion::train {
-
-namespace {
-
-template <typename T>
-void fused_update(T* p, const T* g, T* m, T* v, int64_t n, T b1, T b2, T step_size,
-                  T inv_sqrt_bc2, T eps, T wd) {
-  at::parallel_for(0, n, 1 << 14, [&](int64_t begin, int64_t end) {
-    for (int64_t i = begin; i < end; ++i) {
-      const T gi = wd != T(0) ? g[i] + wd * p[i] : g[i];
-      const T mi = b1 * m[i] + (T(1) - b1) * gi;
-      const T vi = b2 * v[i] + (T(1) - b2) * gi * gi;
-      m[i] = mi;
-      v[i] = vi;
-      p[i] -= step_size * mi / (std::sqrt(vi) * inv_sqrt_bc2 + eps);
-    }
-  });
-}
-
-}  // namespace
 
 torch::Tensor FusedAdam::step(LossClosure closure) {
   torch::NoGradGuard no_grad;
@@ -34,6 +18,8 @@ torch::Tensor FusedAdam::step(LossClosure closure) {
     at::AutoGradMode enable_grad(true);
     loss = closure();
   }
+  std::vector<detail::AdamSpan<float>> f32;
+  std::vector<detail::AdamSpan<double>> f64;
   for (auto& group : param_groups_) {
     auto& o = static_cast<torch::optim::AdamOptions&>(group.options());
     for (auto& p : group.params()) {
@@ -80,18 +66,23 @@ torch::Tensor FusedAdam::step(LossClosure closure) {
       const double step_size = o.lr() / bc1;
       const double inv = 1 / std::sqrt(bc2);
       if (p.scalar_type() == torch::kFloat)
-        fused_update<float>(p.data_ptr<float>(), grad.data_ptr<float>(),
-                            s.exp_avg().data_ptr<float>(), s.exp_avg_sq().data_ptr<float>(),
-                            p.numel(), float(b1), float(b2), float(step_size), float(inv),
-                            float(o.eps()), float(o.weight_decay()));
+        f32.push_back({p.data_ptr<float>(), grad.data_ptr<float>(), s.exp_avg().data_ptr<float>(),
+                       s.exp_avg_sq().data_ptr<float>(), p.numel(), float(b1), float(b2),
+                       float(step_size), float(inv), float(o.eps()), float(o.weight_decay())});
       else
-        fused_update<double>(p.data_ptr<double>(), grad.data_ptr<double>(),
-                             s.exp_avg().data_ptr<double>(), s.exp_avg_sq().data_ptr<double>(),
-                             p.numel(), b1, b2, step_size, inv, o.eps(), o.weight_decay());
+        f64.push_back({p.data_ptr<double>(), grad.data_ptr<double>(),
+                       s.exp_avg().data_ptr<double>(), s.exp_avg_sq().data_ptr<double>(),
+                       p.numel(), b1, b2, step_size, inv, o.eps(), o.weight_decay()});
     }
   }
+  // All fusable parameters in one go, so that the threads split the whole update evenly.
+  const int n = threads();
+  if (!f32.empty()) detail::adam_update(f32, n);
+  if (!f64.empty()) detail::adam_update(f64, n);
   return loss;
 }
+
+int FusedAdam::threads() const { return threads_ > 0 ? threads_ : core::optimizer_threads(); }
 
 void FusedAdam::zero_grad_to_none() {
   for (auto& group : param_groups_)

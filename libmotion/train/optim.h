@@ -9,8 +9,10 @@
 //   m ← β1·m + (1−β1)·g;  v ← β2·v + (1−β2)·g²
 //   p ← p − lr/(1−β1^t) · m / (√v / √(1−β2^t) + ε)
 //
-// float32 / float64 contiguous CPU tensors take the fused path; anything else (and amsgrad)
-// falls back to torch::optim::Adam::step. zero_grad() here drops the gradients (set to none)
+// float32 / float64 contiguous CPU tensors take the fused path (train/adam_kernel.h: one
+// vectorised loop over all of them, split across threads() threads); anything else (and
+// amsgrad) falls back to torch::optim::Adam's update, one tensor at a time. The result does not
+// depend on the thread count. zero_grad() here drops the gradients (set to none)
 // instead of zeroing them, so backward writes fresh gradients rather than adding to zeros.
 #include <torch/optim/adam.h>
 
@@ -22,6 +24,13 @@ class FusedAdam : public torch::optim::Adam {
   torch::Tensor step(LossClosure closure = nullptr) override;
   // Gradients set to undefined (the next backward allocates them).
   void zero_grad_to_none();
+  // Threads of this optimiser's update; 0 (the default) follows core::optimizer_threads()
+  // (process-wide, set by core::ThreadConfig::apply from threads.optimizer).
+  void set_threads(int threads) { threads_ = threads < 0 ? 0 : threads; }
+  int threads() const;
+
+ private:
+  int threads_ = 0;
 };
 
 }  // namespace motion::train

@@ -27,6 +27,16 @@ TEST_CASE("thread config applies and rejects bad values", "[threads]") {
   CHECK(torch::get_num_threads() == 1);
   auto bad = ConfigNode::load_string("intra_op: 0\n", "t.yaml");
   CHECK_THROWS_WITH(ThreadConfig::from_config(bad), "t.yaml:1: intra_op: must be >= 1");
+  auto opt = ConfigNode::load_string("intra_op: 1\noptimizer: 2\n", "t.yaml");
+  c = ThreadConfig::from_config(opt);
+  CHECK(c.optimizer == 2);
+  c.apply();
+  CHECK(optimizer_threads() == 2);
+  c.optimizer = 1;
+  c.apply();
+  CHECK(optimizer_threads() == 1);
+  auto bad_opt = ConfigNode::load_string("optimizer: 0\n", "t.yaml");
+  CHECK_THROWS_WITH(ThreadConfig::from_config(bad_opt), "t.yaml:1: optimizer: must be >= 1");
 }
 
 TEST_CASE("hashes are stable, content-based and distinguish inputs", "[hash]") {

@@ -46,6 +46,47 @@ TEST_CASE("FusedAdam follows torch::optim::Adam", "[train][optim]") {
   }
 }
 
+TEST_CASE("FusedAdam gives the same result on any number of threads", "[train][optim]") {
+  // Large enough to be split (train/adam_kernel.h: 2^18 elements per share at least), with share
+  // boundaries falling inside tensors; float32 and float64 parameters in one optimiser.
+  auto make = [] {
+    auto g = at::make_generator<at::CPUGeneratorImpl>(11);
+    return std::vector<torch::Tensor>{torch::randn({1100, 1000}, g).requires_grad_(),
+                                      torch::randn({333}, g).requires_grad_(),
+                                      torch::randn({700, 800}, g, torch::kDouble).requires_grad_()};
+  };
+  auto steps = [](auto& opt, std::vector<torch::Tensor>& ps) {
+    for (int s = 0; s < 3; ++s) {
+      for (auto& p : ps)
+        if (p.grad().defined()) p.mutable_grad().zero_();
+      auto l = ps[0].sin().sum() + ps[1].pow(3).sum() + (ps[2] * ps[2].cos()).sum();
+      l.backward();
+      opt.step();
+    }
+  };
+  const auto o = torch::optim::AdamOptions(0.01).weight_decay(0.05);
+  auto ref = make();
+  torch::optim::Adam plain(ref, o);
+  steps(plain, ref);
+  auto one = make();
+  FusedAdam fused1(one, o);
+  fused1.set_threads(1);
+  steps(fused1, one);
+  for (int threads : {2, 3}) {
+    INFO("threads " << threads);
+    auto ps = make();
+    FusedAdam fused(ps, o);
+    fused.set_threads(threads);
+    CHECK(fused.threads() == threads);
+    steps(fused, ps);
+    for (size_t i = 0; i < ps.size(); ++i) {
+      CHECK(torch::equal(ps[i], one[i]));  // bit for bit
+      const double tol = ps[i].scalar_type() == torch::kFloat ? 1e-5 : 1e-12;
+      CHECK(torch::allclose(ps[i], ref[i], tol, tol));
+    }
+  }
+}
+
 TEST_CASE("FusedAdam state saves and loads like torch::optim::Adam's", "[train][optim]") {
   auto o = torch::optim::AdamOptions(0.05);
   auto a = params(torch::kFloat), b = params(torch::kFloat);
