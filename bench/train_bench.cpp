@@ -4,7 +4,8 @@
 // process CPU time per step (all threads; the figure to compare while the machine is loaded),
 // frames_per_cpu_s, and for the FNN M and the matmul GFLOP/s on both clocks. BM_FnnM_Phases
 // splits the FNN step into drop/zero gradients, forward + loss, backward, Adam (CPU ms each),
-// with torch::optim::Adam (arg 0) and FusedAdam (arg 1). Argument intra_op: threads.
+// with torch::optim::Adam (arg 0) and FusedAdam (arg 1); BM_FnnM_Gemms times the step's matrix
+// products alone. Argument intra_op: threads.
 // Python counterpart: bench/train_bench.py; bench/train_bench.sh runs both, side by side.
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
@@ -148,6 +149,42 @@ void BM_FnnM_Phases(benchmark::State& state) {
   state.counters["GFLOP_per_cpu_s"] = flops / (cpu[0] + cpu[1] + cpu[2] + cpu[3]);
 }
 
+// The FNN M step's matrix products alone, same shapes, into preallocated outputs (no bias, no
+// activation, no Adam): forward x·Wᵀ, weight gradient Gᵀ·x and input gradient G·W per layer
+// (none for the first). The ceiling the whole step could reach on this machine's BLAS.
+void BM_FnnM_Gemms(benchmark::State& state) {
+  torch::set_num_threads(1);
+  torch::manual_seed(0);
+  const int64_t b = 256;
+  struct Layer {
+    torch::Tensor x, w, g, y, gw, gx;
+  };
+  std::vector<Layer> layers;
+  for (size_t i = 0; i + 1 < kFnnSizes.size(); ++i) {
+    const int64_t n = kFnnSizes[i], k = kFnnSizes[i + 1];
+    layers.push_back({torch::randn({b, n}), torch::randn({k, n}), torch::randn({b, k}),
+                      torch::empty({b, k}), torch::empty({k, n}), torch::empty({b, n})});
+  }
+  auto run = [&] {
+    for (auto& l : layers) torch::mm_out(l.y, l.x, l.w.t());
+    for (size_t i = layers.size(); i-- > 0;) {
+      auto& l = layers[i];
+      torch::mm_out(l.gw, l.g.t(), l.x);
+      if (i > 0) torch::mm_out(l.gx, l.g, l.w);
+    }
+  };
+  run();
+  double cpu = 0;
+  for (auto _ : state) {
+    const double c0 = cpu_seconds();
+    run();
+    cpu += cpu_seconds() - c0;
+  }
+  set_counters(state, cpu, 0, dense_step_flops(kFnnSizes, b));
+  state.counters.erase("frames_per_s");
+  state.counters.erase("frames_per_cpu_s");
+}
+
 void BM_LstmMR(benchmark::State& state) {  // ch. 4 MR: 32 runs of 100 frames (ours)
   torch::manual_seed(0);
   RegressorImpl net(RegressorOptions::mr(30));
@@ -204,6 +241,7 @@ void BM_MatmulPeak(benchmark::State& state) {  // float32 [2048, 2048] x [2048, 
 BENCHMARK(BM_MatmulPeak)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Cccae)->ArgName("intra_op")->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FnnM)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FnnM_Gemms)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FnnM_Phases)->ArgNames({"fused", "opt_threads"})->Args({0, 1})->Args({1, 1})->Args({1, 2})->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LstmMR)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Iterations(3)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LstmMR2)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Iterations(3)->Unit(benchmark::kMillisecond);
