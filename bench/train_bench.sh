@@ -5,6 +5,9 @@
 # milliseconds per step, frames per second, GFLOP/s of the FNN M against the matmul peak
 # measured in the same run). Usage: bash bench/train_bench.sh [build-dir]
 # TRAIN_BENCH_SKIP=DoubleDcccae (comma-separated case names) leaves cases out.
+# TRAIN_BENCH_ROUNDS=R (default 3): C++ then Python, R times in turn; every figure printed is the
+# median over the rounds (this machine's step times vary by 15-30 % from one run to the next),
+# with the range of the wall times beside the table.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${1:-${MOTION_BUILD_DIR:-$root/build}}
@@ -15,29 +18,51 @@ cmake --build "$build" --target bench_train >&2
 echo "== load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
 filter=.
 if [ -n "$skip" ]; then filter="-$(echo "$skip" | sed 's/,/|/g')"; fi
-echo "== C++ (libmotion)"
-"$build/bin/bench_train" --benchmark_min_time=1 --benchmark_filter="$filter" \
-  --benchmark_out="$out/cpp.json" --benchmark_out_format=json 2>&1 | grep -E "^(BM_|-)" || true
-echo "== Python (PyTorch $(/usr/bin/python3 -c 'import torch; print(torch.__version__)'))"
-/usr/bin/python3 "$root/bench/train_bench.py" --skip "$skip" --json "$out/py.jsonl"
+rounds=${TRAIN_BENCH_ROUNDS:-3}
+for r in $(seq "$rounds"); do
+  echo "== round $r of $rounds: C++ (libmotion), load average $(cut -d' ' -f1-3 /proc/loadavg)"
+  "$build/bin/bench_train" --benchmark_min_time=1 --benchmark_filter="$filter" \
+    --benchmark_out="$out/cpp$r.json" --benchmark_out_format=json 2>&1 | grep -E "^(BM_|-)" || true
+  echo "== round $r of $rounds: Python (PyTorch $(/usr/bin/python3 -c 'import torch; print(torch.__version__)'))"
+  /usr/bin/python3 "$root/bench/train_bench.py" --skip "$skip" --json "$out/py$r.jsonl"
+done
 echo "== load average after: $(cut -d' ' -f1-3 /proc/loadavg)"
-/usr/bin/python3 - "$out/cpp.json" "$out/py.jsonl" <<'PY'
-import json, sys
-cpp = {}
-for b in json.load(open(sys.argv[1]))["benchmarks"]:
-    parts = b["name"].split("/")
-    case, param = parts[0][3:], parts[1]
-    cpp[(case, param)] = b
-py = {}
-for line in open(sys.argv[2]):
-    r = json.loads(line)
-    py[(r["name"], f"intra_op:{r['threads']}")] = r
+/usr/bin/python3 - "$out" "$rounds" <<'PY'
+import json, statistics, sys
+out, rounds = sys.argv[1], int(sys.argv[2])
+def median_records(runs):
+    """{key: record} per run -> {key: record of per-field medians}, plus the wall-time ranges."""
+    merged, ranges = {}, {}
+    for key in set().union(*runs):
+        recs = [r[key] for r in runs if key in r]
+        merged[key] = {f: statistics.median(r[f] for r in recs) for f in recs[0]
+                       if isinstance(recs[0][f], (int, float)) and all(f in r for r in recs)}
+        wall = "real_time" if "real_time" in recs[0] else "step_ms"
+        if wall in recs[0]:
+            ranges[key] = (min(r[wall] for r in recs), max(r[wall] for r in recs))
+    return merged, ranges
+cpp_runs, py_runs = [], []
+for r in range(1, rounds + 1):
+    run = {}
+    for b in json.load(open(f"{out}/cpp{r}.json"))["benchmarks"]:
+        parts = b["name"].split("/")
+        param = "/".join(q for q in parts[1:] if not q.startswith(("iterations:", "real_time")))
+        run[(parts[0][3:], param)] = b
+    cpp_runs.append(run)
+    run = {}
+    for line in open(f"{out}/py{r}.jsonl"):
+        rec = json.loads(line)
+        run[(rec["name"], f"intra_op:{rec['threads']}")] = rec
+    py_runs.append(run)
+cpp, cpp_range = median_records(cpp_runs)
+py, py_range = median_records(py_runs)
+print(f"medians over {rounds} rounds")
 def fmt(v, w=9):
     return f"{v:{w}.1f}" if v is not None else " " * (w - 1) + "-"
 print(f"{'case':<24}{'C++ ms':>9}{'py ms':>9}{'C++ cpu':>9}{'py cpu':>9}"
       f"{'C++ fr/cpu-s':>14}{'py fr/cpu-s':>13}{'cpu ratio':>10}")
 for key in sorted(set(cpp) | set(py), key=lambda k: (k[0], k[1])):
-    if key[0] in ("MatmulPeak", "FnnM_Phases"):
+    if key[0] in ("MatmulPeak", "FnnM_Phases", "FnnM_Gemms"):
         continue
     c, p = cpp.get(key), py.get(key)
     cw = c["real_time"] if c else None
@@ -47,8 +72,11 @@ for key in sorted(set(cpp) | set(py), key=lambda k: (k[0], k[1])):
     cf = f"{c['frames_per_cpu_s']:14.0f}" if c else " " * 13 + "-"
     pf = f"{p['frames_per_cpu_s']:13.0f}" if p else " " * 12 + "-"
     ratio = f"{pc / cc:10.2f}" if c and p else " " * 9 + "-"
-    print(f"{key[0] + '/' + key[1]:<24}{fmt(cw)}{fmt(pw)}{fmt(cc)}{fmt(pc)}{cf}{pf}{ratio}")
-print("(ms = wall ms per step; cpu = process CPU ms per step, all threads; cpu ratio = py / C++)")
+    cr, pr = cpp_range.get(key), py_range.get(key)
+    spread = (f"  C++ {cr[0]:.0f}-{cr[1]:.0f}" if cr else "") + (f"  py {pr[0]:.0f}-{pr[1]:.0f}" if pr else "")
+    print(f"{key[0] + '/' + key[1]:<24}{fmt(cw)}{fmt(pw)}{fmt(cc)}{fmt(pc)}{cf}{pf}{ratio}{spread}")
+print("(ms = wall ms per step; cpu = process CPU ms per step, all threads; cpu ratio = py / C++;")
+print(" the last columns: lowest and highest wall ms per step over the rounds)")
 for th in ("intra_op:1", "intra_op:2"):
     pk = cpp.get(("MatmulPeak", th))
     fn = cpp.get(("FnnM", th))
@@ -61,11 +89,16 @@ for th in ("intra_op:1", "intra_op:2"):
     if pp and pf:
         print(f"py  {th}: matmul 2048² {pp['GFLOP_per_cpu_s']:.1f} GFLOP/cpu-s; FNN M step "
               f"{pf['GFLOP_per_cpu_s']:.1f} = {100 * pf['GFLOP_per_cpu_s'] / pp['GFLOP_per_cpu_s']:.0f} %")
-for arg in ("fused:0", "fused:1"):
+gm, pk = cpp.get(("FnnM_Gemms", "")), cpp.get(("MatmulPeak", "intra_op:1"))
+if gm and pk:
+    print(f"C++ FNN M step's matrix products alone: {gm['real_time']:.1f} ms, {gm['GFLOP_per_s']:.1f} "
+          f"GFLOP/s = {100 * gm['GFLOP_per_s'] / pk['GFLOP_per_s']:.0f} % of the matmul (wall)")
+for arg in ("fused:0/opt_threads:1", "fused:1/opt_threads:1", "fused:1/opt_threads:2"):
     ph = cpp.get(("FnnM_Phases", arg))
     if ph:
-        print(f"C++ FNN M phases ({'FusedAdam, grads dropped' if arg == 'fused:1' else 'torch::optim::Adam, zero_grad'}), "
-              f"CPU ms: grad reset {ph['grad_reset_ms']:.1f}, forward {ph['forward_ms']:.1f}, "
-              f"backward {ph['backward_ms']:.1f}, Adam {ph['adam_ms']:.1f}; "
-              f"{ph['GFLOP_per_cpu_s']:.1f} GFLOP/cpu-s")
+        what = "FusedAdam, grads dropped" if arg.startswith("fused:1") else "torch::optim::Adam, zero_grad"
+        print(f"C++ FNN M phases ({what}, {arg.split('/')[1]}), wall ms (CPU ms): grad reset "
+              f"{ph['grad_reset_ms']:.1f} ({ph['grad_reset_cpu_ms']:.1f}), forward {ph['forward_ms']:.1f} "
+              f"({ph['forward_cpu_ms']:.1f}), backward {ph['backward_ms']:.1f} ({ph['backward_cpu_ms']:.1f}), "
+              f"Adam {ph['adam_ms']:.1f} ({ph['adam_cpu_ms']:.1f}); {ph['GFLOP_per_s']:.1f} GFLOP/s")
 PY
