@@ -5,7 +5,8 @@
 // frames_per_cpu_s, and for the FNN M and the matmul GFLOP/s on both clocks. BM_FnnM_Phases
 // splits the FNN step into drop/zero gradients, forward + loss, backward, Adam (CPU ms each),
 // with torch::optim::Adam (arg 0) and FusedAdam (arg 1); BM_FnnM_Gemms times the step's matrix
-// products alone. Argument intra_op: threads.
+// products alone; BM_NormalizedMse the frame-to-sequence loss alone, plain expression (arg 0)
+// and fused (arg 1). Argument intra_op: threads.
 // Python counterpart: bench/train_bench.py; bench/train_bench.sh runs both, side by side.
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
@@ -210,6 +211,34 @@ void BM_FrameToSequence(benchmark::State& state) {  // ch. 5 regressor, batch 40
   run_steps(state, net, torch::randn({4096, 256}), torch::randn({4096, 1350}), 4096);
 }
 
+// The frame-to-sequence step's loss alone, forward + backward on its [4096, 1350] output: arg 0
+// the plain LibTorch expression mean((pred − target)² / var) (what normalized_mse ran before),
+// arg 1 normalized_mse (one fused pass each way). Process CPU ms per evaluation.
+void BM_NormalizedMse(benchmark::State& state) {
+  torch::set_num_threads(1);
+  torch::manual_seed(0);
+  auto pred = torch::randn({4096, 1350}).requires_grad_(true);
+  auto target = torch::randn({4096, 1350});
+  auto var = torch::ones({1350});
+  const bool fused = state.range(0) == 1;
+  auto step = [&] {
+    pred.mutable_grad() = torch::Tensor();
+    auto l = fused ? normalized_mse(pred, target, var)
+                   : ((pred - target).pow(2) / var.clamp_min(1e-12)).mean();
+    l.backward();
+    return l;
+  };
+  step();
+  double cpu = 0;
+  for (auto _ : state) {
+    const double c0 = cpu_seconds();
+    auto l = step();
+    benchmark::DoNotOptimize(l.data_ptr());
+    cpu += cpu_seconds() - c0;
+  }
+  state.counters["cpu_ms"] = 1e3 * cpu / static_cast<double>(state.iterations());
+}
+
 void BM_DoubleDcccae(benchmark::State& state) {  // ch. 5 embedding, batch 4096
   torch::manual_seed(0);
   DoubleDcccaeImpl net(DoubleDcccaeOptions{});
@@ -247,6 +276,7 @@ BENCHMARK(BM_LstmMR)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Iterat
 BENCHMARK(BM_LstmMR2)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Iterations(3)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PostFilter)->ArgName("intra_op")->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FrameToSequence)->ArgName("intra_op")->Arg(1)->UseRealTime()->Iterations(5)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_NormalizedMse)->ArgName("fused")->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_DoubleDcccae)->ArgName("intra_op")->Arg(1)->UseRealTime()->Iterations(1)->Unit(benchmark::kMillisecond);
 // The allocator and the fused Adam's threads as the library's processes set them
 // (core/allocator.h, core/threads.h): MOTION_MALLOC=system measures with the C library's

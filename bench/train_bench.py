@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
-"""PyTorch 1.13 counterpart of bench/train_bench.cpp: the same networks, batch sizes, loss and
-Adam step (torch.optim.Adam as a Python user runs it, plus a foreach / set_to_none variant of
-the FNN), timed on the wall clock and in process CPU time (all threads).
+"""PyTorch 1.13 counterpart of bench/train_bench.cpp: the same networks, batch sizes, losses
+(the regressors, post-filter and frame-to-sequence networks: MSE normalised by a per-dimension
+target variance of ones, as the C++ networks' target_variance buffer) and Adam step
+(torch.optim.Adam as a Python user runs it, plus a foreach / set_to_none variant of the FNN),
+timed on the wall clock and in process CPU time (all threads).
 The CCA term is Deep CCA with autograd through eigh in float64 (the usual Python
 implementation). Threads: MOTION_INTRA_OP_THREADS (default 1) unless a benchmark sets 2.
 Usage: /usr/bin/python3 bench/train_bench.py [--only A,B] [--skip C] [--json FILE]"""
@@ -91,6 +93,7 @@ class Regressor(nn.Module):
                 self.kinds.append("linear")
                 inp = h
         self.out = nn.Linear(inp, out)
+        self.register_buffer("target_variance", torch.ones(out))
 
     def forward(self, x):
         for k, layer in zip(self.kinds, self.layers):
@@ -98,16 +101,24 @@ class Regressor(nn.Module):
         return self.out(x)
 
     def loss(self, x, y):
-        return ((self(x) - y) ** 2).mean()
+        return nmse(self(x), y, self.target_variance)
 
 
 class Mse(nn.Module):
-    def __init__(self, net):
+    """net with the normalised MSE of the C++ post-filter and frame-to-sequence networks."""
+
+    def __init__(self, net, out):
         super().__init__()
         self.net = net
+        self.register_buffer("target_variance", torch.ones(out))
 
     def loss(self, x, y):
-        return ((self.net(x) - y) ** 2).mean()
+        return nmse(self.net(x), y, self.target_variance)
+
+
+def nmse(pred, y, var):
+    """The C++ networks' normalized_mse: MSE divided by the per-dimension target variance."""
+    return ((pred - y) ** 2 / var.clamp_min(1e-12)).mean()
 
 
 def dense_step_flops(sizes, batch):
@@ -167,6 +178,23 @@ def matmul_peak(seconds=1.0):
     return f / statistics.median(walls), f / statistics.median(cpus)
 
 
+def nmse_alone(seconds=1.0):
+    """The frame-to-sequence loss alone, forward + backward on [4096, 1350] (BM_NormalizedMse):
+    (wall s, process CPU s) per evaluation, median of 3 loops."""
+    pred = torch.randn(4096, 1350, requires_grad=True)
+    y, var = torch.randn(4096, 1350), torch.ones(1350)
+    walls, cpus = [], []
+    for _ in range(3):
+        k, t0, c0 = 0, time.perf_counter(), time.process_time()
+        while time.perf_counter() - t0 < seconds:
+            pred.grad = None
+            nmse(pred, y, var).backward()
+            k += 1
+        walls.append((time.perf_counter() - t0) / k)
+        cpus.append((time.process_time() - c0) / k)
+    return statistics.median(walls), statistics.median(cpus)
+
+
 FNN = [4096, 2048, 1024, 512, 256, 64]
 MR = [("lstm", 256), 2048, 1024, 512, 256, 64]
 MR2 = [("lstm", 256), 2048, 1024, 512, 256, ("lstm", 64)]
@@ -184,10 +212,10 @@ def cases():
            3200, 0, {})
     yield ("LstmMR2", [1, 2], lambda: (Regressor(1530, MR2), r(32, 100, 1530), r(32, 100, 3)),
            3200, 0, {})
-    yield ("PostFilter", [1], lambda: (Mse(mlp([150, 256, 64, 256, 150])),) + (r(256, 150),) * 2,
+    yield ("PostFilter", [1], lambda: (Mse(mlp([150, 256, 64, 256, 150]), 150),) + (r(256, 150),) * 2,
            256, 0, {})
     yield ("FrameToSequence", [1],
-           lambda: (Mse(nn.Sequential(mlp([256, 512, 512, 90]), mlp([90, 256, 512, 1350]))),
+           lambda: (Mse(nn.Sequential(mlp([256, 512, 512, 90]), mlp([90, 256, 512, 1350])), 1350),
                     r(4096, 256), r(4096, 1350)), 4096, 0, {})
     yield "DoubleDcccae", [1], lambda: (DoubleDcccae(), r(4096, 3500), r(4096, 1350)), 4096, 0, {}
 
@@ -216,6 +244,10 @@ def main():
         torch.set_num_threads(th)
         w, c = matmul_peak()
         emit({"name": "MatmulPeak", "threads": th, "GFLOP_per_s": w, "GFLOP_per_cpu_s": c})
+    if (not only or "NormalizedMse" in only) and "NormalizedMse" not in skip:
+        torch.set_num_threads(1)
+        w, c = nmse_alone()
+        emit({"name": "NormalizedMse", "threads": 1, "step_ms": w * 1e3, "cpu_ms": c * 1e3})
     for name, threads, make, frames, flops, opts in cases():
         if (only and name not in only) or name in skip:
             continue

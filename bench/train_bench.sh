@@ -62,7 +62,7 @@ def fmt(v, w=9):
 print(f"{'case':<24}{'C++ ms':>9}{'py ms':>9}{'C++ cpu':>9}{'py cpu':>9}"
       f"{'C++ fr/cpu-s':>14}{'py fr/cpu-s':>13}{'cpu ratio':>10}")
 for key in sorted(set(cpp) | set(py), key=lambda k: (k[0], k[1])):
-    if key[0] in ("MatmulPeak", "FnnM_Phases", "FnnM_Gemms"):
+    if key[0] in ("MatmulPeak", "FnnM_Phases", "FnnM_Gemms", "NormalizedMse"):
         continue
     c, p = cpp.get(key), py.get(key)
     cw = c["real_time"] if c else None
@@ -101,4 +101,10 @@ for arg in ("fused:0/opt_threads:1", "fused:1/opt_threads:1", "fused:1/opt_threa
               f"{ph['grad_reset_ms']:.1f} ({ph['grad_reset_cpu_ms']:.1f}), forward {ph['forward_ms']:.1f} "
               f"({ph['forward_cpu_ms']:.1f}), backward {ph['backward_ms']:.1f} ({ph['backward_cpu_ms']:.1f}), "
               f"Adam {ph['adam_ms']:.1f} ({ph['adam_cpu_ms']:.1f}); {ph['GFLOP_per_s']:.1f} GFLOP/s")
+pl, fu = cpp.get(("NormalizedMse", "fused:0")), cpp.get(("NormalizedMse", "fused:1"))
+pn = py.get(("NormalizedMse", "intra_op:1"))
+if pl and fu:
+    print(f"C++ frame-to-sequence loss [4096, 1350], forward + backward, CPU ms: plain expression "
+          f"{pl['cpu_ms']:.1f}, normalized_mse (fused) {fu['cpu_ms']:.1f}"
+          + (f"; Python (plain expression) {pn['cpu_ms']:.1f}" if pn else ""))
 PY
