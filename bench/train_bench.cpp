@@ -94,10 +94,10 @@ void BM_Cccae(benchmark::State& state) {  // ch. 3 embedding, α = 1, batch 256 
   run_steps(state, net, torch::randn({256, 100}), torch::randn({256, 3}), 256);
 }
 
-void BM_FnnM(benchmark::State& state) {  // ch. 3 regressor M on a 30-dim feature, batch 256
+void BM_FnnM(benchmark::State& state) {  // ch. 3 regressor M on a 30-dim feature; arg batch
   torch::manual_seed(0);
   RegressorImpl net(RegressorOptions::m(30));
-  const int64_t b = 256;
+  const int64_t b = state.range(1);
   run_steps(state, net, torch::randn({b, 1530}), torch::randn({b, 3}), b,
             dense_step_flops(kFnnSizes, b));
 }
@@ -240,7 +240,9 @@ void BM_MatmulPeak(benchmark::State& state) {  // float32 [2048, 2048] x [2048, 
 // Wall-clock rates (UseRealTime): intra-op threads run outside the benchmark thread.
 BENCHMARK(BM_MatmulPeak)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Cccae)->ArgName("intra_op")->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_FnnM)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+// batch 256 is the recipes' (ours); 1024 shows what the per-step costs that grow with the
+// weights, not the batch (Adam, OpenBLAS packing the weight matrices), amount to.
+BENCHMARK(BM_FnnM)->ArgNames({"intra_op", "batch"})->Args({1, 256})->Args({2, 256})->Args({1, 1024})->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FnnM_Gemms)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FnnM_Phases)->ArgNames({"fused", "opt_threads"})->Args({0, 1})->Args({1, 1})->Args({1, 2})->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LstmMR)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Iterations(3)->Unit(benchmark::kMillisecond);

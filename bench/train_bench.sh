@@ -46,7 +46,9 @@ for r in range(1, rounds + 1):
     run = {}
     for b in json.load(open(f"{out}/cpp{r}.json"))["benchmarks"]:
         parts = b["name"].split("/")
-        param = "/".join(q for q in parts[1:] if not q.startswith(("iterations:", "real_time")))
+        # batch:256 is the batch of the Python twin: that row is compared, batch:1024 is C++ only
+        param = "/".join(q for q in parts[1:]
+                         if not q.startswith(("iterations:", "real_time")) and q != "batch:256")
         run[(parts[0][3:], param)] = b
     cpp_runs.append(run)
     run = {}
@@ -90,6 +92,10 @@ for th in ("intra_op:1", "intra_op:2"):
         print(f"py  {th}: matmul 2048² {pp['GFLOP_per_cpu_s']:.1f} GFLOP/cpu-s; FNN M step "
               f"{pf['GFLOP_per_cpu_s']:.1f} = {100 * pf['GFLOP_per_cpu_s'] / pp['GFLOP_per_cpu_s']:.0f} %")
 gm, pk = cpp.get(("FnnM_Gemms", "")), cpp.get(("MatmulPeak", "intra_op:1"))
+big = cpp.get(("FnnM", "intra_op:1/batch:1024"))
+if big and pk:
+    print(f"C++ FNN M step at batch 1024: {big['real_time']:.1f} ms, {big['GFLOP_per_s']:.1f} GFLOP/s "
+          f"= {100 * big['GFLOP_per_s'] / pk['GFLOP_per_s']:.0f} % of the matmul (wall)")
 if gm and pk:
     print(f"C++ FNN M step's matrix products alone: {gm['real_time']:.1f} ms, {gm['GFLOP_per_s']:.1f} "
           f"GFLOP/s = {100 * gm['GFLOP_per_s'] / pk['GFLOP_per_s']:.0f} % of the matmul (wall)")
