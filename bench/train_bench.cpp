@@ -3,8 +3,8 @@
 // Adam step) per iteration. Counters: frames_per_s on wall time (UseRealTime), cpu_ms =
 // process CPU time per step (all threads; the figure to compare while the machine is loaded),
 // frames_per_cpu_s, and for the FNN M and the matmul GFLOP/s on both clocks. BM_FnnM_Phases
-// splits the FNN step into drop/zero gradients, forward + loss, backward, Adam (CPU ms each),
-// with torch::optim::Adam (arg 0) and FusedAdam (arg 1); BM_FnnM_Gemms times the step's matrix
+// splits the FNN step into drop/zero gradients, forward + loss, backward, Adam (wall and CPU ms
+// each), with torch::optim::Adam (arg 0) and FusedAdam (arg 1); BM_FnnM_Gemms times the step's matrix
 // products alone; BM_NormalizedMse the frame-to-sequence loss alone, plain expression (arg 0)
 // and fused (arg 1). Argument intra_op: threads.
 // Python counterpart: bench/train_bench.py; bench/train_bench.sh runs both, side by side.
@@ -39,6 +39,19 @@ double wall_seconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
+// Google Benchmark's timed loop over `step` (one call each iteration): the process CPU seconds
+// the calls took, summed.
+template <typename F>
+double timed_cpu(benchmark::State& state, F&& step) {
+  double cpu = 0;
+  for (auto _ : state) {
+    const double c0 = cpu_seconds();
+    step();
+    cpu += cpu_seconds() - c0;
+  }
+  return cpu;
+}
+
 // Floating-point operations of one training step of a dense stack: forward 2·B·Σ in·out,
 // weight gradients the same, input gradients for every layer but the first.
 double dense_step_flops(const std::vector<int64_t>& sizes, int64_t batch) {
@@ -56,9 +69,11 @@ const std::vector<int64_t> kFnnSizes{1530, 4096, 2048, 1024, 512, 256, 64, 3};
 void set_counters(benchmark::State& state, double cpu, int64_t frames, double flops) {
   const double n = static_cast<double>(state.iterations());
   state.counters["cpu_ms"] = 1e3 * cpu / n;
-  state.counters["frames_per_s"] = benchmark::Counter(
-      static_cast<double>(frames), benchmark::Counter::kIsIterationInvariantRate);
-  state.counters["frames_per_cpu_s"] = static_cast<double>(frames) * n / cpu;
+  if (frames > 0) {  // none for the bare matrix products
+    state.counters["frames_per_s"] = benchmark::Counter(
+        static_cast<double>(frames), benchmark::Counter::kIsIterationInvariantRate);
+    state.counters["frames_per_cpu_s"] = static_cast<double>(frames) * n / cpu;
+  }
   if (flops > 0) {
     state.counters["GFLOP_per_s"] =
         benchmark::Counter(flops / 1e9, benchmark::Counter::kIsIterationInvariantRate);
@@ -79,13 +94,7 @@ void run_steps(benchmark::State& state, NetworkImpl& net, const torch::Tensor& x
     return l;
   };
   step();  // warm-up (allocates the Adam state)
-  double cpu = 0;
-  for (auto _ : state) {
-    const double c0 = cpu_seconds();
-    auto l = step();
-    benchmark::DoNotOptimize(l.data_ptr());
-    cpu += cpu_seconds() - c0;
-  }
+  const double cpu = timed_cpu(state, [&] { benchmark::DoNotOptimize(step().data_ptr()); });
   set_counters(state, cpu, frames_per_step, flops_per_step);
 }
 
@@ -175,15 +184,7 @@ void BM_FnnM_Gemms(benchmark::State& state) {
     }
   };
   run();
-  double cpu = 0;
-  for (auto _ : state) {
-    const double c0 = cpu_seconds();
-    run();
-    cpu += cpu_seconds() - c0;
-  }
-  set_counters(state, cpu, 0, dense_step_flops(kFnnSizes, b));
-  state.counters.erase("frames_per_s");
-  state.counters.erase("frames_per_cpu_s");
+  set_counters(state, timed_cpu(state, run), 0, dense_step_flops(kFnnSizes, b));
 }
 
 void BM_LstmMR(benchmark::State& state) {  // ch. 4 MR: 32 runs of 100 frames (ours)
@@ -229,13 +230,7 @@ void BM_NormalizedMse(benchmark::State& state) {
     return l;
   };
   step();
-  double cpu = 0;
-  for (auto _ : state) {
-    const double c0 = cpu_seconds();
-    auto l = step();
-    benchmark::DoNotOptimize(l.data_ptr());
-    cpu += cpu_seconds() - c0;
-  }
+  const double cpu = timed_cpu(state, [&] { benchmark::DoNotOptimize(step().data_ptr()); });
   state.counters["cpu_ms"] = 1e3 * cpu / static_cast<double>(state.iterations());
 }
 
@@ -252,16 +247,11 @@ void BM_MatmulPeak(benchmark::State& state) {  // float32 [2048, 2048] x [2048, 
   auto b = torch::randn({n, n});
   auto c = torch::empty({n, n});
   torch::mm_out(c, a, b);
-  double cpu = 0;
-  for (auto _ : state) {
-    const double c0 = cpu_seconds();
+  const double cpu = timed_cpu(state, [&] {
     torch::mm_out(c, a, b);
     benchmark::DoNotOptimize(c.data_ptr());
-    cpu += cpu_seconds() - c0;
-  }
+  });
   set_counters(state, cpu, 0, 2.0 * n * n * n);
-  state.counters.erase("frames_per_s");
-  state.counters.erase("frames_per_cpu_s");
 }
 
 }  // namespace

@@ -161,21 +161,27 @@ def bench_steps(net, x, y, seconds=2.0, min_steps=3, foreach=None, set_to_none=F
     return statistics.median(walls), statistics.median(cpus)
 
 
+def timed_loops(fn, seconds=1.0):
+    """(wall s, process CPU s) per call of fn: median of 3 loops of `seconds` each."""
+    walls, cpus = [], []
+    for _ in range(3):
+        k, t0, c0 = 0, time.perf_counter(), time.process_time()
+        while time.perf_counter() - t0 < seconds:
+            fn()
+            k += 1
+        walls.append((time.perf_counter() - t0) / k)
+        cpus.append((time.process_time() - c0) / k)
+    return statistics.median(walls), statistics.median(cpus)
+
+
 def matmul_peak(seconds=1.0):
     n = 2048
     a, b = torch.randn(n, n), torch.randn(n, n)
     c = torch.empty(n, n)
     torch.mm(a, b, out=c)
-    walls, cpus = [], []
-    for _ in range(3):
-        k, t0, c0 = 0, time.perf_counter(), time.process_time()
-        while time.perf_counter() - t0 < seconds:
-            torch.mm(a, b, out=c)
-            k += 1
-        walls.append((time.perf_counter() - t0) / k)
-        cpus.append((time.process_time() - c0) / k)
+    wall, cpu = timed_loops(lambda: torch.mm(a, b, out=c), seconds)
     f = 2.0 * n ** 3 / 1e9
-    return f / statistics.median(walls), f / statistics.median(cpus)
+    return f / wall, f / cpu
 
 
 def nmse_alone(seconds=1.0):
@@ -183,16 +189,12 @@ def nmse_alone(seconds=1.0):
     (wall s, process CPU s) per evaluation, median of 3 loops."""
     pred = torch.randn(4096, 1350, requires_grad=True)
     y, var = torch.randn(4096, 1350), torch.ones(1350)
-    walls, cpus = [], []
-    for _ in range(3):
-        k, t0, c0 = 0, time.perf_counter(), time.process_time()
-        while time.perf_counter() - t0 < seconds:
-            pred.grad = None
-            nmse(pred, y, var).backward()
-            k += 1
-        walls.append((time.perf_counter() - t0) / k)
-        cpus.append((time.process_time() - c0) / k)
-    return statistics.median(walls), statistics.median(cpus)
+
+    def step():
+        pred.grad = None
+        nmse(pred, y, var).backward()
+
+    return timed_loops(step, seconds)
 
 
 FNN = [4096, 2048, 1024, 512, 256, 64]

@@ -48,8 +48,13 @@ torch::Tensor stat32(const torch::Tensor& t) { return t.detach().to(torch::kFloa
 
 std::string join(const std::string& dir, const std::string& rel) { return (fs::path(dir) / rel).string(); }
 
-void check_normalizer(const core::Normalizer& n, const char* what) {
-  if (!n.fitted()) throw ShapeError(std::string("waveform head system: the ") + what + " normaliser is not fitted");
+// The three normalisers of a system ("waveform head system", "body system") must be fitted.
+void check_normalizers(const std::string& system, const core::Normalizer& wave,
+                       const core::Normalizer& embedding, const core::Normalizer& motion) {
+  const std::pair<const core::Normalizer*, const char*> all[] = {
+      {&wave, "wave"}, {&embedding, "embedding"}, {&motion, "motion"}};
+  for (const auto& [n, what] : all)
+    if (!n->fitted()) throw ShapeError(system + ": the " + what + " normaliser is not fitted");
 }
 
 // <prefix>_mean.npy and <prefix>_std.npy: [D] each (any floating dtype, read as float64), std > 0.
@@ -150,10 +155,6 @@ YAML::Node network_entry(const std::string& dir, const core::ConfigNode& model) 
   return n;
 }
 
-}  // namespace
-
-namespace {
-
 // The framing hop: sample_rate / fps, which must be a whole number of samples.
 int64_t whole_hop(double sample_rate, double fps, const std::string& what) {
   const double hop = sample_rate / fps;
@@ -217,9 +218,7 @@ PipelineSpec waveform_head_pipeline(const WaveformHeadSystem& sys) {
   if (!cccae) throw UsageError("waveform head system: the encoder must be a CCCAE (type: cccae)");
   if (!regressor) throw UsageError("waveform head system: the regressor must be type: regressor");
   if (!post) throw UsageError("waveform head system: the post-filter must be type: postfilter");
-  check_normalizer(sys.wave_norm, "wave");
-  check_normalizer(sys.embedding_norm, "embedding");
-  check_normalizer(sys.motion_norm, "motion");
+  check_normalizers("waveform head system", sys.wave_norm, sys.embedding_norm, sys.motion_norm);
   const int64_t hop = whole_hop(sys.sample_rate, sys.fps, "waveform head system");
   const auto& ro = regressor->options();
   const auto& po = post->options();
@@ -262,9 +261,7 @@ void write_run_manifest(const std::string& run_dir, const RunManifest& m,
     const std::string weights = join(join(run_dir, *d), "model.pt");
     if (!fs::exists(weights)) throw IoError(weights, "missing: train the network before writing the manifest");
   }
-  check_normalizer(wave_norm, "wave");
-  check_normalizer(embedding_norm, "embedding");
-  check_normalizer(motion_norm, "motion");
+  check_normalizers("run manifest", wave_norm, embedding_norm, motion_norm);
   write_normalizer(join(run_dir, m.wave_norm), wave_norm);
   write_normalizer(join(run_dir, m.embedding_norm), embedding_norm);
   write_normalizer(join(run_dir, m.motion_norm), motion_norm);
@@ -349,9 +346,7 @@ PipelineSpec body_pipeline(const BodySystem& sys) {
   if (!dd) throw UsageError("body system: the encoder must be a double DCCCAE (type: double_dcccae)");
   if (!f2s) throw UsageError("body system: the regressor must be type: frame_to_sequence");
   if (!post) throw UsageError("body system: the post-filter must be type: postfilter");
-  check_normalizer(sys.wave_norm, "wave");
-  check_normalizer(sys.embedding_norm, "embedding");
-  check_normalizer(sys.motion_norm, "motion");
+  check_normalizers("body system", sys.wave_norm, sys.embedding_norm, sys.motion_norm);
   const int64_t hop = whole_hop(sys.sample_rate, sys.fps, "body system");
   const auto& d = dd->options();
   const auto& f = f2s->options();
@@ -406,9 +401,7 @@ void write_body_run_manifest(const std::string& run_dir, const BodyRunManifest& 
     const std::string weights = join(join(run_dir, *d), "model.pt");
     if (!fs::exists(weights)) throw IoError(weights, "missing: train the network before writing the manifest");
   }
-  check_normalizer(wave_norm, "wave");
-  check_normalizer(embedding_norm, "embedding");
-  check_normalizer(motion_norm, "motion");
+  check_normalizers("body manifest", wave_norm, embedding_norm, motion_norm);
   if (motion_norm.dims() != static_cast<int64_t>(m.modelled.size()))
     throw ShapeError("body manifest: motion normaliser of " + std::to_string(motion_norm.dims()) +
                      " dims for " + std::to_string(m.modelled.size()) + " modelled columns");

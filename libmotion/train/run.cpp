@@ -153,7 +153,6 @@ core::Normalizer fit_normalizer(const std::vector<data::Recording>& recs,
   return n;
 }
 
-// A file sink on the default logger while it lives: the run's log.
 // data.embedding_run: a finished cccae or double_dcccae run (config.yaml, model.pt, optionally
 // feature_normalizer.json). Every recording's features are replaced by the run's encoder
 // output (the CCCAE bottleneck, the double DCCCAE's wave embedding) of the features
@@ -207,6 +206,7 @@ std::shared_ptr<nn::NetworkImpl> embed_with_run(const core::ConfigNode& data, co
   return net;
 }
 
+// A file sink on the default logger while it lives: the run's log.
 class LogFile {
  public:
   explicit LogFile(const std::string& path)
