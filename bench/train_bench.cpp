@@ -20,6 +20,7 @@
 #include "libmotion/nn/cccae.h"
 #include "libmotion/nn/dcccae.h"
 #include "libmotion/nn/frame_to_sequence.h"
+#include "libmotion/nn/layers.h"
 #include "libmotion/nn/postfilter.h"
 #include "libmotion/nn/regressor.h"
 #include "libmotion/train/optim.h"
@@ -234,6 +235,36 @@ void BM_NormalizedMse(benchmark::State& state) {
   state.counters["cpu_ms"] = 1e3 * cpu / static_cast<double>(state.iterations());
 }
 
+// FNN M's first two layers (1530 → 4096 → 2048, tanh, batch 256), forward + backward without
+// the optimiser: arg fused 0 the plain torch::nn::functional::linear + torch::tanh, 1
+// nn::dense (bias rows, tanh, tanh's gradient and the bias gradient fused); arg threads: its
+// element-wise threads (core::set_elementwise_threads).
+void BM_DenseTanh(benchmark::State& state) {
+  torch::set_num_threads(1);
+  torch::manual_seed(0);
+  const bool fused = state.range(0) == 1;
+  motion::core::set_elementwise_threads(static_cast<int>(state.range(1)));
+  auto x = torch::randn({256, 1530});
+  auto w1 = (torch::randn({4096, 1530}) * 0.02).requires_grad_(true);
+  auto b1 = torch::zeros({4096}).requires_grad_(true);
+  auto w2 = (torch::randn({2048, 4096}) * 0.02).requires_grad_(true);
+  auto b2 = torch::zeros({2048}).requires_grad_(true);
+  auto layer = [fused](const torch::Tensor& h, const torch::Tensor& w, const torch::Tensor& b) {
+    return fused ? dense(h, w, b, Activation::kTanh)
+                 : torch::tanh(torch::nn::functional::linear(h, w, b));
+  };
+  auto step = [&] {
+    for (auto* p : {&w1, &b1, &w2, &b2}) p->mutable_grad() = torch::Tensor();
+    auto y = layer(layer(x, w1, b1), w2, b2);
+    y.sum().backward();
+    return y;
+  };
+  step();
+  const double cpu = timed_cpu(state, [&] { benchmark::DoNotOptimize(step().data_ptr()); });
+  state.counters["cpu_ms"] = 1e3 * cpu / static_cast<double>(state.iterations());
+  motion::core::set_elementwise_threads(motion::core::ThreadConfig::default_optimizer_threads());
+}
+
 void BM_DoubleDcccae(benchmark::State& state) {  // ch. 5 embedding, batch 4096
   torch::manual_seed(0);
   DoubleDcccaeImpl net(DoubleDcccaeOptions{});
@@ -269,6 +300,7 @@ BENCHMARK(BM_LstmMR2)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Itera
 BENCHMARK(BM_PostFilter)->ArgName("intra_op")->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FrameToSequence)->ArgName("intra_op")->Arg(1)->UseRealTime()->Iterations(5)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_NormalizedMse)->ArgName("fused")->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_DenseTanh)->ArgNames({"fused", "threads"})->Args({0, 1})->Args({1, 1})->Args({1, 2})->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_DoubleDcccae)->ArgName("intra_op")->Arg(1)->UseRealTime()->Iterations(1)->Unit(benchmark::kMillisecond);
 // The allocator and the fused Adam's threads as the library's processes set them
 // (core/allocator.h, core/threads.h): MOTION_MALLOC=system measures with the C library's

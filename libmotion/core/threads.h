@@ -18,11 +18,15 @@ struct ThreadConfig {
   // thread does. Default: 2, or 1 on a one-CPU machine (docs/performance.md).
   int optimizer = default_optimizer_threads();
   static int default_optimizer_threads();
+  // Threads of the dense layers' fused element-wise passes (bias rows, tanh, tanh's gradient
+  // with the bias gradient; nn/layers.h dense()), which run between the matrix products for
+  // the same reason. Default: as optimizer.
+  int elementwise = default_optimizer_threads();
 
-  // keys: intra_op, inter_op, optimizer
+  // keys: intra_op, inter_op, optimizer, elementwise
   static ThreadConfig from_config(const ConfigNode& node);
   // Environment overrides: MOTION_INTRA_OP_THREADS, MOTION_INTER_OP_THREADS,
-  // MOTION_OPTIMIZER_THREADS.
+  // MOTION_OPTIMIZER_THREADS, MOTION_ELEMENTWISE_THREADS.
   static ThreadConfig from_env(ThreadConfig base);
   static ThreadConfig from_env() { return from_env(ThreadConfig()); }
   void validate() const;
@@ -36,6 +40,9 @@ struct ThreadConfig {
 // ThreadConfig::default_optimizer_threads() unless set; apply() sets it). Values < 1 mean 1.
 void set_optimizer_threads(int threads);
 int optimizer_threads();
+// Threads of the dense layers' element-wise passes (process-wide; as above).
+void set_elementwise_threads(int threads);
+int elementwise_threads();
 
 // The BLAS library actually mapped into this process (from /proc/self/maps), as a path,
 // or "unknown".

@@ -60,11 +60,11 @@ torch::Tensor MlpImpl::forward_range(const torch::Tensor& x, int64_t begin, int6
               layers_[static_cast<size_t>(begin)]->weight.size(1));
   torch::Tensor h = x;
   for (int64_t i = begin; i < end; ++i) {
-    h = layers_[static_cast<size_t>(i)]->forward(h);
+    const auto& l = layers_[static_cast<size_t>(i)];
     if (i + 1 == num_layers()) {
-      h = apply_activation(options_.output_activation(), h);
+      h = dense(h, l->weight, l->bias, options_.output_activation());
     } else {
-      h = apply_activation(options_.activation(), h);
+      h = dense(h, l->weight, l->bias, options_.activation());
       if (options_.dropout() > 0) h = torch::dropout(h, options_.dropout(), is_training());
     }
   }

@@ -102,7 +102,7 @@ std::pair<torch::Tensor, RecurrentState> RegressorImpl::forward_with_state(
       next.push_back(std::get<1>(r));
       ++k;
     } else {
-      h = apply_activation(o.activation(), linear_[idx]->forward(h));
+      h = dense(h, linear_[idx]->weight, linear_[idx]->bias, o.activation());
       if (o.dropout() > 0) h = torch::dropout(h, o.dropout(), is_training());
     }
   }

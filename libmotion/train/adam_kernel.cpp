@@ -1,13 +1,9 @@
 #include "libmotion/train/adam_kernel.h"
 
-#include <pthread.h>
-#include <sched.h>
-
 #include <algorithm>
-#include <atomic>
 #include <cmath>
-#include <system_error>
-#include <thread>
+
+#include "libmotion/core/parallel.h"
 
 namespace motion::train::detail {
 
@@ -57,16 +53,6 @@ void update_range(const std::vector<AdamSpan<T>>& spans, int64_t first, int64_t 
   }
 }
 
-// The CPUs this thread may run on, minus the one it runs on now; false if that leaves none.
-bool others_than_current(cpu_set_t& set) {
-  CPU_ZERO(&set);
-  if (pthread_getaffinity_np(pthread_self(), sizeof(set), &set) != 0) return false;
-  const int here = sched_getcpu();
-  if (here < 0) return false;
-  CPU_CLR(here, &set);
-  return CPU_COUNT(&set) > 0;
-}
-
 template <typename T>
 void run(const std::vector<AdamSpan<T>>& spans, int threads) {
   int64_t total = 0;
@@ -77,33 +63,11 @@ void run(const std::vector<AdamSpan<T>>& spans, int threads) {
     update_range(spans, 0, total);
     return;
   }
-  // Chunks handed out one at a time, so that a thread sharing its core with another process's
-  // (or OpenBLAS's spinning) thread simply takes fewer of them. Chunks are whole 64-byte lines,
-  // so no two threads write the same cache line.
+  // Chunks are whole 64-byte lines, so no two threads write the same cache line.
   const int64_t chunks = (total + kChunkElements - 1) / kChunkElements;
-  std::atomic<int64_t> next{0};
-  auto work = [&spans, &next, chunks, total] {
-    for (int64_t c = next.fetch_add(1); c < chunks; c = next.fetch_add(1))
-      update_range(spans, c * kChunkElements, std::min(total, (c + 1) * kChunkElements));
-  };
-  std::vector<std::thread> workers;
-  workers.reserve(static_cast<size_t>(n - 1));
-  // Helpers start on CPUs other than the caller's: left to itself the scheduler may place a new
-  // thread beside its creator when the other cores look busy (OpenBLAS's idle threads spin).
-  cpu_set_t others;
-  const bool pin = others_than_current(others);
-  for (int k = 1; k < n; ++k) {
-    try {
-      workers.emplace_back([&work, &others, pin] {
-        if (pin) pthread_setaffinity_np(pthread_self(), sizeof(others), &others);
-        work();
-      });
-    } catch (const std::system_error&) {
-      break;  // fewer threads: the chunks are taken by those that run
-    }
-  }
-  work();
-  for (auto& w : workers) w.join();
+  core::parallel_chunks(chunks, n, [&spans, total](int64_t c) {
+    update_range(spans, c * kChunkElements, std::min(total, (c + 1) * kChunkElements));
+  });
 }
 
 }  // namespace

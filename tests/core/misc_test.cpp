@@ -37,6 +37,16 @@ TEST_CASE("thread config applies and rejects bad values", "[threads]") {
   CHECK(optimizer_threads() == 1);
   auto bad_opt = ConfigNode::load_string("optimizer: 0\n", "t.yaml");
   CHECK_THROWS_WITH(ThreadConfig::from_config(bad_opt), "t.yaml:1: optimizer: must be >= 1");
+  auto ew = ConfigNode::load_string("elementwise: 1\n", "t.yaml");
+  c = ThreadConfig::from_config(ew);
+  CHECK(c.elementwise == 1);
+  c.apply();
+  CHECK(elementwise_threads() == 1);
+  c.elementwise = 2;
+  c.apply();
+  CHECK(elementwise_threads() == 2);
+  auto bad_ew = ConfigNode::load_string("elementwise: 0\n", "t.yaml");
+  CHECK_THROWS_WITH(ThreadConfig::from_config(bad_ew), "t.yaml:1: elementwise: must be >= 1");
 }
 
 TEST_CASE("hashes are stable, content-based and distinguish inputs", "[hash]") {
