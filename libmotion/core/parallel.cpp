@@ -3,6 +3,7 @@
 #include <pthread.h>
 #include <sched.h>
 #include <unistd.h>
+#include <immintrin.h>
 
 #include <algorithm>
 #include <atomic>
@@ -40,6 +41,7 @@ class Pool {
     if (pid_ != getpid()) reset();  // a forked child has none of the parent's threads
     grow(helpers);
     helpers = std::min<int>(helpers, static_cast<int>(threads_));
+    keep_off_caller();
     {
       std::lock_guard<std::mutex> lock(mu_);
       job_ = &work;
@@ -49,8 +51,12 @@ class Pool {
     }
     if (helpers > 0) start_.notify_all();
     work();
+    // The shares are balanced, so the helpers finish about when the caller does: wait for them
+    // spinning first (~50 µs at most). A caller that slept here would often wake up on another
+    // CPU, and the helpers would have to be moved (keep_off_caller).
+    for (int i = 0; i < 20000 && pending_.load(std::memory_order_acquire) > 0; ++i) _mm_pause();
     std::unique_lock<std::mutex> lock(mu_);
-    done_.wait(lock, [this] { return pending_ == 0; });
+    done_.wait(lock, [this] { return pending_.load(std::memory_order_acquire) == 0; });
     job_ = nullptr;
     return true;
   }
@@ -60,13 +66,26 @@ class Pool {
     pid_ = getpid();
     threads_ = 0;
     generation_ = 0;
+    handles_.clear();
+    pinned_off_ = -1;
+  }
+
+  // The helpers run on CPUs other than the caller's: left to itself the scheduler may place a
+  // woken thread beside the one that woke it when the other cores look busy (OpenBLAS's idle
+  // threads spin). Moving a thread costs ~150 µs, so it is done again only when the caller
+  // itself has moved to another CPU.
+  void keep_off_caller() {
+    const int here = sched_getcpu();
+    if (here < 0 || here == pinned_off_) return;
+    cpu_set_t others;
+    if (!others_than_current(others)) return;
+    for (pthread_t h : handles_) pthread_setaffinity_np(h, sizeof(others), &others);
+    pinned_off_ = here;
   }
 
   void grow(int helpers) {
-    cpu_set_t others;
-    // New helpers start on CPUs other than the caller's: left to itself the scheduler may place
-    // a thread beside its creator when the other cores look busy (OpenBLAS's idle threads spin).
-    const bool pin = others_than_current(others);
+    if (static_cast<int>(threads_) >= helpers) return;
+    pinned_off_ = -1;  // the new helpers are pinned by keep_off_caller()
     while (static_cast<int>(threads_) < helpers) {
       const int index = static_cast<int>(threads_);
       uint64_t seen = 0;  // the calls before this one are not the helper's
@@ -75,10 +94,9 @@ class Pool {
         seen = generation_;
       }
       try {
-        std::thread([this, index, seen, others, pin] {
-          if (pin) pthread_setaffinity_np(pthread_self(), sizeof(others), &others);
-          loop(index, seen);
-        }).detach();
+        std::thread t([this, index, seen] { loop(index, seen); });
+        handles_.push_back(t.native_handle());
+        t.detach();
       } catch (const std::system_error&) {
         return;  // fewer helpers: the callers' work is shared among those that run
       }
@@ -97,8 +115,10 @@ class Pool {
       }
       if (!job) continue;
       (*job)();
-      std::lock_guard<std::mutex> lock(mu_);
-      if (--pending_ == 0) done_.notify_one();
+      if (pending_.fetch_sub(1, std::memory_order_acq_rel) == 1) {
+        std::lock_guard<std::mutex> lock(mu_);  // so the notification cannot fall between the
+        done_.notify_one();                     // caller's check and its wait
+      }
     }
   }
 
@@ -107,8 +127,11 @@ class Pool {
   std::condition_variable start_, done_;
   const std::function<void()>* job_ = nullptr;
   uint64_t generation_ = 0;
-  int wanted_ = 0, pending_ = 0;
+  int wanted_ = 0;
+  std::atomic<int> pending_{0};
   size_t threads_ = 0;
+  std::vector<pthread_t> handles_;
+  int pinned_off_ = -1;  // the caller's CPU the helpers were last kept off
   pid_t pid_ = getpid();
 };
 
