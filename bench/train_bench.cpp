@@ -13,6 +13,7 @@
 
 #include <time.h>
 
+#include <algorithm>
 #include <chrono>
 
 #include "libmotion/core/allocator.h"
@@ -236,33 +237,49 @@ void BM_NormalizedMse(benchmark::State& state) {
 }
 
 // FNN M's first two layers (1530 → 4096 → 2048, tanh, batch 256), forward + backward without
-// the optimiser: arg fused 0 the plain torch::nn::functional::linear + torch::tanh, 1
-// nn::dense (bias rows, tanh, tanh's gradient and the bias gradient fused); arg threads: its
-// element-wise threads (core::set_elementwise_threads).
+// the optimiser, three ways in turn within every iteration, so that all three see the same
+// machine (its speed drifts by 15-30 % between runs): the plain torch::nn::functional::linear +
+// torch::tanh, and nn::dense (bias rows, tanh, tanh's gradient and the bias gradient fused) on
+// 1 and on 2 element-wise threads. Counters: median wall ms of each forward and backward.
 void BM_DenseTanh(benchmark::State& state) {
   torch::set_num_threads(1);
   torch::manual_seed(0);
-  const bool fused = state.range(0) == 1;
-  motion::core::set_elementwise_threads(static_cast<int>(state.range(1)));
   auto x = torch::randn({256, 1530});
   auto w1 = (torch::randn({4096, 1530}) * 0.02).requires_grad_(true);
   auto b1 = torch::zeros({4096}).requires_grad_(true);
   auto w2 = (torch::randn({2048, 4096}) * 0.02).requires_grad_(true);
   auto b2 = torch::zeros({2048}).requires_grad_(true);
-  auto layer = [fused](const torch::Tensor& h, const torch::Tensor& w, const torch::Tensor& b) {
-    return fused ? dense(h, w, b, Activation::kTanh)
-                 : torch::tanh(torch::nn::functional::linear(h, w, b));
-  };
-  auto step = [&] {
+  auto g = torch::randn({256, 2048});
+  const int saved = motion::core::elementwise_threads();
+  std::vector<double> times[3][2];
+  auto pass = [&](int mode, bool timed) {
+    motion::core::set_elementwise_threads(mode == 2 ? 2 : 1);
+    auto layer = [mode](const torch::Tensor& h, const torch::Tensor& w, const torch::Tensor& b) {
+      return mode > 0 ? dense(h, w, b, Activation::kTanh)
+                      : torch::tanh(torch::nn::functional::linear(h, w, b));
+    };
     for (auto* p : {&w1, &b1, &w2, &b2}) p->mutable_grad() = torch::Tensor();
+    const double t0 = wall_seconds();
     auto y = layer(layer(x, w1, b1), w2, b2);
-    y.sum().backward();
-    return y;
+    const double t1 = wall_seconds();
+    y.backward(g);
+    const double t2 = wall_seconds();
+    if (timed) {
+      times[mode][0].push_back(t1 - t0);
+      times[mode][1].push_back(t2 - t1);
+    }
   };
-  step();
-  const double cpu = timed_cpu(state, [&] { benchmark::DoNotOptimize(step().data_ptr()); });
-  state.counters["cpu_ms"] = 1e3 * cpu / static_cast<double>(state.iterations());
-  motion::core::set_elementwise_threads(motion::core::ThreadConfig::default_optimizer_threads());
+  for (int m = 0; m < 3; ++m) pass(m, false);
+  for (auto _ : state)
+    for (int m = 0; m < 3; ++m) pass(m, true);
+  motion::core::set_elementwise_threads(saved);
+  const char* names[3] = {"plain", "dense1", "dense2"};
+  for (int m = 0; m < 3; ++m)
+    for (int k = 0; k < 2; ++k) {
+      auto& v = times[m][k];
+      std::sort(v.begin(), v.end());
+      state.counters[std::string(names[m]) + (k ? "_bwd_ms" : "_fwd_ms")] = v.empty() ? 0 : 1e3 * v[v.size() / 2];
+    }
 }
 
 void BM_DoubleDcccae(benchmark::State& state) {  // ch. 5 embedding, batch 4096
@@ -300,7 +317,7 @@ BENCHMARK(BM_LstmMR2)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Itera
 BENCHMARK(BM_PostFilter)->ArgName("intra_op")->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FrameToSequence)->ArgName("intra_op")->Arg(1)->UseRealTime()->Iterations(5)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_NormalizedMse)->ArgName("fused")->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_DenseTanh)->ArgNames({"fused", "threads"})->Args({0, 1})->Args({1, 1})->Args({1, 2})->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_DenseTanh)->UseRealTime()->MinTime(3)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_DoubleDcccae)->ArgName("intra_op")->Arg(1)->UseRealTime()->Iterations(1)->Unit(benchmark::kMillisecond);
 // The allocator and the fused Adam's threads as the library's processes set them
 // (core/allocator.h, core/threads.h): MOTION_MALLOC=system measures with the C library's

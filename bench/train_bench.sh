@@ -48,7 +48,7 @@ for r in range(1, rounds + 1):
         parts = b["name"].split("/")
         # batch:256 is the batch of the Python twin: that row is compared, batch:1024 is C++ only
         param = "/".join(q for q in parts[1:]
-                         if not q.startswith(("iterations:", "real_time")) and q != "batch:256")
+                         if not q.startswith(("iterations:", "real_time", "min_time:")) and q != "batch:256")
         run[(parts[0][3:], param)] = b
     cpp_runs.append(run)
     run = {}
@@ -64,7 +64,7 @@ def fmt(v, w=9):
 print(f"{'case':<24}{'C++ ms':>9}{'py ms':>9}{'C++ cpu':>9}{'py cpu':>9}"
       f"{'C++ fr/cpu-s':>14}{'py fr/cpu-s':>13}{'cpu ratio':>10}")
 for key in sorted(set(cpp) | set(py), key=lambda k: (k[0], k[1])):
-    if key[0] in ("MatmulPeak", "FnnM_Phases", "FnnM_Gemms", "NormalizedMse"):
+    if key[0] in ("MatmulPeak", "FnnM_Phases", "FnnM_Gemms", "NormalizedMse", "DenseTanh"):
         continue
     c, p = cpp.get(key), py.get(key)
     cw = c["real_time"] if c else None
@@ -107,6 +107,12 @@ for arg in ("fused:0/opt_threads:1", "fused:1/opt_threads:1", "fused:1/opt_threa
               f"{ph['grad_reset_ms']:.1f} ({ph['grad_reset_cpu_ms']:.1f}), forward {ph['forward_ms']:.1f} "
               f"({ph['forward_cpu_ms']:.1f}), backward {ph['backward_ms']:.1f} ({ph['backward_cpu_ms']:.1f}), "
               f"Adam {ph['adam_ms']:.1f} ({ph['adam_cpu_ms']:.1f}); {ph['GFLOP_per_s']:.1f} GFLOP/s")
+dt = cpp.get(("DenseTanh", ""))
+if dt:
+    print("C++ FNN M's first two layers in turn in one process, median wall ms forward / backward: "
+          f"plain linear + tanh {dt['plain_fwd_ms']:.1f} / {dt['plain_bwd_ms']:.1f}; nn::dense on 1 "
+          f"element-wise thread {dt['dense1_fwd_ms']:.1f} / {dt['dense1_bwd_ms']:.1f}, on 2 "
+          f"{dt['dense2_fwd_ms']:.1f} / {dt['dense2_bwd_ms']:.1f}")
 pl, fu = cpp.get(("NormalizedMse", "fused:0")), cpp.get(("NormalizedMse", "fused:1"))
 pn = py.get(("NormalizedMse", "intra_op:1"))
 if pl and fu:
