@@ -14,9 +14,11 @@
 #include <time.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 
 #include "libmotion/core/allocator.h"
+#include "libmotion/core/parallel.h"
 #include "libmotion/core/threads.h"
 #include "libmotion/nn/cccae.h"
 #include "libmotion/nn/dcccae.h"
@@ -282,6 +284,15 @@ void BM_DenseTanh(benchmark::State& state) {
     }
 }
 
+// One call of core::parallel_chunks with two empty chunks on 2 threads: what handing work to
+// the waiting helper and waiting for it back costs (wall time per call).
+void BM_HelperCall(benchmark::State& state) {
+  std::atomic<int64_t> sink{0};
+  for (auto _ : state)
+    motion::core::parallel_chunks(2, 2, [&sink](int64_t c) { sink.fetch_add(c); });
+  benchmark::DoNotOptimize(sink.load());
+}
+
 void BM_DoubleDcccae(benchmark::State& state) {  // ch. 5 embedding, batch 4096
   torch::manual_seed(0);
   DoubleDcccaeImpl net(DoubleDcccaeOptions{});
@@ -318,6 +329,7 @@ BENCHMARK(BM_PostFilter)->ArgName("intra_op")->Arg(1)->UseRealTime()->Unit(bench
 BENCHMARK(BM_FrameToSequence)->ArgName("intra_op")->Arg(1)->UseRealTime()->Iterations(5)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_NormalizedMse)->ArgName("fused")->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_DenseTanh)->UseRealTime()->MinTime(3)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_HelperCall)->UseRealTime()->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_DoubleDcccae)->ArgName("intra_op")->Arg(1)->UseRealTime()->Iterations(1)->Unit(benchmark::kMillisecond);
 // The allocator and the fused Adam's threads as the library's processes set them
 // (core/allocator.h, core/threads.h): MOTION_MALLOC=system measures with the C library's

@@ -64,7 +64,7 @@ def fmt(v, w=9):
 print(f"{'case':<24}{'C++ ms':>9}{'py ms':>9}{'C++ cpu':>9}{'py cpu':>9}"
       f"{'C++ fr/cpu-s':>14}{'py fr/cpu-s':>13}{'cpu ratio':>10}")
 for key in sorted(set(cpp) | set(py), key=lambda k: (k[0], k[1])):
-    if key[0] in ("MatmulPeak", "FnnM_Phases", "FnnM_Gemms", "NormalizedMse", "DenseTanh"):
+    if key[0] in ("MatmulPeak", "FnnM_Phases", "FnnM_Gemms", "NormalizedMse", "DenseTanh", "HelperCall"):
         continue
     c, p = cpp.get(key), py.get(key)
     cw = c["real_time"] if c else None

@@ -21,7 +21,9 @@ motion::app::Registrar reg("info", "Print versions, the loaded BLAS and thread s
                                j["blas_path"] = motion::core::loaded_blas_path();
                                j["allocator"] = motion::core::allocator_summary();
                                j["threads"] = {{"intra_op", torch::get_num_threads()},
-                                               {"inter_op", torch::get_num_interop_threads()}};
+                                               {"inter_op", torch::get_num_interop_threads()},
+                                               {"optimizer", motion::core::optimizer_threads()},
+                                               {"elementwise", motion::core::elementwise_threads()}};
                                motion::app::print_json(j);
                                return 0;
                              };

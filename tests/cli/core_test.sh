@@ -21,6 +21,8 @@ assert "openblas" in j["blas"], "BLAS is not OpenBLAS: %s" % j
 assert j["threads"]["intra_op"] >= 1 and j["threads"]["inter_op"] >= 1, j
 PY
 [ "$(MOTION_INTRA_OP_THREADS=2 "$MOTION" info | grep -c '"intra_op": 2')" = 1 ] || fail "env threads"
+[ "$(MOTION_ELEMENTWISE_THREADS=1 "$MOTION" info | grep -c '"elementwise": 1')" = 1 ] || fail "env elementwise threads"
+[ "$(MOTION_OPTIMIZER_THREADS=3 "$MOTION" info | grep -c '"optimizer": 3')" = 1 ] || fail "env optimizer threads"
 
 set +e
 "$MOTION" nosuchcommand 2>err.txt; rc=$?
