@@ -29,13 +29,35 @@ Tensor inv_sqrt_psd(const Tensor& s) {
   return (evecs * inv).mm(evecs.t());
 }
 
+// Views wider than this are whitened through a Cholesky factor in the loss when the floor above
+// cannot drop any eigenvalue (cholesky_whitening): eigh of a wide covariance dominated the
+// double DCCCAE step (its stacked-frame views have 1 350 and 3 500 columns).
+constexpr int64_t kCholeskyMinColumns = 128;
+
+// A whitening W of Σ (Wᵀ·Σ·W = I) as L^{-T}, Σ = L·Lᵀ; undefined if it would differ from
+// inv_sqrt_psd other than by a rotation. With a ridge r added, every eigenvalue of Σ is at
+// least r, and none exceeds trace(Σ); so if r > kCcaEigenFloor·trace(Σ) the floor keeps every
+// direction, and both give the same canonical correlations and directions (W = Σ^{-1/2}·Q for
+// an orthogonal Q, which the SVD of T absorbs).
+Tensor cholesky_whitening(const Tensor& s, double r) {
+  if (s.size(0) < kCholeskyMinColumns || !(r > kCcaEigenFloor * s.trace().item<double>()))
+    return {};
+  Tensor l, info;
+  std::tie(l, info) = torch::linalg_cholesky_ex(s);
+  if (info.item<int64_t>() != 0) return {};
+  const Tensor eye = torch::eye(s.size(0), s.options());
+  return torch::linalg_solve_triangular(l.t(), eye, /*upper=*/true);  // L^{-T}
+}
+
 // The solved CCA of two centred float64 views.
 struct Solved {
   Tensor a, b, rho;  // [o1, k], [o2, k], [k]
 };
 
+// fast: the loss, which needs the canonical correlations and directions but not A = Σ11^{-1/2}·U
+// itself, may whiten a wide view through its Cholesky factor (cholesky_whitening).
 Solved solve_centred(const Tensor& c1, const Tensor& c2, int64_t k, double r1, double r2,
-                     const char* what) {
+                     const char* what, bool fast = false) {
   const int64_t m = c1.size(0);
   const double scale = 1.0 / static_cast<double>(m - 1);
   Tensor s11 = c1.t().mm(c1).mul_(scale);
@@ -50,9 +72,11 @@ Solved solve_centred(const Tensor& c1, const Tensor& c2, int64_t k, double r1, d
   // Symmetrise against rounding so that eigh sees an exactly symmetric matrix.
   s11 = (s11 + s11.t()).mul_(0.5);
   s22 = (s22 + s22.t()).mul_(0.5);
-  const Tensor w1 = inv_sqrt_psd(s11);
-  const Tensor w2 = inv_sqrt_psd(s22);
-  const Tensor t = w1.mm(s12).mm(w2);  // [o1, o2]
+  Tensor w1 = fast ? cholesky_whitening(s11, r1) : Tensor();
+  Tensor w2 = fast ? cholesky_whitening(s22, r2) : Tensor();
+  if (!w1.defined()) w1 = inv_sqrt_psd(s11);  // symmetric: w1ᵀ = w1
+  if (!w2.defined()) w2 = inv_sqrt_psd(s22);
+  const Tensor t = w1.t().mm(s12).mm(w2);  // [o1, o2]
   Tensor u, sv, vh;
   std::tie(u, sv, vh) = torch::linalg_svd(t, /*full_matrices=*/false);  // descending
   Solved out;
@@ -69,7 +93,7 @@ class CcaLossFunction : public torch::autograd::Function<CcaLossFunction> {
                         const Tensor& h2, int64_t k, double r1, double r2) {
     const Tensor c1 = h1 - h1.mean(0, /*keepdim=*/true);
     const Tensor c2 = h2 - h2.mean(0, /*keepdim=*/true);
-    Solved s = solve_centred(c1, c2, k, r1, r2, "cca_loss");
+    Solved s = solve_centred(c1, c2, k, r1, r2, "cca_loss", /*fast=*/true);
     ctx->save_for_backward({c1, c2, s.a, s.b, s.rho});
     return -s.rho.sum();
   }

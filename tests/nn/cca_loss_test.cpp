@@ -284,3 +284,39 @@ TEST_CASE("cca_loss rejects bad shapes with the sizes in the message", "[cca]") 
   bad[4][1] = std::nan("");
   REQUIRE_THROWS_AS(cca_loss(bad, randn(20, 2)), motion::ShapeError);
 }
+
+TEST_CASE("cca_loss on views wider than 128 columns (Cholesky whitening) equals the eigh expression",
+          "[cca]") {
+  // The regularised loss written out with LibTorch's eigh (and its autograd) as the reference:
+  // −Σ svd(Σ11^{-1/2}·Σ12·Σ22^{-1/2}) with Σii = CᵢᵀCᵢ/(m−1) + rᵢ·I.
+  torch::manual_seed(21);
+  auto inv_sqrt = [](const Tensor& s) {
+    Tensor e, v;
+    std::tie(e, v) = torch::linalg_eigh(s);
+    return (v * e.rsqrt()).mm(v.t());
+  };
+  auto reference = [&](const Tensor& h1, const Tensor& h2, double r1, double r2) {
+    const Tensor c1 = h1 - h1.mean(0, true), c2 = h2 - h2.mean(0, true);
+    const double m = static_cast<double>(h1.size(0));
+    const Tensor s11 = c1.t().mm(c1) / (m - 1) + r1 * torch::eye(h1.size(1), h1.options());
+    const Tensor s22 = c2.t().mm(c2) / (m - 1) + r2 * torch::eye(h2.size(1), h2.options());
+    const Tensor s12 = c1.t().mm(c2) / (m - 1);
+    return -torch::linalg_svdvals(inv_sqrt(s11).mm(s12).mm(inv_sqrt(s22))).sum();
+  };
+  for (auto shape : {std::pair<int64_t, int64_t>{6, 300}, {200, 9}, {150, 180}}) {
+    INFO("views of " << shape.first << " and " << shape.second << " columns");
+    auto [x, y] = correlated(900, shape.first, shape.second);
+    CcaLossOptions o;
+    o.r1 = 1e-3;
+    o.r2 = 2e-3;
+    const double want = reference(x, y, o.r1, o.r2).item<double>();
+    const double got = cca_loss(x, y, o).item<double>();
+    CHECK(got == Approx(want).epsilon(1e-10));
+    auto [g1, g2] = grads(x, y, o);
+    Tensor a = x.clone().requires_grad_(true), b = y.clone().requires_grad_(true);
+    reference(a, b, o.r1, o.r2).backward();
+    INFO("gradient differences " << max_abs(g1 - a.grad()) << ", " << max_abs(g2 - b.grad()));
+    CHECK(max_abs(g1 - a.grad()) <= 1e-8 * max_abs(a.grad()));
+    CHECK(max_abs(g2 - b.grad()) <= 1e-8 * max_abs(b.grad()));
+  }
+}
