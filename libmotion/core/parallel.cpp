@@ -29,8 +29,8 @@ bool others_than_current(cpu_set_t& set) {
 
 // Helper threads that wait on a condition variable between calls. Starting and pinning a
 // thread for every call cost ~150 µs on the reference machine (moving a new thread to another
-// CPU is the expensive part), waking a waiting one a few µs: the dense layers make a dozen calls
-// of 0.2–2 ms per training step. Never destroyed: the helpers wait until the process exits.
+// CPU is the expensive part), handing work to a waiting one 30–40 µs (BM_HelperCall): the
+// dense layers make a dozen calls of 0.2–2 ms per training step. Never destroyed: the helpers wait until the process exits.
 class Pool {
  public:
   // Runs work() on the caller and on `helpers` helpers; false if the pool is in use by another
@@ -52,7 +52,7 @@ class Pool {
     if (helpers > 0) start_.notify_all();
     work();
     // The shares are balanced, so the helpers finish about when the caller does: wait for them
-    // spinning first (~50 µs at most). A caller that slept here would often wake up on another
+    // spinning first (a bounded number of pause instructions). A caller that slept here would often wake up on another
     // CPU, and the helpers would have to be moved (keep_off_caller).
     for (int i = 0; i < 20000 && pending_.load(std::memory_order_acquire) > 0; ++i) _mm_pause();
     std::unique_lock<std::mutex> lock(mu_);

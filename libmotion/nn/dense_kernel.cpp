@@ -24,9 +24,11 @@ namespace {
 
 // Chunks handed to the threads: whole 64-byte lines.
 constexpr int64_t kTanhChunk = int64_t{1} << 14;
-// Rows per block of the backward pass, chosen so a block has about this many elements; the
-// blocks' bias-gradient partial sums are added in block order.
-constexpr int64_t kBackwardBlockElements = int64_t{1} << 15;
+// Rows per block of the row-wise passes (bias rows, tanh backward), chosen so a block has about
+// this many elements; the backward's bias-gradient partial sums are added in block order.
+constexpr int64_t kRowBlockElements = int64_t{1} << 15;
+
+int64_t rows_per_block(int64_t cols) { return std::max<int64_t>(1, kRowBlockElements / cols); }
 
 int threads_for(int64_t elements, int threads) {
   return static_cast<int>(
@@ -129,7 +131,7 @@ void backward_run(const T* gy, const T* y, T* gz, T* gb, int64_t rows, int64_t c
     return;
   }
   static const bool avx2 = has_avx2();
-  const int64_t block = std::max<int64_t>(1, kBackwardBlockElements / cols);
+  const int64_t block = rows_per_block(cols);
   const int64_t blocks = (rows + block - 1) / block;
   std::vector<T> partial(gb ? static_cast<size_t>(blocks * cols) : 0);
   core::parallel_chunks(blocks, threads_for(rows * cols, threads), [&](int64_t c) {
@@ -153,7 +155,7 @@ void backward_run(const T* gy, const T* y, T* gz, T* gb, int64_t rows, int64_t c
 template <typename T>
 void fill_run(T* out, const T* bias, int64_t rows, int64_t cols, int threads) {
   if (rows <= 0 || cols <= 0) return;
-  const int64_t block = std::max<int64_t>(1, kBackwardBlockElements / cols);
+  const int64_t block = rows_per_block(cols);
   const int64_t blocks = (rows + block - 1) / block;
   core::parallel_chunks(blocks, threads_for(rows * cols, threads), [=](int64_t c) {
     const int64_t end = std::min(rows, (c + 1) * block);

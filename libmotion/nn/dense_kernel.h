@@ -1,5 +1,5 @@
 #pragma once
-// The element-wise passes of the dense layers (nn/dense.h), kept free of LibTorch: the
+// The element-wise passes of the dense layers (nn/layers.h dense()), kept free of LibTorch: the
 // translation unit is compiled without the precompiled header and with -fno-math-errno, and
 // calls SLEEF's vector tanh directly: the same function LibTorch's CPU tanh kernel calls, so
 // tanh_inplace gives torch::tanh's results bit for bit (on a contiguous tensor, one intra-op
@@ -9,7 +9,8 @@
 
 namespace motion::nn::detail {
 
-// Below this many elements per thread a pass uses fewer threads (starting one costs ~30 µs).
+// Below this many elements per thread a pass uses fewer threads (handing work to a helper
+// costs 30–40 µs, core/parallel.h).
 inline constexpr int64_t kMinElementsPerThread = int64_t{1} << 16;
 
 // out[r, :] = bias for every row r of the row-major [rows, cols] array out.

@@ -22,8 +22,8 @@ struct AdamSpan {
   T b1, b2, step_size, inv_sqrt_bc2, eps, wd;
 };
 
-// Updates every span. threads > 1 runs that many threads (the caller's and threads − 1
-// std::threads, joined before returning) over the elements of all spans, taking chunks of 2^16
+// Updates every span. threads > 1 runs that many threads (the caller's and threads − 1 helpers
+// of core::parallel_chunks' pool; all done on return) over the elements of all spans, taking chunks of 2^16
 // elements one at a time; with fewer than kMinElementsPerThread elements per thread fewer
 // threads are used. Every element's result is the same for any thread count.
 inline constexpr int64_t kMinElementsPerThread = int64_t{1} << 18;
