@@ -3,6 +3,7 @@
 
 #include "libmotion/core/threads.h"
 #include "libmotion/nn/dense_kernel.h"
+#include "libmotion/nn/grad_buffers.h"
 #include "libmotion/nn/layers.h"
 
 namespace motion::nn {
@@ -75,9 +76,18 @@ struct DenseTanh : public torch::autograd::Function<DenseTanh> {
         detail::tanh_backward(gy.data_ptr<double>(), y.data_ptr<double>(), gz.data_ptr<double>(),
                               want_b ? gb.data_ptr<double>() : nullptr, y.size(0), y.size(1), threads);
     }
-    // The products LibTorch's addmm backward makes for linear(): gz·w and gzᵀ·x2.
+    // The products LibTorch's addmm backward makes for linear(): gz·w and gzᵀ·x2. Outside
+    // create_graph, gzᵀ·x2 is added onto the zeroed buffer the optimiser gave back for this
+    // weight, if any (nn/grad_buffers.h): the same values without the BLAS's zeroing pass.
     Tensor gx = ctx->needs_input_grad(0) ? gz.mm(w) : Tensor();
-    Tensor gw = ctx->needs_input_grad(1) ? gz.t().mm(x2) : Tensor();
+    Tensor gw;
+    if (ctx->needs_input_grad(1)) {
+      if (!torch::GradMode::is_enabled()) gw = grad_buffers::take(w);
+      if (gw.defined())
+        gw.addmm_(gz.t(), x2);
+      else
+        gw = gz.t().mm(x2);
+    }
     return {gx, gw, gb};
   }
 };

@@ -11,34 +11,34 @@ namespace {
 
 constexpr int64_t kChunkElements = int64_t{1} << 16;
 
-template <typename T>
-void update(const AdamSpan<T>& s, int64_t begin, int64_t end) {
+// One span's elements [begin, end); ZeroG and Decay are template flags so that each of the
+// four loops vectorises without a select per element.
+template <bool ZeroG, bool Decay, typename T>
+void update_loop(const AdamSpan<T>& s, int64_t begin, int64_t end) {
   T* __restrict p = s.p;
-  const T* __restrict g = s.g;
+  T* __restrict g = s.g;
   T* __restrict m = s.m;
   T* __restrict v = s.v;
   const T b1 = s.b1, b2 = s.b2, c1 = T(1) - s.b1, c2 = T(1) - s.b2;
   const T step = s.step_size, inv = s.inv_sqrt_bc2, eps = s.eps, wd = s.wd;
-  // Two loops rather than a select per element, so that both vectorise.
-  if (wd == T(0)) {
-    for (int64_t i = begin; i < end; ++i) {
-      const T gi = g[i];
-      const T mi = b1 * m[i] + c1 * gi;
-      const T vi = b2 * v[i] + c2 * gi * gi;
-      m[i] = mi;
-      v[i] = vi;
-      p[i] -= step * mi / (std::sqrt(vi) * inv + eps);
-    }
-  } else {
-    for (int64_t i = begin; i < end; ++i) {
-      const T gi = g[i] + wd * p[i];
-      const T mi = b1 * m[i] + c1 * gi;
-      const T vi = b2 * v[i] + c2 * gi * gi;
-      m[i] = mi;
-      v[i] = vi;
-      p[i] -= step * mi / (std::sqrt(vi) * inv + eps);
-    }
+  for (int64_t i = begin; i < end; ++i) {
+    const T gi = Decay ? g[i] + wd * p[i] : g[i];
+    if constexpr (ZeroG) g[i] = T(0);
+    const T mi = b1 * m[i] + c1 * gi;
+    const T vi = b2 * v[i] + c2 * gi * gi;
+    m[i] = mi;
+    v[i] = vi;
+    p[i] -= step * mi / (std::sqrt(vi) * inv + eps);
   }
+}
+
+template <typename T>
+void update(const AdamSpan<T>& s, int64_t begin, int64_t end) {
+  const bool decay = s.wd != T(0);
+  if (s.zero_g)
+    decay ? update_loop<true, true>(s, begin, end) : update_loop<true, false>(s, begin, end);
+  else
+    decay ? update_loop<false, true>(s, begin, end) : update_loop<false, false>(s, begin, end);
 }
 
 // Elements [first, last) of the concatenation of all spans.

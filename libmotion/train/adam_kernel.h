@@ -6,6 +6,7 @@
 // For every element i of a span, in this order and rounding (the same as torch::optim::Adam):
 //   g ← g + wd·p  (only when wd ≠ 0)
 //   m ← β1·m + (1−β1)·g;  v ← β2·v + (1−β2)·g²;  p ← p − step_size · m / (√v · inv_sqrt_bc2 + ε)
+//   g ← 0  (only with zero_g)
 // with step_size = lr / (1 − β1^t) and inv_sqrt_bc2 = 1 / √(1 − β2^t).
 #include <cstdint>
 #include <vector>
@@ -15,11 +16,12 @@ namespace motion::train::detail {
 template <typename T>
 struct AdamSpan {
   T* p;
-  const T* g;
+  T* g;  // written only with zero_g
   T* m;
   T* v;
   int64_t n;
   T b1, b2, step_size, inv_sqrt_bc2, eps, wd;
+  bool zero_g = false;  // write 0 into each g after reading it (recycled gradients)
 };
 
 // Updates every span. threads > 1 runs that many threads (the caller's and threads − 1 helpers

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "libmotion/core/threads.h"
+#include "libmotion/nn/grad_buffers.h"
 #include "libmotion/train/adam_kernel.h"
 
 namespace motion::train {
@@ -20,6 +21,7 @@ torch::Tensor FusedAdam::step(LossClosure closure) {
   }
   std::vector<detail::AdamSpan<float>> f32;
   std::vector<detail::AdamSpan<double>> f64;
+  std::vector<torch::Tensor> recycled;  // parameters whose gradient is zeroed and given back
   for (auto& group : param_groups_) {
     auto& o = static_cast<torch::optim::AdamOptions&>(group.options());
     for (auto& p : group.params()) {
@@ -65,20 +67,30 @@ torch::Tensor FusedAdam::step(LossClosure closure) {
       const double bc2 = 1 - std::pow(b2, static_cast<double>(s.step()));
       const double step_size = o.lr() / bc1;
       const double inv = 1 / std::sqrt(bc2);
+      // Only a gradient nothing else holds (neither the tensor nor its memory), of a weight a
+      // dense layer asked for.
+      const bool zero = recycle_ && grad.use_count() == 1 && grad.storage().use_count() == 1 &&
+                        nn::grad_buffers::wanted(p);
+      if (zero) recycled.push_back(p);
       if (p.scalar_type() == torch::kFloat)
         f32.push_back({p.data_ptr<float>(), grad.data_ptr<float>(), s.exp_avg().data_ptr<float>(),
                        s.exp_avg_sq().data_ptr<float>(), p.numel(), float(b1), float(b2),
-                       float(step_size), float(inv), float(o.eps()), float(o.weight_decay())});
+                       float(step_size), float(inv), float(o.eps()), float(o.weight_decay()),
+                       zero});
       else
         f64.push_back({p.data_ptr<double>(), grad.data_ptr<double>(),
                        s.exp_avg().data_ptr<double>(), s.exp_avg_sq().data_ptr<double>(),
-                       p.numel(), b1, b2, step_size, inv, o.eps(), o.weight_decay()});
+                       p.numel(), b1, b2, step_size, inv, o.eps(), o.weight_decay(), zero});
     }
   }
   // All fusable parameters in one go, so that the threads split the whole update evenly.
   const int n = threads();
   if (!f32.empty()) detail::adam_update(f32, n);
   if (!f64.empty()) detail::adam_update(f64, n);
+  for (auto& p : recycled) {
+    nn::grad_buffers::give(p, std::move(p.mutable_grad()));
+    p.mutable_grad().reset();
+  }
   return loss;
 }
 

@@ -28,9 +28,17 @@ class FusedAdam : public torch::optim::Adam {
   // (process-wide, set by core::ThreadConfig::apply from threads.optimizer).
   void set_threads(int threads) { threads_ = threads < 0 ? 0 : threads; }
   int threads() const;
+  // Recycled gradients (default off): step() then writes zeros behind each gradient it reads
+  // of a weight that nn::dense asked to get back (nn/grad_buffers.h), gives that buffer back
+  // and leaves the parameter without a gradient, as zero_grad_to_none() would; the next
+  // backward adds the weight gradient onto it instead of the BLAS zeroing a fresh one. Same
+  // values. Gradients that something else still holds are left alone.
+  void set_recycle_gradients(bool on) { recycle_ = on; }
+  bool recycle_gradients() const { return recycle_; }
 
  private:
   int threads_ = 0;
+  bool recycle_ = false;
 };
 
 }  // namespace motion::train

@@ -17,6 +17,7 @@
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/error.h"
 #include "libmotion/core/progress.h"
+#include "libmotion/nn/grad_buffers.h"
 #include "libmotion/train/optim.h"
 
 namespace motion::train {
@@ -366,6 +367,7 @@ bool Trainer::resume(const std::string& path_in) {
       p.optimizer = std::make_unique<FusedAdam>(
           model_->stage_parameters(), torch::optim::AdamOptions(options_.learning_rate)
                                           .weight_decay(options_.weight_decay));
+      p.optimizer->set_recycle_gradients(true);
       torch::serialize::InputArchive o;
       ar.read("optimizer", o);
       p.optimizer->load(o);
@@ -388,6 +390,11 @@ bool Trainer::resume(const std::string& path_in) {
 }
 
 FitResult Trainer::fit(const Dataset& train, const Dataset* valid) {
+  // The optimiser recycles the dense layers' weight-gradient buffers (train/optim.h); they
+  // are dropped when fit() returns, however it returns.
+  struct DropGradBuffers {
+    ~DropGradBuffers() { nn::grad_buffers::clear(); }
+  } drop_grad_buffers;
   auto& p = *pos_;
   const auto st = stages(*model_, options_);
   const bool fresh = p.step == 0 && p.phase == 0 && p.epoch == 0 && p.batch == 0;
@@ -430,6 +437,7 @@ FitResult Trainer::fit(const Dataset& train, const Dataset* valid) {
       p.optimizer = std::make_unique<FusedAdam>(
           model_->stage_parameters(), torch::optim::AdamOptions(options_.learning_rate)
                                           .weight_decay(options_.weight_decay));
+      p.optimizer->set_recycle_gradients(true);
       p.optimizer_phase = p.phase;
     }
     auto params = model_->stage_parameters();

@@ -1,0 +1,84 @@
+#include "libmotion/nn/grad_buffers.h"
+
+#include <torch/torch.h>
+
+#include <mutex>
+#include <unordered_map>
+
+namespace motion::nn::grad_buffers {
+
+namespace {
+
+struct Entry {
+  c10::weak_intrusive_ptr<c10::TensorImpl> weight;
+  torch::Tensor buffer;  // undefined while handed out
+};
+
+std::mutex mutex;
+std::unordered_map<const c10::TensorImpl*, Entry> entries;
+
+// Drops the entries whose weight has been freed (its address may since have been reused).
+void prune() {
+  for (auto it = entries.begin(); it != entries.end();)
+    it = it->second.weight.expired() ? entries.erase(it) : std::next(it);
+}
+
+// The entry of `weight` if it is the same tensor that made it, else nullptr.
+Entry* find(const torch::Tensor& weight) {
+  auto it = entries.find(weight.unsafeGetTensorImpl());
+  if (it == entries.end()) return nullptr;
+  auto alive = it->second.weight.lock();
+  if (!alive || alive.get() != weight.unsafeGetTensorImpl()) return nullptr;
+  return &it->second;
+}
+
+bool fits(const torch::Tensor& buffer, const torch::Tensor& weight) {
+  return buffer.defined() && buffer.sizes() == weight.sizes() &&
+         buffer.scalar_type() == weight.scalar_type() && buffer.device() == weight.device() &&
+         buffer.is_contiguous();
+}
+
+}  // namespace
+
+torch::Tensor take(const torch::Tensor& weight) {
+  if (!weight.defined() || !weight.is_leaf()) return {};
+  std::lock_guard<std::mutex> lock(mutex);
+  Entry* e = find(weight);
+  if (!e) {
+    prune();
+    entries.insert_or_assign(
+        weight.unsafeGetTensorImpl(),
+        Entry{c10::weak_intrusive_ptr<c10::TensorImpl>(weight.getIntrusivePtr()), {}});
+    return {};
+  }
+  torch::Tensor out = std::move(e->buffer);
+  e->buffer = torch::Tensor();
+  return fits(out, weight) ? out : torch::Tensor();
+}
+
+bool wanted(const torch::Tensor& weight) {
+  if (!weight.defined()) return false;
+  std::lock_guard<std::mutex> lock(mutex);
+  return find(weight) != nullptr;
+}
+
+void give(const torch::Tensor& weight, torch::Tensor zeroed) {
+  if (!weight.defined() || !fits(zeroed, weight)) return;
+  std::lock_guard<std::mutex> lock(mutex);
+  prune();
+  if (Entry* e = find(weight)) e->buffer = std::move(zeroed);
+}
+
+void clear() {
+  std::lock_guard<std::mutex> lock(mutex);
+  entries.clear();
+}
+
+size_t kept() {
+  std::lock_guard<std::mutex> lock(mutex);
+  size_t n = 0;
+  for (const auto& [impl, e] : entries) n += e.buffer.defined() ? 1 : 0;
+  return n;
+}
+
+}  // namespace motion::nn::grad_buffers
