@@ -1,11 +1,13 @@
 // Training throughput of the thesis's networks at their batch sizes: one training step as the
-// trainer makes it (FusedAdam, gradients dropped instead of zeroed, forward, loss, backward,
-// Adam step) per iteration. Counters: frames_per_s on wall time (UseRealTime), cpu_ms =
+// trainer makes it (FusedAdam, gradients dropped instead of zeroed and the dense layers' weight
+// gradients recycled, forward, loss, backward, Adam step) per iteration. Counters: frames_per_s on wall time (UseRealTime), cpu_ms =
 // process CPU time per step (all threads; the figure to compare while the machine is loaded),
 // frames_per_cpu_s, and for the FNN M and the matmul GFLOP/s on both clocks. BM_FnnM_Phases
 // splits the FNN step into drop/zero gradients, forward + loss, backward, Adam (wall and CPU ms
 // each), with torch::optim::Adam (arg 0) and FusedAdam (arg 1); BM_FnnM_Gemms times the step's matrix
-// products alone; BM_NormalizedMse the frame-to-sequence loss alone, plain expression (arg 0)
+// products alone; BM_FnnM_PeakRatio the step and the 2048² matmul in turn, for their ratio;
+// BM_WeightGradBeta what the BLAS's zeroing of fresh weight gradients costs;
+// BM_NormalizedMse the frame-to-sequence loss alone, plain expression (arg 0)
 // and fused (arg 1). Argument intra_op: threads.
 // Python counterpart: bench/train_bench.py; bench/train_bench.sh runs both, side by side.
 #include <benchmark/benchmark.h>
@@ -16,6 +18,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <vector>
 
 #include "libmotion/core/allocator.h"
 #include "libmotion/core/parallel.h"
@@ -41,6 +44,13 @@ double cpu_seconds() {
 
 double wall_seconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// The median of v (the upper one for an even count); 0 for none.
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
 }
 
 // Google Benchmark's timed loop over `step` (one call each iteration): the process CPU seconds
@@ -89,6 +99,7 @@ void run_steps(benchmark::State& state, NetworkImpl& net, const torch::Tensor& x
                const torch::Tensor& y, int64_t frames_per_step, double flops_per_step = 0) {
   torch::set_num_threads(static_cast<int>(state.range(0)));
   FusedAdam opt(net.parameters(), torch::optim::AdamOptions(2e-4));
+  opt.set_recycle_gradients(true);
   net.train();
   auto step = [&] {
     opt.zero_grad_to_none();
@@ -129,6 +140,7 @@ void BM_FnnM_Phases(benchmark::State& state) {
   torch::optim::Adam plain(net.parameters(), torch::optim::AdamOptions(2e-4));
   FusedAdam fast(net.parameters(), torch::optim::AdamOptions(2e-4));
   fast.set_threads(static_cast<int>(state.range(1)));
+  fast.set_recycle_gradients(true);
   double cpu[4] = {0, 0, 0, 0}, wall[4] = {0, 0, 0, 0};
   auto step = [&](bool timed) {
     double c = cpu_seconds(), w = wall_seconds();
@@ -166,29 +178,67 @@ void BM_FnnM_Phases(benchmark::State& state) {
 // The FNN M step's matrix products alone, same shapes, into preallocated outputs (no bias, no
 // activation, no Adam): forward x·Wᵀ, weight gradient Gᵀ·x and input gradient G·W per layer
 // (none for the first). The ceiling the whole step could reach on this machine's BLAS.
-void BM_FnnM_Gemms(benchmark::State& state) {
-  torch::set_num_threads(1);
-  torch::manual_seed(0);
-  const int64_t b = 256;
+struct FnnGemms {
   struct Layer {
     torch::Tensor x, w, g, y, gw, gx;
   };
   std::vector<Layer> layers;
-  for (size_t i = 0; i + 1 < kFnnSizes.size(); ++i) {
-    const int64_t n = kFnnSizes[i], k = kFnnSizes[i + 1];
-    layers.push_back({torch::randn({b, n}), torch::randn({k, n}), torch::randn({b, k}),
-                      torch::empty({b, k}), torch::empty({k, n}), torch::empty({b, n})});
+  explicit FnnGemms(int64_t b) {
+    for (size_t i = 0; i + 1 < kFnnSizes.size(); ++i) {
+      const int64_t n = kFnnSizes[i], k = kFnnSizes[i + 1];
+      layers.push_back({torch::randn({b, n}), torch::randn({k, n}), torch::randn({b, k}),
+                        torch::empty({b, k}), torch::empty({k, n}), torch::empty({b, n})});
+    }
   }
-  auto run = [&] {
+  void run() {
     for (auto& l : layers) torch::mm_out(l.y, l.x, l.w.t());
     for (size_t i = layers.size(); i-- > 0;) {
       auto& l = layers[i];
       torch::mm_out(l.gw, l.g.t(), l.x);
       if (i > 0) torch::mm_out(l.gx, l.g, l.w);
     }
+  }
+};
+
+void BM_FnnM_Gemms(benchmark::State& state) {
+  torch::set_num_threads(1);
+  torch::manual_seed(0);
+  const int64_t b = 256;
+  FnnGemms gemms(b);
+  gemms.run();
+  set_counters(state, timed_cpu(state, [&] { gemms.run(); }), 0, dense_step_flops(kFnnSizes, b));
+}
+
+// What the BLAS's β = 0 pass costs in the weight gradients of the FNN's three large layers
+// (batch 256): C = Gᵀ·x into a preallocated C with β = 0 (the BLAS first zeroes C, as every
+// fresh gradient is made) and with β = 1 (accumulated onto C, no zeroing pass), the two in turn
+// in every iteration. Counters: medians of the three products' summed wall ms for each β.
+void BM_WeightGradBeta(benchmark::State& state) {
+  torch::set_num_threads(1);
+  torch::manual_seed(0);
+  const int64_t b = 256;
+  struct Grad {
+    torch::Tensor g, x, c;
   };
-  run();
-  set_counters(state, timed_cpu(state, run), 0, dense_step_flops(kFnnSizes, b));
+  std::vector<Grad> grads;
+  for (size_t i = 0; i < 3; ++i) {
+    const int64_t n = kFnnSizes[i], k = kFnnSizes[i + 1];
+    grads.push_back({torch::randn({b, k}), torch::randn({b, n}), torch::zeros({k, n})});
+  }
+  auto pass = [&](double beta) {
+    const double t0 = wall_seconds();
+    for (auto& g : grads) torch::addmm_out(g.c, g.c, g.g.t(), g.x, beta, 1.0);
+    return wall_seconds() - t0;
+  };
+  pass(0);
+  pass(1);
+  std::vector<double> t0, t1;
+  for (auto _ : state) {
+    t0.push_back(pass(0));
+    t1.push_back(pass(1));
+  }
+  state.counters["beta0_ms"] = 1e3 * median(t0);
+  state.counters["beta1_ms"] = 1e3 * median(t1);
 }
 
 void BM_LstmMR(benchmark::State& state) {  // ch. 4 MR: 32 runs of 100 frames (ours)
@@ -278,9 +328,7 @@ void BM_DenseTanh(benchmark::State& state) {
   const char* names[3] = {"plain", "dense1", "dense2"};
   for (int m = 0; m < 3; ++m)
     for (int k = 0; k < 2; ++k) {
-      auto& v = times[m][k];
-      std::sort(v.begin(), v.end());
-      state.counters[std::string(names[m]) + (k ? "_bwd_ms" : "_fwd_ms")] = v.empty() ? 0 : 1e3 * v[v.size() / 2];
+      state.counters[std::string(names[m]) + (k ? "_bwd_ms" : "_fwd_ms")] = 1e3 * median(times[m][k]);
     }
 }
 
@@ -297,6 +345,77 @@ void BM_DoubleDcccae(benchmark::State& state) {  // ch. 5 embedding, batch 4096
   torch::manual_seed(0);
   DoubleDcccaeImpl net(DoubleDcccaeOptions{});
   run_steps(state, net, torch::randn({4096, 3500}), torch::randn({4096, 1350}), 4096);
+}
+
+// The FNN M step (one intra-op thread, as BM_FnnM) and the 2048² matmul of BM_MatmulPeak in
+// turn in every iteration, each timed on its own: on a host whose speed drifts by 15-30 %
+// between runs, the ratio of the two is then measured over the same minutes. Arg products 0:
+// the step as the trainer makes it, and after the matmul the same step of a second, identical
+// network whose optimiser does not recycle gradients (train/optim.h); products 1: the step's
+// matrix products alone (as BM_FnnM_Gemms). Counters: the medians of the wall ms, their
+// GFLOP/s, and peak_pct = the median over iterations of (step GFLOP/s) / (matmul GFLOP/s of
+// the same iteration) in %; *_fresh the same for the step without recycled gradients.
+void BM_FnnM_PeakRatio(benchmark::State& state) {
+  torch::set_num_threads(1);
+  const bool products = state.range(0) == 1;
+  const int64_t b = state.range(1), n = 2048;
+  struct Net {
+    RegressorImpl net;
+    FusedAdam opt;
+    Net(bool recycle) : net((torch::manual_seed(0), RegressorOptions::m(30))),
+                        opt(net.parameters(), torch::optim::AdamOptions(2e-4)) {
+      opt.set_recycle_gradients(recycle);
+      net.train();
+    }
+  };
+  std::unique_ptr<Net> nets[2];
+  if (!products) nets[0] = std::make_unique<Net>(true), nets[1] = std::make_unique<Net>(false);
+  auto x = torch::randn({b, 1530}), y = torch::randn({b, 3});
+  FnnGemms gemms(products ? b : 1);
+  auto step = [&](int k) {
+    if (products) {
+      gemms.run();
+      return;
+    }
+    auto& [net, opt] = *nets[k];
+    opt.zero_grad_to_none();
+    auto l = net.loss(x, y).total;
+    l.backward();
+    opt.step();
+    benchmark::DoNotOptimize(l.data_ptr());
+  };
+  auto ma = torch::randn({n, n}), mb = torch::randn({n, n}), mc = torch::empty({n, n});
+  auto matmul = [&] {
+    torch::mm_out(mc, ma, mb);
+    benchmark::DoNotOptimize(mc.data_ptr());
+  };
+  auto timed = [](auto&& f) {
+    const double t0 = wall_seconds();
+    f();
+    return wall_seconds() - t0;
+  };
+  step(0);
+  if (!products) step(1);
+  matmul();
+  const double step_flops = dense_step_flops(kFnnSizes, b), mm_flops = 2.0 * n * n * n;
+  std::vector<double> step_s[2], mm_s, pct[2];
+  for (auto _ : state) {
+    step_s[0].push_back(timed([&] { step(0); }));
+    mm_s.push_back(timed(matmul));
+    if (!products) step_s[1].push_back(timed([&] { step(1); }));
+    for (int k = 0; k < (products ? 1 : 2); ++k)
+      pct[k].push_back(100.0 * (step_flops / step_s[k].back()) / (mm_flops / mm_s.back()));
+  }
+  const double mm = median(mm_s);
+  state.counters["matmul_ms"] = 1e3 * mm;
+  state.counters["matmul_GFLOP_per_s"] = mm_flops / mm / 1e9;
+  for (int k = 0; k < (products ? 1 : 2); ++k) {
+    const std::string suffix = k ? "_fresh" : "";
+    const double sm = median(step_s[k]);
+    state.counters["step_ms" + suffix] = 1e3 * sm;
+    state.counters["step_GFLOP_per_s" + suffix] = step_flops / sm / 1e9;
+    state.counters["peak_pct" + suffix] = median(pct[k]);
+  }
 }
 
 void BM_MatmulPeak(benchmark::State& state) {  // float32 [2048, 2048] x [2048, 2048]
@@ -322,6 +441,8 @@ BENCHMARK(BM_Cccae)->ArgName("intra_op")->Arg(1)->UseRealTime()->Unit(benchmark:
 // weights, not the batch (Adam, OpenBLAS packing the weight matrices), amount to.
 BENCHMARK(BM_FnnM)->ArgNames({"intra_op", "batch"})->Args({1, 256})->Args({2, 256})->Args({1, 1024})->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FnnM_Gemms)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FnnM_PeakRatio)->ArgNames({"products", "batch"})->Args({0, 256})->Args({1, 256})->Args({0, 1024})->MinTime(4)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WeightGradBeta)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FnnM_Phases)->ArgNames({"fused", "opt_threads"})->Args({0, 1})->Args({1, 1})->Args({1, 2})->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LstmMR)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Iterations(3)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LstmMR2)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Iterations(3)->Unit(benchmark::kMillisecond);

@@ -64,7 +64,8 @@ def fmt(v, w=9):
 print(f"{'case':<24}{'C++ ms':>9}{'py ms':>9}{'C++ cpu':>9}{'py cpu':>9}"
       f"{'C++ fr/cpu-s':>14}{'py fr/cpu-s':>13}{'cpu ratio':>10}")
 for key in sorted(set(cpp) | set(py), key=lambda k: (k[0], k[1])):
-    if key[0] in ("MatmulPeak", "FnnM_Phases", "FnnM_Gemms", "NormalizedMse", "DenseTanh", "HelperCall"):
+    if key[0] in ("MatmulPeak", "FnnM_Phases", "FnnM_Gemms", "FnnM_PeakRatio", "WeightGradBeta",
+                  "NormalizedMse", "DenseTanh", "HelperCall"):
         continue
     c, p = cpp.get(key), py.get(key)
     cw = c["real_time"] if c else None
@@ -99,6 +100,22 @@ if big and pk:
 if gm and pk:
     print(f"C++ FNN M step's matrix products alone: {gm['real_time']:.1f} ms, {gm['GFLOP_per_s']:.1f} "
           f"GFLOP/s = {100 * gm['GFLOP_per_s'] / pk['GFLOP_per_s']:.0f} % of the matmul (wall)")
+for arg in ("products:0", "products:1", "products:0/batch:1024"):
+    pr = cpp.get(("FnnM_PeakRatio", arg))
+    if not pr:
+        continue
+    what = {"products:0": "FNN M step, batch 256", "products:1": "its matrix products alone",
+            "products:0/batch:1024": "FNN M step, batch 1024"}[arg]
+    line = (f"C++ {what}, timed in turn with the matmul: {pr['step_ms']:.1f} ms against "
+            f"{pr['matmul_ms']:.1f}, {pr['peak_pct']:.1f} % of the matmul (median per iteration)")
+    if "peak_pct_fresh" in pr:
+        line += (f"; without recycled gradients {pr['step_ms_fresh']:.1f} ms, "
+                 f"{pr['peak_pct_fresh']:.1f} %")
+    print(line)
+wb = cpp.get(("WeightGradBeta", ""))
+if wb:
+    print(f"C++ weight gradients of the three large layers, median wall ms: fresh (BLAS beta 0) "
+          f"{wb['beta0_ms']:.1f}, added onto zeros (beta 1) {wb['beta1_ms']:.1f}")
 for arg in ("fused:0/opt_threads:1", "fused:1/opt_threads:1", "fused:1/opt_threads:2"):
     ph = cpp.get(("FnnM_Phases", arg))
     if ph:
