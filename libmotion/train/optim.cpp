@@ -67,10 +67,10 @@ torch::Tensor FusedAdam::step(LossClosure closure) {
       const double bc2 = 1 - std::pow(b2, static_cast<double>(s.step()));
       const double step_size = o.lr() / bc1;
       const double inv = 1 / std::sqrt(bc2);
-      // Only a gradient nothing else holds (neither the tensor nor its memory), of a weight a
-      // dense layer asked for.
+      // Only a gradient nothing else holds (neither the tensor nor its memory) and that is
+      // not itself part of a graph (create_graph), of a weight a dense layer asked for.
       const bool zero = recycle_ && grad.use_count() == 1 && grad.storage().use_count() == 1 &&
-                        nn::grad_buffers::wanted(p);
+                        !grad.requires_grad() && nn::grad_buffers::wanted(p);
       if (zero) recycled.push_back(p);
       if (p.scalar_type() == torch::kFloat)
         f32.push_back({p.data_ptr<float>(), grad.data_ptr<float>(), s.exp_avg().data_ptr<float>(),

@@ -232,6 +232,14 @@ TEST_CASE("FusedAdam does not recycle a gradient that is held elsewhere", "[trai
   opt.step();
   CHECK(net.p[2].grad().defined());
   CHECK(torch::equal(alias, alias_copy));
+  // Nor one that is part of a graph (a backward with create_graph).
+  alias = torch::Tensor();
+  for (auto& q : net.p) q.mutable_grad().reset();
+  net.loss(x, x2, false).backward({}, true, true);
+  REQUIRE(net.p[2].grad().requires_grad());
+  opt.step();
+  CHECK(net.p[2].grad().defined());
+  CHECK(motion::nn::grad_buffers::kept() == 0);
   motion::nn::grad_buffers::clear();
 }
 
