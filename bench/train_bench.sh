@@ -88,7 +88,8 @@ for th in ("intra_op:1", "intra_op:2"):
         print(f"C++ {th}: matmul 2048² {pk['GFLOP_per_cpu_s']:.1f} GFLOP/cpu-s "
               f"({pk['GFLOP_per_s']:.1f} wall); FNN M step {fn['GFLOP_per_cpu_s']:.1f} GFLOP/cpu-s "
               f"= {100 * fn['GFLOP_per_cpu_s'] / pk['GFLOP_per_cpu_s']:.0f} % of the matmul "
-              f"(wall {100 * fn['GFLOP_per_s'] / pk['GFLOP_per_s']:.0f} %)")
+              f"(wall {100 * fn['GFLOP_per_s'] / pk['GFLOP_per_s']:.0f} %; two benchmarks timed "
+              f"minutes apart: the in-turn ratio below is the one to quote)")
     if pp and pf:
         print(f"py  {th}: matmul 2048² {pp['GFLOP_per_cpu_s']:.1f} GFLOP/cpu-s; FNN M step "
               f"{pf['GFLOP_per_cpu_s']:.1f} = {100 * pf['GFLOP_per_cpu_s'] / pp['GFLOP_per_cpu_s']:.0f} %")
