@@ -95,19 +95,23 @@ void set_counters(benchmark::State& state, double cpu, int64_t frames, double fl
   }
 }
 
+// One training step as the trainer makes it: gradients dropped, forward + loss, backward, Adam.
+torch::Tensor train_step(NetworkImpl& net, FusedAdam& opt, const torch::Tensor& x,
+                         const torch::Tensor& y) {
+  opt.zero_grad_to_none();
+  auto l = net.loss(x, y).total;
+  l.backward();
+  opt.step();
+  return l;
+}
+
 void run_steps(benchmark::State& state, NetworkImpl& net, const torch::Tensor& x,
                const torch::Tensor& y, int64_t frames_per_step, double flops_per_step = 0) {
   torch::set_num_threads(static_cast<int>(state.range(0)));
   FusedAdam opt(net.parameters(), torch::optim::AdamOptions(2e-4));
   opt.set_recycle_gradients(true);
   net.train();
-  auto step = [&] {
-    opt.zero_grad_to_none();
-    auto l = net.loss(x, y).total;
-    l.backward();
-    opt.step();
-    return l;
-  };
+  auto step = [&] { return train_step(net, opt, x, y); };
   step();  // warm-up (allocates the Adam state)
   const double cpu = timed_cpu(state, [&] { benchmark::DoNotOptimize(step().data_ptr()); });
   set_counters(state, cpu, frames_per_step, flops_per_step);
@@ -362,14 +366,17 @@ void BM_FnnM_PeakRatio(benchmark::State& state) {
   struct Net {
     RegressorImpl net;
     FusedAdam opt;
-    Net(bool recycle) : net((torch::manual_seed(0), RegressorOptions::m(30))),
-                        opt(net.parameters(), torch::optim::AdamOptions(2e-4)) {
+    explicit Net(bool recycle)
+        : net(RegressorOptions::m(30)), opt(net.parameters(), torch::optim::AdamOptions(2e-4)) {
       opt.set_recycle_gradients(recycle);
       net.train();
     }
   };
   std::unique_ptr<Net> nets[2];
-  if (!products) nets[0] = std::make_unique<Net>(true), nets[1] = std::make_unique<Net>(false);
+  for (int k = 0; k < (products ? 0 : 2); ++k) {
+    torch::manual_seed(0);  // the same weights for both
+    nets[k] = std::make_unique<Net>(k == 0);
+  }
   auto x = torch::randn({b, 1530}), y = torch::randn({b, 3});
   FnnGemms gemms(products ? b : 1);
   auto step = [&](int k) {
@@ -378,11 +385,7 @@ void BM_FnnM_PeakRatio(benchmark::State& state) {
       return;
     }
     auto& [net, opt] = *nets[k];
-    opt.zero_grad_to_none();
-    auto l = net.loss(x, y).total;
-    l.backward();
-    opt.step();
-    benchmark::DoNotOptimize(l.data_ptr());
+    benchmark::DoNotOptimize(train_step(net, opt, x, y).data_ptr());
   };
   auto ma = torch::randn({n, n}), mb = torch::randn({n, n}), mc = torch::empty({n, n});
   auto matmul = [&] {

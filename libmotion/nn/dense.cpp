@@ -59,8 +59,9 @@ struct DenseTanh : public torch::autograd::Function<DenseTanh> {
     const Tensor& w = saved[1];
     const Tensor& y = saved[2];
     const bool want_b = ctx->saved_data["bias"].toBool() && ctx->needs_input_grad(2);
+    const bool create_graph = torch::GradMode::is_enabled();
     Tensor gz, gb;
-    if (torch::GradMode::is_enabled()) {
+    if (create_graph) {
       // create_graph: differentiable expressions, so that second derivatives exist.
       gz = grads[0] * (1 - y * y);
       if (want_b) gb = gz.sum(0);
@@ -82,7 +83,7 @@ struct DenseTanh : public torch::autograd::Function<DenseTanh> {
     Tensor gx = ctx->needs_input_grad(0) ? gz.mm(w) : Tensor();
     Tensor gw;
     if (ctx->needs_input_grad(1)) {
-      if (!torch::GradMode::is_enabled()) gw = grad_buffers::take(w);
+      if (!create_graph) gw = grad_buffers::take(w);
       if (gw.defined())
         gw.addmm_(gz.t(), x2);
       else

@@ -4,6 +4,7 @@
 
 #include <mutex>
 #include <unordered_map>
+#include <utility>
 
 namespace motion::nn::grad_buffers {
 
@@ -33,14 +34,11 @@ void prune() {
     it = it->second.weight.expired() ? entries.erase(it) : std::next(it);
 }
 
-// The entry of `weight` if it is the same tensor that made it, else nullptr.
+// The entry of `weight`, else nullptr. (A live entry at this address is this weight's: see prune.)
 Entry* find(const torch::Tensor& weight) {
   auto& entries = store().entries;
   auto it = entries.find(weight.unsafeGetTensorImpl());
-  if (it == entries.end()) return nullptr;
-  auto alive = it->second.weight.lock();
-  if (!alive || alive.get() != weight.unsafeGetTensorImpl()) return nullptr;
-  return &it->second;
+  return it == entries.end() || it->second.weight.expired() ? nullptr : &it->second;
 }
 
 bool fits(const torch::Tensor& buffer, const torch::Tensor& weight) {
@@ -62,8 +60,7 @@ torch::Tensor take(const torch::Tensor& weight) {
         Entry{c10::weak_intrusive_ptr<c10::TensorImpl>(weight.getIntrusivePtr()), {}});
     return {};
   }
-  torch::Tensor out = std::move(e->buffer);
-  e->buffer = torch::Tensor();
+  torch::Tensor out = std::exchange(e->buffer, torch::Tensor());
   return fits(out, weight) ? out : torch::Tensor();
 }
 

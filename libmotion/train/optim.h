@@ -34,7 +34,6 @@ class FusedAdam : public torch::optim::Adam {
   // backward adds the weight gradient onto it instead of the BLAS zeroing a fresh one. Same
   // values. Gradients that something else still holds are left alone.
   void set_recycle_gradients(bool on) { recycle_ = on; }
-  bool recycle_gradients() const { return recycle_; }
 
  private:
   int threads_ = 0;

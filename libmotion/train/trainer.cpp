@@ -245,6 +245,16 @@ void check_finite(const torch::Tensor& loss, int64_t step) {
                 " (lower train.learning_rate or set train.clip_grad_norm)");
 }
 
+// The optimiser of one training phase over `params`: FusedAdam with the run's learning rate and
+// weight decay, recycling the dense layers' weight gradients (train/optim.h).
+std::unique_ptr<FusedAdam> make_optimizer(std::vector<torch::Tensor> params,
+                                          const TrainerOptions& o) {
+  auto opt = std::make_unique<FusedAdam>(
+      std::move(params), torch::optim::AdamOptions(o.learning_rate).weight_decay(o.weight_decay));
+  opt->set_recycle_gradients(true);
+  return opt;
+}
+
 std::vector<std::string> split_lines(const std::string& s) {
   std::vector<std::string> out;
   std::istringstream in(s);
@@ -364,10 +374,7 @@ bool Trainer::resume(const std::string& path_in) {
       if (p.optimizer_phase >= static_cast<int64_t>(st.size()))
         throw IoError(path, "checkpoint stage does not match the configuration");
       model_->set_pretrain_stage(st[static_cast<size_t>(p.optimizer_phase)]);
-      p.optimizer = std::make_unique<FusedAdam>(
-          model_->stage_parameters(), torch::optim::AdamOptions(options_.learning_rate)
-                                          .weight_decay(options_.weight_decay));
-      p.optimizer->set_recycle_gradients(true);
+      p.optimizer = make_optimizer(model_->stage_parameters(), options_);
       torch::serialize::InputArchive o;
       ar.read("optimizer", o);
       p.optimizer->load(o);
@@ -434,10 +441,7 @@ FitResult Trainer::fit(const Dataset& train, const Dataset* valid) {
     const int64_t epochs = full ? options_.epochs : options_.pretrain_epochs;
     model_->set_pretrain_stage(stage);
     if (!p.optimizer || p.optimizer_phase != p.phase) {
-      p.optimizer = std::make_unique<FusedAdam>(
-          model_->stage_parameters(), torch::optim::AdamOptions(options_.learning_rate)
-                                          .weight_decay(options_.weight_decay));
-      p.optimizer->set_recycle_gradients(true);
+      p.optimizer = make_optimizer(model_->stage_parameters(), options_);
       p.optimizer_phase = p.phase;
     }
     auto params = model_->stage_parameters();
