@@ -1,4 +1,4 @@
-// Export and inference benchmarks on a pipeline of the thesis's sizes (SPEC §3, random
+// Export and inference benchmarks on a pipeline of the thesis's sizes (thesis ch. 3, random
 // weights): framing 100/40 at 4 kHz, CCCAE encoder 100 -> 512 -> 256 -> 30, +-25 context,
 // regressor M 1530 -> 4096 -> 2048 -> 1024 -> 512 -> 256 -> 64 -> 3 (or MR: LSTM 256 in place
 // of the 4096 layer), post-filter 150 -> 256 -> 64 -> 256 -> 150 over 50/25 windows.

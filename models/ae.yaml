@@ -1,4 +1,4 @@
-# Wav_AE (SPEC §3): the CCCAE with α = 0, a plain autoencoder of the waveform frames.
+# Wav_AE (thesis ch. 3): the CCCAE with α = 0, a plain autoencoder of the waveform frames.
 type: cccae
 input_dim: 100
 hidden: [512, 256]            # (ours)

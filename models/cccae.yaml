@@ -1,4 +1,4 @@
-# Wav_CCCAE (SPEC §3, thesis ch. 3, eq. 3.1): 100-sample 4 kHz waveform frames → 30-dim
+# Wav_CCCAE (thesis ch. 3, eq. 3.1): 100-sample 4 kHz waveform frames → 30-dim
 # bottleneck, pushed to be canonically correlated with the 3-D head rotation (α = 1).
 type: cccae
 input_dim: 100                # 25 ms at 4 kHz

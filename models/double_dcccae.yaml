@@ -1,4 +1,4 @@
-# Double DCCCAE (SPEC §5, thesis ch. 5, eq. 5.6): wave AE over t±3 stacked 125 ms waveform
+# Double DCCCAE (thesis ch. 5, eq. 5.6): wave AE over t±3 stacked 125 ms waveform
 # frames (7 × 500) → 256, motion AE over 30-frame blocks of 45 joint coordinates → 90, each
 # with a CCA term towards the other modality's stacked frames.
 type: double_dcccae

@@ -1,4 +1,4 @@
-# Chapter-5 regressor (SPEC §5): wave embedding (256) → motion embedding (90) by an FNN, then
+# Chapter-5 regressor (thesis ch. 5): wave embedding (256) → motion embedding (90) by an FNN, then
 # the double DCCCAE's motion decoder → 30 frames × 45 dims; the decoder is fine-tuned jointly.
 type: frame_to_sequence
 wave_embedding: 256

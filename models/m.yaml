@@ -1,4 +1,4 @@
-# Regressor M (SPEC §3, thesis ch. 3): FNN on a ±25-frame context of a per-frame feature,
+# Regressor M (thesis ch. 3): FNN on a ±25-frame context of a per-frame feature,
 # one frame of head rotation out. The thesis names the 4096- and 64-unit layers; the rest ours.
 type: regressor
 feature_dim: 30               # e.g. the CCCAE bottleneck; 100 raw waveform, 39 MFCC

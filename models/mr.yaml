@@ -1,4 +1,4 @@
-# Regressor MR (SPEC §4, thesis ch. 4): a unidirectional LSTM replaces the 4096-unit layer.
+# Regressor MR (thesis ch. 4): a unidirectional LSTM replaces the 4096-unit layer.
 type: regressor
 feature_dim: 30
 context: 25                   # (ours) the same input as M

@@ -1,4 +1,4 @@
-# Regressor MR2 (SPEC §4, thesis ch. 4): LSTMs replace the 4096- and the 64-unit layers.
+# Regressor MR2 (thesis ch. 4): LSTMs replace the 4096- and the 64-unit layers.
 type: regressor
 feature_dim: 30
 context: 25                   # (ours) the same input as M

@@ -1,4 +1,4 @@
-# Post-filter for head motion (SPEC §3): AE over 50-frame windows (0.5 s at 100 fps) of the
+# Post-filter for head motion (thesis ch. 3): AE over 50-frame windows (0.5 s at 100 fps) of the
 # 3-D rotation vector, trained on clean ground truth, overlap-added with a 25-frame hop.
 type: postfilter
 window: 50

@@ -1,4 +1,4 @@
-# Post-filter for upper-body motion (SPEC §5): as the head post-filter but on 30-frame blocks
+# Post-filter for upper-body motion (thesis ch. 5): as the head post-filter but on 30-frame blocks
 # of 45 dims (1350 values).
 type: postfilter
 window: 30

@@ -1,4 +1,4 @@
-// `motion cca`: canonical correlations and local CCA (SPEC §2, thesis eq. 3.7) of two CSV
+// `motion cca`: canonical correlations and local CCA (thesis eq. 3.7; docs/cca.md) of two CSV
 // files with the same number of rows (frames), printed as JSON.
 #include <torch/torch.h>
 

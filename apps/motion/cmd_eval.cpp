@@ -1,6 +1,6 @@
 // `motion eval --ref REF --pred PRED [--fps F] [--speaking MASK.csv] [--trim] [--out DIR]`
 // (CSV, NPY or BVH inputs):
-// every metric of SPEC §6 for one predicted stream against its reference, printed as JSON;
+// every metric of docs/metrics.md for one predicted stream against its reference, printed as JSON;
 // with --out also a report (results.json, results.md, SVG figures) in DIR.
 #include <torch/torch.h>
 

@@ -1,4 +1,4 @@
-// `motion peaks --in X.csv [--column C]`: AMPD peaks of one column (SPEC §6) as JSON.
+// `motion peaks --in X.csv [--column C]`: AMPD peaks of one column (docs/metrics.md) as JSON.
 #include <torch/torch.h>
 
 #include "command.h"

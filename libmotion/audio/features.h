@@ -1,5 +1,5 @@
 #pragma once
-// One entry point for every audio feature kind the thesis compares (SPEC §3, §5):
+// One entry point for every audio feature kind the thesis compares (ch. 3 and 5):
 //   wave    raw waveform vectors at 4 kHz (wave.h)           [T, window samples]
 //   mfcc    MFCC-39 with SPTK's conventions (mfcc.h)          [T, 39]
 //   fbank   log mel filterbank (mfcc.h)                       [T, bands]

@@ -4,7 +4,8 @@
 //
 // Samples are float32 in [-1, 1] (integer formats are divided by 2^(bits-1) by libsndfile),
 // stored channel-major as [channels, n]. UoEMocap-style recordings carry three channels
-// (0 target speaker, 1 partner, 2 sync; SPEC §8): pick one with `channel`, or `mix_down`.
+// (0 target speaker, 1 partner, 2 sync; docs/synthetic_corpora.md): pick one with `channel`,
+// or `mix_down`.
 #include <torch/types.h>
 
 #include <cstdint>

@@ -1,5 +1,5 @@
 #pragma once
-// Prosodic features (thesis ch. 3's "F0 + energy" baseline, SPEC §3): per frame F0 by YIN
+// Prosodic features (thesis ch. 3's "F0 + energy" baseline): per frame F0 by YIN
 // (de Cheveigné & Kawahara 2002), a voicing probability and the log energy, each smoothed by a
 // 10-frame moving average as in the thesis.
 //

@@ -1,6 +1,7 @@
 #pragma once
-// Energy-based voice activity per frame, for corpora without turn annotations (SPEC §8 turn
-// files are the alternative). Frame t (window centred on t / fps, framing.h) has level
+// Energy-based voice activity per frame, for corpora without turn annotations (the turn
+// files of docs/synthetic_corpora.md are the alternative). Frame t (window centred on t / fps,
+// framing.h) has level
 //   L_t = 10 log10(mean square of the window + 1e-12)   dBFS (samples in [-1, 1])
 // and is active when L_t >= threshold_db and, if relative_db > 0, L_t >= max_t L_t - relative_db.
 // Then silences shorter than min_silence_ms between active frames are filled, and active runs

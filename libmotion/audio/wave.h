@@ -1,5 +1,5 @@
 #pragma once
-// Raw waveform vectors (thesis ch. 3 and 5, SPEC §3, §5): the signal resampled to 4 kHz and cut
+// Raw waveform vectors (thesis ch. 3 and 5): the signal resampled to 4 kHz and cut
 // into one window per motion frame by the frame-count rule of framing.h.
 //   chapter 3: 25 ms at 4 kHz = 100 samples per frame, 100 fps  -> [T, 100]
 //   chapter 5: 125 ms at 4 kHz = 500 samples per frame, 20 fps  -> [T, 500]

@@ -1,6 +1,6 @@
 #pragma once
-// Per-dimension z-score normalisation (SPEC §3: "every feature is normalised per dimension
-// (zero mean, unit variance), with the statistics from the training set only").
+// Per-dimension z-score normalisation (thesis ch. 3: every feature is normalised per dimension
+// (zero mean, unit variance), with the statistics from the training set only).
 //
 //   core::Normalizer norm;
 //   for (auto& x : training_sequences) norm.accumulate(x);   // x: [T, D] (or [..., D])

@@ -1,6 +1,7 @@
 #pragma once
-// Who speaks when: the annotation formats of the three corpus layouts (SPEC §8) read into time
-// intervals, and intervals turned into one speaking flag per motion frame.
+// Who speaks when: the annotation formats of the three corpus layouts
+// (docs/synthetic_corpora.md) read into time intervals, and intervals turned into one speaking
+// flag per motion frame.
 //
 // Frame rule (the same as audio/framing.h and motion/clip.h): motion frame t is the pose at time
 // t / fps. A frame is speaking when its time lies in a half-open interval [start, end) of the

@@ -1,5 +1,5 @@
 #pragma once
-// Corpus readers for the three layouts of SPEC §8 (docs/corpora.md): scanning a folder into
+// Corpus readers for the three corpus layouts (docs/synthetic_corpora.md): scanning a folder into
 // the files of each recording, and loading one recording into aligned frames (data/recording.h).
 //
 //   UoE-style  ROOT/<subject>/<rec>.wav (channel 0 target, 1 partner, 2 sync)

@@ -34,7 +34,7 @@ struct WindowDatasetOptions {
   WindowSpec motion_window{0, 0};  // one frame (ch. 3); ±3 (ch. 5 stacks); block(30); block(50)
   EdgeRule edge = EdgeRule::kClamp;  // at segment edges, for both windows (windows.h)
   int64_t hop = 1;                   // anchor every hop frames (post-filter blocks: 25)
-  bool speaking_only = false;  // training (SPEC §3): only anchors where the target speaks
+  bool speaking_only = false;  // training (thesis ch. 3): only anchors where the target speaks
   bool valid_only = true;      // only anchors whose motion window has no masked (gap) frame
   bool with_features = true;   // false: motion only (post-filter training)
   // true: the feature windows are cut from the motion stream instead of the features
@@ -88,7 +88,7 @@ class WindowDataset
 // chunks of the same segment, so the LSTM state of row b can be carried from one batch to the
 // next and reset where `first` is true: the whole segment is then seen as one sequence.
 // Every frame of a chunk is in the sequence (the recurrent state runs through listening
-// frames too); loss_mask says which frames the loss may use (SPEC §3: speaking frames only).
+// frames too); loss_mask says which frames the loss may use (thesis ch. 3: speaking frames only).
 struct SequenceDatasetOptions {
   int64_t chunk_length = 200;  // (ours) 2 s at 100 fps
   int64_t min_length = 1;      // drop a last chunk shorter than this

@@ -1,5 +1,5 @@
 #pragma once
-// Linear CCA and local CCA, the thesis's main correlation metric (SPEC §2, thesis eq. 3.7,
+// Linear CCA and local CCA, the thesis's main correlation metric (thesis eq. 3.7; docs/cca.md;
 // after Haag & Shimodaira 2016).
 //
 // Linear CCA: for sequences X [T, dx], Y [T, dy] (rows = frames), centred, with

@@ -1,5 +1,5 @@
 #pragma once
-// Chance level of local CCA (SPEC §6, thesis Table 3.4: 0.10–0.14): the local CCA between the
+// Chance level of local CCA (thesis Table 3.4: 0.10–0.14): the local CCA between the
 // ground truth and motion that is not synchronised with it.
 //   * chance_level: against a motion stream of another subject or take; both are cut to the
 //     shorter length (the streams are unrelated, so their lengths need not agree).

@@ -1,5 +1,5 @@
 #pragma once
-// Symmetric Kullback–Leibler divergence between two feature sets (SPEC §6, thesis Table 3.2),
+// Symmetric Kullback–Leibler divergence between two feature sets (thesis Table 3.2),
 // estimated from histograms per dimension (the thesis does not state its estimator; this one is
 // ours and configurable).
 //

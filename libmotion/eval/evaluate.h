@@ -1,5 +1,5 @@
 #pragma once
-// Evaluation of one predicted motion stream against its reference: every metric of SPEC §6 in
+// Evaluation of a predicted motion stream against its reference: the metrics of docs/metrics.md in
 // one call (what `motion eval` prints and what the recipes put into their reports).
 //
 // Peaks for TWV are taken on
@@ -8,7 +8,7 @@
 //   * otherwise every column separately, with the counts pooled over columns:
 //     P_miss = 1 − ΣN_correct/ΣN_true, P_FA = ΣN_spurious/ΣN_NT (N_NT per column as in twv.h).
 // With a speaking mask only the peaks on speaking frames count and T_speech is the number of
-// speaking frames (SPEC §6); without one every frame counts.
+// speaking frames (docs/metrics.md); without one every frame counts.
 #include <nlohmann/json.hpp>
 #include <torch/types.h>
 

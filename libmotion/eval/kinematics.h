@@ -1,5 +1,5 @@
 #pragma once
-// Kinematic statistics of motion (SPEC §6; GENEA 2020's numerical evaluation): velocity,
+// Kinematic statistics of motion (docs/metrics.md; GENEA 2020's numerical evaluation): velocity,
 // acceleration and jerk by forward finite differences, their magnitudes per joint, their
 // histograms, and the Hellinger distance between reference and predicted histograms.
 //

@@ -1,5 +1,5 @@
 #pragma once
-// Error metrics between a reference and a predicted motion stream (SPEC §6).
+// Error metrics between a reference and a predicted motion stream (docs/metrics.md).
 // Inputs are [T, D] (frames × dimensions, any floating dtype; 1-D is taken as [T, 1]);
 // computed in float64. Reference and prediction must have the same shape (ShapeError naming
 // both shapes otherwise).

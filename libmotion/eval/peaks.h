@@ -1,6 +1,6 @@
 #pragma once
 // Peak detection by AMPD (automatic multiscale-based peak detection, Scholkmann, Boss & Wolf,
-// Algorithms 5(4), 2012), exactly as SPEC §6, the peaks behind the thesis's TWV metric.
+// Algorithms 5(4), 2012), as docs/metrics.md states them, the peaks behind the thesis's TWV metric.
 //
 // For a signal x of N samples (0-based indices):
 //   1. x is linearly detrended (least-squares line removed, as scipy.signal.detrend).

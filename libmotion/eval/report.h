@@ -1,6 +1,6 @@
 #pragma once
 // Reports of an evaluation run: a Report collects results (JSON), Markdown tables (in the
-// layouts of the thesis tables, SPEC §7) and SVG figures, and writes them into a run directory:
+// layouts of thesis tables 3.1–3.5, 5.2, 5.3) and SVG figures, and writes them into a run folder:
 //
 //   DIR/results.json      results() plus every table as {"caption", "header", "rows"}
 //   DIR/results.md        title, text blocks, tables and figure links in insertion order
@@ -59,7 +59,7 @@ class Report {
   void check_name(const std::string& name, bool figure) const;
 };
 
-// Adds the figures of one evaluation (SPEC §6): trajectories of reference vs prediction with
+// Adds the figures of an evaluation (docs/metrics.md): trajectories of reference vs prediction with
 // the speaking turns shaded (one panel per column, at most 6), the peak signal with the
 // detected reference and predicted peaks, and the speed/acceleration/jerk histograms; plus a
 // summary table. ref, pred [T, D]; speaking: empty or [T].
@@ -71,7 +71,7 @@ void add_evaluation(Report& report, const Evaluation& e, const torch::Tensor& re
 Figure bar_figure(const std::string& title, const std::string& ylabel, const std::vector<std::string>& categories,
                   const std::vector<std::pair<std::string, std::vector<double>>>& series);
 
-// ---- Tables in the layouts of the thesis (SPEC §7). Missing values print as "–". ----
+// ---- Tables in the layouts of thesis tables 3.1–3.5, 5.2, 5.3. Missing values print "–". ----
 struct SplitScores {
   std::optional<double> train, valid, test;
 };

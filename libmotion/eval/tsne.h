@@ -1,6 +1,6 @@
 #pragma once
 // Exact t-SNE (van der Maaten & Hinton, JMLR 2008) of feature frames, for the thesis's
-// pictures of per-subject feature clouds (SPEC §6). O(n²) time and memory per iteration, so
+// pictures of per-subject feature clouds (thesis ch. 3). O(n²) time and memory per iteration, so
 // inputs are subsampled to at most `max_points` rows (uniformly without replacement, seeded).
 //
 //   p_{j|i} ∝ exp(−β_i ‖x_i − x_j‖²), β_i by bisection so that the entropy of P_i is

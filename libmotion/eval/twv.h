@@ -1,6 +1,6 @@
 #pragma once
 // Term-weighted value of predicted motion peaks against reference peaks, the thesis's own
-// peak metric (SPEC §6, thesis Table 3.5; TWV comes from NIST spoken term detection).
+// peak metric (thesis eq. 3.8, Table 3.5; docs/metrics.md; TWV is from NIST spoken term detection).
 //
 //   P_miss = 1 − N_correct / N_true
 //   P_FA   = N_spurious / N_NT,   N_NT = n_tps · T_speech − N_true   (T_speech in frames)

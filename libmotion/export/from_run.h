@@ -2,7 +2,7 @@
 // From trained networks of libmotion to an exported pipeline (pipeline.h), and from a run
 // directory to a model file (`motion export --run`, docs/export.md "Run directories").
 //
-// The waveform head-motion system of SPEC §3 (thesis ch. 3 and 4): raw 4 kHz waveform frames
+// The waveform head-motion system of thesis ch. 3 and 4: raw 4 kHz waveform frames
 // -> standardise -> CCCAE encoder -> standardise the embedding -> context +-C (edge frames
 // repeated, as in training) -> regressor M / MR / MR2 -> learned post-filter with sin^2
 // overlap-add -> de-standardise to the dataset's units.
@@ -23,7 +23,7 @@
 //   <prefix>_mean.npy, <prefix>_std.npy   each normaliser's statistics ([D] float64; std > 0)
 // Paths are relative to the run directory.
 //
-// The chapter-5 body system (SPEC §5, the D-DCCCAE "7to7" system; `system: body_ddcccae`):
+// The chapter-5 body system (thesis ch. 5, the D-DCCCAE "7to7" system; `system: body_ddcccae`):
 // waveform frames -> standardise -> stack t-c .. t+c (edge frames repeated) -> the double
 // DCCCAE's wave encoder -> standardise the embedding -> frame-to-sequence FNN and motion decoder
 // (a block of F frames per frame) -> overlap-add of the blocks -> learned post-filter ->

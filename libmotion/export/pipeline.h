@@ -6,23 +6,23 @@
 //   framing        [n] -> [T, W]: windows of W samples centred on sample c_t = t * hop
 //                  (hop = sample_rate / fps, an integer), window [c_t - floor(W/2), ... + W),
 //                  zeros outside the signal, T = floor(n * fps / sample_rate + 1e-6): the
-//                  frame-count rule of libmotion/audio/framing.h (SPEC §3: 25 ms windows,
+//                  frame-count rule of libmotion/audio/framing.h (thesis ch. 3: 25 ms windows,
 //                  10 ms shift at 4 kHz -> W = 100, hop = 40).
-//   normalize      [T, D] -> (x - mean) / std, per dimension (SPEC §3).
+//   normalize      [T, D] -> (x - mean) / std, per dimension (thesis ch. 3).
 //   denormalize    [T, D] -> x * std + mean (back to the dataset's units, e.g. radians).
 //   network        [T, D] -> [T, D'], a stack of dense layers (weight [out, in], bias [out],
 //                  activation) and unidirectional LSTM layers run over the whole sequence
 //                  (PyTorch's gate layout i, f, g, o; zero initial state).
 //   context        [T, D] -> [T, (L + R + 1) * D]: row t = x_{t-L}, ..., x_{t+R}, frame-major,
 //                  frames beyond the ends replaced by the first/last frame ("edge") or zeros
-//                  (SPEC §3: the regressor M sees +-25 frames, L = R = 25).
-//   window_filter  [T, D] -> [T, D]: the learned post-filter (SPEC §3): windows of N frames
+//                  (thesis ch. 3: the regressor M sees +-25 frames, L = R = 25).
+//   window_filter  [T, D] -> [T, D]: the learned post-filter (thesis ch. 3): windows of N frames
 //                  with hop H (50 and 25), each flattened frame-major to N * D values, passed
 //                  through a network, and overlap-added with per-frame weights w[N]:
 //                  y_t = sum_k w[t - kH] f_k[t - kH] / sum_k w[t - kH]. The sequence is padded at
 //                  the end with its last frame to K = 1 + ceil(max(0, T - N) / H) windows.
-//   block_overlap  [T, F * D] -> [T, D]: the chapter-5 frame-to-sequence output (SPEC §5: "decode
-//                  to 30-frame blocks, overlap-add"). Row t is a block of F = L + 1 + R frames
+//   block_overlap  [T, F * D] -> [T, D]: the chapter-5 frame-to-sequence output (thesis ch. 5:
+//                  decode to 30-frame blocks, overlap-add). Row t is a block of F = L + 1 + R frames
 //                  (frame-major) holding frames t - L .. t + R; output frame u is the mean of the
 //                  block frames that fall on it, y_u = sum_{t=u-R}^{u+L} b_t[u - t + L] / count,
 //                  block frames outside 0..T-1 dropped (nn::overlap_blocks with before = L).

@@ -88,7 +88,7 @@ torch::Tensor global_rotations(const Bvh& bvh);
 
 // Indices of the named joints, in the order given; ShapeError naming the first unknown one.
 std::vector<int64_t> select_joints(const Bvh& bvh, const std::vector<std::string>& names);
-// The 15 upper-body joints of the GENEA 2020 skeleton without fingers (SPEC §5): Spine,
+// The 15 upper-body joints of the GENEA 2020 skeleton without fingers (thesis ch. 5): Spine,
 // Spine1, Spine2, Spine3, Neck, Neck1, Head, RightShoulder, RightArm, RightForeArm, RightHand,
 // LeftShoulder, LeftArm, LeftForeArm, LeftHand.
 const std::vector<std::string>& genea_upper_body_joints();

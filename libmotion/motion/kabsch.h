@@ -1,7 +1,7 @@
 #pragma once
 // Rigid-body fit of a marker set (head markers) to a reference pose, per frame, by SVD:
 // the least-squares rotation and translation of Kabsch (1976) / Söderkvist & Wedin (1994),
-// SPEC §3. Robust to lost markers: a frame uses the markers present in it (coordinates NaN
+// thesis ch. 3. Robust to lost markers: a frame uses the markers present in it (coordinates NaN
 // where a marker is lost), needs at least 3 of them, not collinear, and is flagged otherwise.
 //
 // For frame t with present markers i, reference points p_i and observed x_i:

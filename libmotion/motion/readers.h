@@ -1,12 +1,12 @@
 #pragma once
-// Readers (and writers, for synthetic corpora) of the motion files of the corpora, SPEC §8.
+// Readers (and writers, for synthetic corpora) of the motion files of the corpora (docs/motion.md).
 //
 // IEMOCAP `SessionN/dialog/MOCAP_head/<dialog>.txt`: whitespace-separated columns named in a
 // header line: Frame#, Time, pitch, roll, yaw (degrees), tra_x, tra_y, tra_z (mm), 120 fps.
 // Columns are found by name (any order, extra columns ignored). One line right after the header
 // whose first field is not a number (a units or sub-header line) is skipped.
 //
-// UoEMocap-style (ours, SPEC §8):
+// UoEMocap-style (ours, docs/synthetic_corpora.md):
 //   <recording>_markers.csv  time, then <marker>_x,<marker>_y,<marker>_z per head marker
 //                            (mm, 100 Hz), NaN (or "nan") where a marker is lost
 //   <recording>_head.csv     time,rx,ry,rz (rotation vector, rad)

@@ -1,5 +1,5 @@
 #pragma once
-// Deep-CCA loss (SPEC §2; Andrew et al., ICML 2013), the CCA term of the CCCAE objective
+// Deep-CCA loss (Andrew et al., ICML 2013; docs/cca.md), the CCA term of the CCCAE objective
 // (thesis eq. 3.1 / 5.6): minus the sum of the top-k canonical correlations of two views.
 //
 // For views H1 [m, o1], H2 [m, o2] (m rows = frames), centred as H̄1, H̄2:

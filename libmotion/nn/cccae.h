@@ -1,5 +1,5 @@
 #pragma once
-// CCCAE: canonical-correlation-constrained autoencoder (SPEC §3, thesis eq. 3.1;
+// CCCAE: canonical-correlation-constrained autoencoder (thesis ch. 3, eq. 3.1;
 // Lu & Shimodaira, Interspeech 2020):
 //   Obj = mean_t ‖X_t − p(f(X_t))‖²/dx − α·CCA(f(X), Y)
 // X_t the input frame (ch. 3: one 100-sample 4 kHz waveform vector), f the encoder, p the

@@ -1,5 +1,5 @@
 #pragma once
-// Double DCCCAE (SPEC §5, thesis eq. 5.6; Lu et al., ICASSP 2021): two CCCAEs trained together.
+// Double DCCCAE (thesis ch. 5, eq. 5.6; Lu et al., ICASSP 2021): two CCCAEs trained together.
 //  - wave AE: encodes the stack of waveform frames X_{t±3} (7 × 500 = 3500 values) to a
 //    256-dim embedding, with a CCA term towards the stacked motion of the same frames;
 //  - motion AE: encodes a block of motion (30 frames × 45 dims = 1350 values) to a 90-dim

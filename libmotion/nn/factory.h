@@ -1,7 +1,7 @@
 #pragma once
 // Builds the networks of libmotion from YAML architecture files (models/*.yaml). Keys are
 // strict (an unknown key is a ConfigError naming its path and line); absent keys keep the
-// defaults of the options structs, which follow SPEC (choices of ours marked there).
+// defaults of the options structs, which follow the thesis (our choices marked; docs/models.md).
 //
 //   type: cccae | double_dcccae | regressor | frame_to_sequence | postfilter
 //   cccae:             input_dim, hidden, bottleneck, activation, bottleneck_activation,

@@ -1,5 +1,5 @@
 #pragma once
-// The chapter-5 frame-to-sequence regressor (SPEC §5): an FNN maps one wave embedding (from the
+// The frame-to-sequence regressor of thesis ch. 5: an FNN maps one wave embedding (from the
 // double DCCCAE's wave encoder, 256 dims) to one motion embedding (90 dims); the motion AE's
 // decoder turns it into a block of 30 frames × 45 dims. The decoder is fine-tuned jointly
 // (`train_decoder`), seeded from a trained double DCCCAE with `load_decoder`.
@@ -54,8 +54,8 @@ class FrameToSequenceImpl : public NetworkImpl {
 };
 TORCH_MODULE(FrameToSequence);
 
-// Overlap-add of per-frame motion blocks (SPEC §5 synthesis: "decode to 30-frame blocks,
-// overlap-add"). blocks [T, length·dim] (a frame-to-sequence network's output for every frame
+// Overlap-add of per-frame motion blocks (thesis ch. 5 synthesis: decode to 30-frame blocks,
+// overlap-add). blocks [T, length·dim] (a frame-to-sequence network's output for every frame
 // t, frame-major), block t holding frames t − before .. t − before + length − 1 (before =
 // layout().target_before); returns [T, dim] float32, each frame the mean of the block frames
 // that fall on it (block frames outside 0..T−1 are dropped; frame t is always covered by block

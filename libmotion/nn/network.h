@@ -44,7 +44,7 @@ class NetworkImpl : public torch::nn::Module {
   virtual DataLayout layout() const = 0;
   // Loss of one batch (input and target shaped as layout() describes).
   virtual LossTerms loss(const torch::Tensor& input, const torch::Tensor& target) = 0;
-  // Loss of a batch of runs of frames where only positions with mask[b, l] true count (SPEC §3:
+  // Loss of a batch of runs of frames where only positions with mask[b, l] true count (ch. 3:
   // training uses the frames where the target speaks; a recurrent state still runs through
   // every frame). input [B, L, ...], target [B, L, ...], mask [B, L] bool. Networks without
   // sequence items throw ShapeError (default).
@@ -65,7 +65,7 @@ class NetworkImpl : public torch::nn::Module {
   virtual void set_target_variance(const torch::Tensor& variance) {}
 };
 
-// MSE normalised by the ground-truth variance (thesis ch. 4, SPEC §6 NMSE):
+// MSE normalised by the ground-truth variance (thesis ch. 4; NMSE in docs/metrics.md):
 // mean over dims d of mean over items of (pred−target)²/var_d. pred, target [..., D];
 // variance [D] (undefined = ones). Variances below 1e-12 count as 1e-12.
 torch::Tensor normalized_mse(const torch::Tensor& pred, const torch::Tensor& target,

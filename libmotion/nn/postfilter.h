@@ -1,5 +1,5 @@
 #pragma once
-// Post-filtering of predicted motion (SPEC §3): a learned autoencoder over 50-frame windows
+// Post-filtering of predicted motion (thesis ch. 3): a learned autoencoder over 50-frame windows
 // (0.5 s at 100 fps, "one complete head movement") with overlap-add synthesis at a 25-frame
 // hop, and the classical smoothers it is compared with — moving average, Gaussian and
 // Savitzky–Golay (3rd order) — all behind one MotionFilter interface. Streams are [T, D]

@@ -1,5 +1,5 @@
 #pragma once
-// Regressors from (embedded) speech features to motion (SPEC §3, §4).
+// Regressors from (embedded) speech features to motion (thesis ch. 3 and 4).
 //  M   (FNN, thesis ch. 3): input = a ±25-frame context (51 frames) of a per-frame feature,
 //      flattened; output one frame of motion. (ours) in → 4096 → 2048 → 1024 → 512 → 256 →
 //      64 → 3, the thesis naming the 4096- and 64-unit layers.

@@ -48,7 +48,7 @@ class TensorDataset : public Dataset {
 struct LayoutOptions {
   data::EdgeRule edge = data::EdgeRule::kClamp;  // windows at segment edges (data/windows.h)
   int64_t hop = 1;             // frame items: anchor every hop frames (post-filter: e.g. 25)
-  bool speaking_only = true;   // SPEC §3: train on frames where the target speaks
+  bool speaking_only = true;   // thesis ch. 3: train on frames where the target speaks
   bool valid_only = true;      // frame items: no gap frame in the target window
   // Sequence items (layout.sequence_length = L > 0): consecutive chunks of L frames per
   // segment; a last chunk shorter than min_length is dropped; chunks without any speaking

@@ -324,7 +324,7 @@ RunSummary run_training(const RunOptions& ro) {
     auto emb = embed_with_run(data, emb_dir, recs);
     auto* f2s = dynamic_cast<nn::FrameToSequenceImpl*>(model.get());
     auto* dd = dynamic_cast<nn::DoubleDcccaeImpl*>(emb.get());
-    if (f2s && dd) {  // SPEC §5: the decoder starts from the double DCCCAE's motion decoder
+    if (f2s && dd) {  // thesis ch. 5: the decoder starts from the double DCCCAE's motion decoder
       try {
         f2s->load_decoder(*dd);
       } catch (const Error& e) {
@@ -334,7 +334,7 @@ RunSummary run_training(const RunOptions& ro) {
       spdlog::info("train: motion decoder seeded from {}", emb_dir);
     }
   }
-  // Normalisation with training-set statistics only (SPEC §3).
+  // Normalisation with training-set statistics only (thesis ch. 3).
   core::Normalizer nx, ny;
   if (norm_x && need_x && !recs.empty() && recs.front().features.size(1) > 0)
     nx = fit_normalizer(recs, corpus.split.train, false);

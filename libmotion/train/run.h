@@ -14,7 +14,7 @@
 // Configuration:
 //   model: PATH.yaml or an inline map (nn/factory.h); a path is relative to the config file
 //   data:
-//     corpus:                      # a corpus (SPEC §8) ...
+//     corpus:                      # a corpus (docs/corpora.md) ...
 //       layout: uoe                # uoe | iemocap | trinity
 //       root: PATH                 # relative to the config file
 //       load: {...}                # data::LoadConfig keys (features, fps, speaking, cache_dir, ...)
@@ -25,13 +25,13 @@
 //     windows:
 //       edge: clamp                # clamp | zero | drop (data/windows.h)
 //       hop: 1                     # frames between item anchors
-//       speaking_only: true        # SPEC §3
+//       speaking_only: true        # thesis ch. 3
 //       valid_only: true           # no gap frame in the target window
 //       min_length: 1              # sequence chunks shorter than this are dropped
 //     normalize_features: true
 //     embedding_run: RUN_DIR       # a finished cccae / double_dcccae run (relative to the
 //                                  # config file): the features become its encoder output
-//                                  # (wave embeddings, SPEC §5), computed from the corpus
+//                                  # (wave embeddings, thesis ch. 5), computed from the corpus
 //                                  # features standardised with RUN_DIR's statistics and
 //                                  # stacked as it trained; a frame_to_sequence model then
 //                                  # starts from the double DCCCAE's motion decoder.

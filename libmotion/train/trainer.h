@@ -1,5 +1,5 @@
 #pragma once
-// Training of any nn::NetworkImpl (SPEC §3–§5): Adam (lr 2e-4; FusedAdam, train/optim.h),
+// Training of any nn::NetworkImpl (thesis ch. 3–5): Adam (lr 2e-4; FusedAdam, train/optim.h),
 // shuffled mini-batches, epochs, validation every epoch, early stopping on the validation loss,
 // layer-wise pre-training (Takaki & Yamagishi 2016: each shallower stage of the network
 // trained before the full one), losses over the Batch::mask frames of sequence items

@@ -1,4 +1,4 @@
-# Chapter 3 of the thesis (SPEC §3): head motion from the speech waveform with an FNN.
+# Chapter 3 of the thesis: head motion from the speech waveform with an FNN.
 # Sizes as in the thesis where it gives them; (ours) marks our choices. This is the full
 # configuration; demo.yaml (the main job) and tiny.yaml (CTest) shrink it.
 corpus:

@@ -1,4 +1,4 @@
-// Chapter 3 recipe (SPEC §3; thesis ch. 3, Lu & Shimodaira, Interspeech 2020): head motion from
+// Chapter 3 recipe (thesis ch. 3, Lu & Shimodaira, Interspeech 2020): head motion from
 // the speech waveform with an FNN, against MFCC, FBank and F0+energy features, the plain AE and
 // the CCCAE, with the learned post-filter and classical filters. Writes tables 3.1–3.5 and the
 // data of fig. 3.5 for any UoE-style corpus (or the embedded synthetic one), exports the
@@ -240,7 +240,7 @@ int main(int argc, char** argv) {
       });
     }
 
-    // Stage report: tables in the thesis's layouts (SPEC §7) and figures.
+    // Stage report: tables in the thesis's layouts (tables 3.1–3.5) and figures.
     runner.run("report", mr::stage_key({"report", cfg_key}), [&] {
       namespace ev_ = motion::eval;
       ev_::Report rep("Chapter 3: head motion from the speech waveform");

@@ -1,4 +1,4 @@
-# Chapter 4 of the thesis (SPEC §4): LSTM regressors MR and MR2 against the FNN M, each on the
+# Chapter 4 of the thesis: LSTM regressors MR and MR2 against the FNN M, each on the
 # chapter-3 features Wav_AE, Wav_CCCAE and MFCC; subjects A and D of a UoE-style corpus and one
 # IEMOCAP speaker. Sizes as in the thesis where it gives them; (ours) marks our choices. This is
 # the full configuration; demo.yaml and tiny.yaml (CTest) shrink it.

@@ -1,4 +1,4 @@
-// Chapter 4 recipe (SPEC §4; thesis ch. 4): head motion from speech with LSTM regressors. The
+// Chapter 4 recipe (thesis ch. 4): head motion from speech with LSTM regressors. The
 // feed-forward M of chapter 3 against MR (an LSTM in place of the 4096-unit layer) and MR2
 // (LSTMs in place of the 4096- and 64-unit layers), each on the chapter-3 features Wav_AE,
 // Wav_CCCAE and MFCC, on a UoE-style and an IEMOCAP-style corpus (or any corpora named in the
@@ -95,7 +95,7 @@ std::string prediction_path(const mr::StageRunner& r, const std::string& subject
 // Ground-truth motion of subject `i`'s segments in motion units (rad).
 torch::Tensor truth(const mr::Subject& s, const mr::Sequence& q) { return s.motion_norm.invert(q.y, torch::kFloat32); }
 
-// The mismatched anchor for `n` frames of subject `i` (SPEC §4: natural motion of another
+// The mismatched anchor for `n` frames of subject `i` (thesis ch. 4: natural motion of another
 // utterance, unsynchronised): the test segments of the next subject of the corpus, else the
 // subject's own training and validation segments; concatenated in that order until `n` frames
 // are covered, starting `skip` frames into the first source. Returns the motion and a label of

@@ -1,4 +1,4 @@
-# Chapter 5 of the thesis (SPEC §5): upper-body gesture from the speech waveform with the double
+# Chapter 5 of the thesis: upper-body gesture from the speech waveform with the double
 # DCCCAE, on a Trinity-style corpus. Sizes as in the thesis where it gives them; (ours) marks our
 # choices. tiny.yaml (CTest) shrinks it. On the real corpus: --root /path/to/Trinity (GENEA 2020
 # layout: Audio/, Motion/, Transcripts/) and list the held-out takes under split.test.

@@ -1,4 +1,4 @@
-// Chapter 5 recipe (SPEC §5; thesis ch. 5, Lu et al., ICASSP 2021 "Double-DCCCAE"): upper-body
+// Chapter 5 recipe (thesis ch. 5, Lu et al., ICASSP 2021 "Double-DCCCAE"): upper-body
 // gesture from the speech waveform on a Trinity-style corpus (or the embedded synthetic one).
 //   stacking   table 5.2, raw rows: local CCA of stacked waveform / MFCC frames with body motion
 //   dcccae     single CCCAEs over 1 and 7 stacked waveform frames (table 5.2 DCCCAE rows)
@@ -205,7 +205,7 @@ struct CcaOptions {
 };
 
 // Linear CCA of features against motion fitted on the training frames (at most fit_frames,
-// evenly spaced), then local CCA (SPEC §2) of every training and validation sequence with that
+// evenly spaced), then local CCA (eq. 3.7) of each training and validation sequence with that
 // projection, averaged per part.
 json fitted_local_cca(const std::vector<torch::Tensor>& train_x, const std::vector<torch::Tensor>& train_y,
                       const std::map<std::string, std::vector<std::pair<torch::Tensor, torch::Tensor>>>& parts,
@@ -645,7 +645,7 @@ int main(int argc, char** argv) {
       return j;
     });
 
-    // Stage report: tables 5.2 and 5.3 (SPEC §7), kinematics, figures.
+    // Stage report: tables 5.2 and 5.3 of the thesis, kinematics, figures.
     const std::string cfg_key = motion::core::hash_bytes(cfg.dump());
     runner.run("report", mr::stage_key({"report", cfg_key}), [&] {
       namespace ev_ = motion::eval;

@@ -1,6 +1,6 @@
 #pragma once
 // Per-subject data and the waveform embeddings shared by the head-motion recipes (chapters 3
-// and 4, SPEC §3–§4): a corpus split per subject with several feature kinds of the same
+// and 4 of the thesis): a corpus split per subject with several feature kinds of the same
 // frames, standardised with the subject's training statistics; the AE / CCCAE embeddings of
 // the waveform trained per subject; and the metrics those recipes report per system.
 #include <torch/types.h>

@@ -2,7 +2,7 @@
 # motion datagen: every layout is written completely, read back by independent readers
 # (numpy/scipy, json, regular expressions), is byte-identical for the same seed whatever the
 # number of jobs, and its head motion relates to the generating prosody as intended
-# (local CCA computed here with numpy, SPEC §2).
+# (local CCA computed here with numpy, docs/cca.md).
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SCRATCH:?}"
 rm -rf "$MOTION_SCRATCH"

@@ -1,5 +1,5 @@
 // AMPD against a plain O(N²) scalogram implementation written here from the paper's steps
-// (Scholkmann et al. 2012; SPEC §6), on random, periodic and real motion signals.
+// (Scholkmann et al. 2012; docs/metrics.md), on random, periodic and real motion signals.
 #include <catch2/catch.hpp>
 #include <torch/torch.h>
 

@@ -1,4 +1,4 @@
-// TWV on hand-built peak streams and on the thesis's own figure (SPEC §6, Table 3.5).
+// TWV on hand-built peak streams and on the thesis's own figure (thesis eq. 3.8, Table 3.5).
 #include <catch2/catch.hpp>
 
 #include <vector>

@@ -1,5 +1,5 @@
 // Deep-CCA loss: values against an independent QR/SVD reference, gradients against central
-// finite differences, and the traps of SPEC §2 (constant / duplicated columns, repeated and
+// finite differences, and the traps of docs/cca.md (constant / duplicated columns, repeated and
 // zero eigenvalues, extreme scales, small batches, ascending-order and element-wise-sqrt
 // mistakes).
 #include <torch/torch.h>

@@ -1,4 +1,4 @@
-// CCCAE α = 1 vs α = 0 on a datagen UoE corpus with the thesis's input (SPEC §3): raw 4 kHz
+// CCCAE α = 1 vs α = 0 on a datagen UoE corpus with the thesis's input (thesis ch. 3): raw 4 kHz
 // waveform vectors, 100 samples (25 ms) per 100-fps frame. A plain AE spends its small
 // bottleneck on reconstructing the waveform; the CCA term makes it keep what goes with the head
 // motion. Scored with eval::local_cca on a held-out recording.

@@ -5,7 +5,7 @@
 // character facing +z with its left towards +x, every joint with Euler channels
 // "Zrotation Xrotation Yrotation" (R = Rz Rx Ry, degrees) and the root also with
 // "Xposition Yposition Zposition" first. Legs and fingers move too (weight shifts, finger
-// curl), so selecting the 15 upper-body joints of SPEC §5 matters.
+// curl), so selecting the 15 upper-body joints of thesis ch. 5 matters.
 #include <torch/types.h>
 
 #include <array>
@@ -29,7 +29,7 @@ struct SkeletonJoint {
 // The joints in depth-first order (a parent precedes its children).
 const std::vector<SkeletonJoint>& genea_like_skeleton();
 
-// The 15 upper-body joints of SPEC §5, in that order.
+// The 15 upper-body joints of thesis ch. 5 (motion/bvh.h), in that order.
 std::vector<std::string> upper_body_joint_names();
 
 struct BodyMotion {

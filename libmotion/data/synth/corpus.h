@@ -1,5 +1,6 @@
 #pragma once
-// Whole synthetic corpora on disk, in the three layouts of SPEC §8 (docs/synthetic_corpora.md):
+// Whole synthetic corpora on disk, in the three layouts of the real corpora
+// (docs/synthetic_corpora.md):
 //
 // uoe      ROOT/<subject>/<recording>.wav           3 channels (target, partner, sync), 16-bit
 //          ROOT/<subject>/<recording>_markers.csv   time, LFHD_x..RBHD_z (mm, 100 Hz, nan = lost)
