@@ -61,8 +61,8 @@ def parse_hierarchy(text):
 
 
 def main():
-    shared = os.environ.get("MOTION_SHARED_DATA_DIR", "../shared/data")
-    text = open(os.path.join(shared, "pymo_walk_120fps.bvh")).read()
+    walk = os.environ.get("MOTION_WALK_BVH", "tests/data/motion/pymo_walk_120fps.bvh")
+    text = open(walk).read()
     joints = parse_hierarchy(text)
     head, body = text.split("Frame Time:")
     frame_time = float(body.split()[0])

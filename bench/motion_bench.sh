@@ -7,11 +7,7 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 build=${1:-${MOTION_BUILD_DIR:-$root/build}}
 export MOTION_INTRA_OP_THREADS=${MOTION_INTRA_OP_THREADS:-1}
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
-if [ -z "${MOTION_SHARED_DATA_DIR:-}" ]; then
-  MOTION_SHARED_DATA_DIR=$root/../shared/data
-  [ -d "$MOTION_SHARED_DATA_DIR" ] || MOTION_SHARED_DATA_DIR=$root/../../shared/data
-fi
-export MOTION_SHARED_DATA_DIR
+export MOTION_WALK_BVH=${MOTION_WALK_BVH:-$root/tests/data/motion/pymo_walk_120fps.bvh}
 cmake --build "$build" --target bench_motion >&2
 echo "== load average: $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "== C++ (libmotion), median of 3 repetitions"

@@ -4,20 +4,14 @@ if(NOT MOTION_PYTHON)
   find_program(MOTION_PYTHON python3)
 endif()
 
-# The shared real data (README.md there) sits beside the checkout: ../shared/data from the main
-# checkout, ../../shared/data from a worktree under wt/.
-if(NOT MOTION_SHARED_DATA_DIR)
-  set(MOTION_SHARED_DATA_DIR ${PROJECT_SOURCE_DIR}/../shared/data)
-  if(NOT EXISTS ${MOTION_SHARED_DATA_DIR} AND EXISTS ${PROJECT_SOURCE_DIR}/../../shared/data)
-    set(MOTION_SHARED_DATA_DIR ${PROJECT_SOURCE_DIR}/../../shared/data)
-  endif()
-endif()
-
 add_library(motion_catch_main OBJECT catch_main.cpp)
 target_link_libraries(motion_catch_main PUBLIC Catch2::Catch2)
+target_include_directories(motion_catch_main PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 
 # One Catch2 executable per library domain: tests/<domain>/*_test.cpp -> test_<domain>.
-# CTest runs each twice: the default run without [slow] tests, and the [slow] ones (label slow).
+# CTest runs the default selection (no [slow] tests) and, for a domain whose sources tag any test
+# [slow], those in a second entry (label slow). `--warn NoTests` makes a filter that selects
+# nothing a failure, not an empty pass.
 file(GLOB MOTION_TEST_DOMAINS LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}
      CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
 foreach(domain ${MOTION_TEST_DOMAINS})
@@ -31,24 +25,36 @@ foreach(domain ${MOTION_TEST_DOMAINS})
   target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${target} PRIVATE
     MOTION_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
-    MOTION_SHARED_DATA_DIR="${MOTION_SHARED_DATA_DIR}"
     MOTION_PYTHON="${MOTION_PYTHON}"
     MOTION_CLI="${PROJECT_BINARY_DIR}/bin/motion")
   target_compile_options(${target} PRIVATE ${MOTION_WARNINGS})
   motion_use_pch(${target})
-  add_test(NAME unit.${domain} COMMAND ${target} "~[slow]" --order lex)
-  set_tests_properties(unit.${domain} PROPERTIES LABELS "unit;${domain}" TIMEOUT 900)
-  add_test(NAME unit.${domain}.slow COMMAND ${target} "[slow]" --order lex)
-  set_tests_properties(unit.${domain}.slow PROPERTIES LABELS "slow;${domain}" TIMEOUT 1800)
+  add_test(NAME unit.${domain} COMMAND ${target} "~[slow]" --order lex --warn NoTests)
+  set_tests_properties(unit.${domain} PROPERTIES LABELS "unit;${domain}" TIMEOUT 900
+    SKIP_RETURN_CODE 77)
+  # A tag added to or removed from a source re-runs CMake, which re-reads the tags.
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${sources})
+  set(has_slow FALSE)
+  foreach(source ${sources})
+    file(STRINGS ${source} slow_lines REGEX "\"[^\"]*\\[slow\\][^\"]*\"")
+    if(slow_lines)
+      set(has_slow TRUE)
+    endif()
+  endforeach()
+  if(has_slow)
+    add_test(NAME unit.${domain}.slow COMMAND ${target} "[slow]" --order lex --warn NoTests)
+    set_tests_properties(unit.${domain}.slow PROPERTIES LABELS "slow;${domain}" TIMEOUT 1800
+      SKIP_RETURN_CODE 77)
+  endif()
 endforeach()
 
 # CLI smoke tests: tests/cli/*_test.sh, run with MOTION (the executable), MOTION_PYTHON,
-# MOTION_SOURCE_DIR and a private scratch folder.
+# MOTION_SOURCE_DIR and a private scratch folder. A script that exits 77 shows as "skipped".
 file(GLOB MOTION_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*_test.sh)
 foreach(script ${MOTION_CLI_TESTS})
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME cli.${name} COMMAND bash ${script})
-  set_tests_properties(cli.${name} PROPERTIES LABELS "cli" TIMEOUT 900
+  set_tests_properties(cli.${name} PROPERTIES LABELS "cli" TIMEOUT 900 SKIP_RETURN_CODE 77
     ENVIRONMENT "MOTION=${PROJECT_BINARY_DIR}/bin/motion;MOTION_PYTHON=${MOTION_PYTHON};MOTION_SOURCE_DIR=${PROJECT_SOURCE_DIR};MOTION_SCRATCH=${CMAKE_CURRENT_BINARY_DIR}/scratch/${name};MOTION_BUILD_DIR=${PROJECT_BINARY_DIR}")
 endforeach()
 
@@ -58,3 +64,4 @@ add_test(NAME consumer.find_package
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR}
           ${CMAKE_CURRENT_BINARY_DIR}/consumer)
 set_tests_properties(consumer.find_package PROPERTIES LABELS "consumer" TIMEOUT 900)
+

@@ -6,9 +6,7 @@ set -euo pipefail
 mkdir -p "$MOTION_SCRATCH"
 cd "$MOTION_SCRATCH"
 fail() { echo "FAIL: $*" >&2; exit 1; }
-shared=$MOTION_SOURCE_DIR/../shared/data
-[ -d "$shared" ] || shared=$MOTION_SOURCE_DIR/../../shared/data
-walk=$shared/pymo_walk_120fps.bvh
+walk=$MOTION_SOURCE_DIR/tests/data/motion/pymo_walk_120fps.bvh
 fk=$MOTION_SOURCE_DIR/tests/data/motion/pymo_walk_blender_fk.csv
 
 "$MOTION" bvh info "$walk" >info.json

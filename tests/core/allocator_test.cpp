@@ -1,8 +1,10 @@
 #include <catch2/catch.hpp>
+#include <sys/mman.h>
 #include <sys/resource.h>
 #include <torch/torch.h>
 
 #include <cstdlib>
+#include <cstring>
 #include <thread>
 
 #include "libmotion/core/allocator.h"
@@ -30,6 +32,20 @@ long faults_of_rounds() {
   REQUIRE(sum == 10.0);
   return minor_faults() - before;
 }
+
+// Minor page faults of writing every byte of one fresh anonymous 40 MB mapping: what a block of
+// fresh pages costs on this machine (10 240 with 4 KB pages, far fewer with transparent huge
+// pages), measured rather than assumed.
+long fresh_block_faults() {
+  const size_t bytes = 40u * 1024 * 1024;
+  void* p = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  REQUIRE(p != MAP_FAILED);
+  const long before = minor_faults();
+  std::memset(p, 1, bytes);
+  const long faults = minor_faults() - before;
+  munmap(p, bytes);
+  return faults;
+}
 }  // namespace
 
 TEST_CASE("allocator: a large tensor allocated again reuses its block, without new pages", "[core][allocator]") {
@@ -39,11 +55,15 @@ TEST_CASE("allocator: a large tensor allocated again reuses its block, without n
   const auto s0 = core::allocator_stats();
   const long cached = faults_of_rounds();
   const auto s1 = core::allocator_stats();
-  // 40 MB is above glibc's largest mmap threshold (32 MB): each round maps and clears 10 240
-  // fresh 4 KB pages unless the block is reused.
-  INFO("minor page faults in 10 rounds of 40 MB: LibTorch's allocator " << plain << ", caching " << cached);
-  CHECK(plain > 50000);
-  CHECK(cached < 2000);
+  // 40 MB is above glibc's largest mmap threshold (32 MB): without reuse each round maps and
+  // touches a fresh block (about 10 fresh blocks in all); the cache reuses one block, so its
+  // faults are a small fraction of that whatever the page size.
+  const long fresh = fresh_block_faults();
+  INFO("minor page faults in 10 rounds of 40 MB: LibTorch's allocator " << plain << ", caching " << cached
+       << "; one fresh 40 MB block " << fresh);
+  REQUIRE(fresh > 0);
+  CHECK(plain >= 5 * fresh);
+  CHECK(cached * 5 < plain);
   CHECK(s1.reused - s0.reused >= 10);
   CHECK(s1.cached_bytes >= 40 * 1024 * 1024);
   core::release_cached_memory();

@@ -1,4 +1,7 @@
+#include <unistd.h>
+
 #include <catch2/catch.hpp>
+#include <filesystem>
 #include <fstream>
 #include <torch/torch.h>
 
@@ -53,9 +56,12 @@ TEST_CASE("hashes are stable, content-based and distinguish inputs", "[hash]") {
   // XXH3-128 of the empty input, from the xxHash reference (xxhsum -H2 on an empty file).
   CHECK(hash_bytes("") == "99aa06d3014798d86001c324468d497f");
   CHECK(hash_bytes("a") != hash_bytes("b"));
-  const std::string p = "/tmp/motion_hash_test.txt";
-  std::ofstream(p) << "hello";
+  const auto dir = std::filesystem::temp_directory_path() / ("motion_hash_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string p = (dir / "hello.txt").string();
+  { std::ofstream(p) << "hello"; }
   CHECK(hash_file(p) == hash_bytes("hello"));
+  std::filesystem::remove_all(dir);
   CHECK(hash_combine("a", "bc") != hash_combine("ab", "c"));
 }
 

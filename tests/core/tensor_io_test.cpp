@@ -7,6 +7,7 @@
 #include <thread>
 #include <torch/torch.h>
 
+#include "common/reference_tools.h"
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/error.h"
 #include "libmotion/core/tensor_io.h"
@@ -77,10 +78,7 @@ TEST_CASE("NPY round trip for several dtypes", "[io]") {
 
 TEST_CASE("numpy reads our NPY and we read numpy's", "[io][python]") {
   const std::string py = MOTION_PYTHON;
-  if (system((py + " -c 'import numpy' 2>/dev/null").c_str()) != 0) {
-    WARN("numpy not available to " << py << ": skipping the numpy cross-check");
-    return;
-  }
+  if (!motion::test::require_tool(motion::test::python_has(py, "numpy"), "numpy (" + py + ")")) return;
   auto t = torch::arange(12, torch::kFloat64).reshape({3, 4}) / 7.0;
   auto ours = scratch("ours.npy"), theirs = scratch("theirs.npy");
   write_npy(ours.string(), t);
@@ -98,17 +96,40 @@ TEST_CASE("numpy reads our NPY and we read numpy's", "[io][python]") {
 TEST_CASE("atomic writes leave no partial file when interrupted", "[io]") {
   auto p = scratch("atomic.csv");
   fs::remove(p);
+  // Handshake: the child writes one byte to a pipe once 100 000 lines are in its stream (and
+  // flushed to its temporary file), then keeps writing; the parent kills it only after reading
+  // that byte, so the kill always lands in the middle of a write.
+  int ready[2];
+  REQUIRE(pipe(ready) == 0);
   pid_t child = fork();
+  REQUIRE(child >= 0);
   if (child == 0) {
-    write_file_atomic(p.string(), [](std::ostream& out) {
+    close(ready[0]);
+    write_file_atomic(p.string(), [&](std::ostream& out) {
       for (int i = 0;; ++i) {
         out << i << "\n";
+        if (i == 100000) {
+          out.flush();
+          const char byte = 1;
+          if (::write(ready[1], &byte, 1) != 1) _exit(3);
+        }
         if (i % 1000 == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
       }
     });
     _exit(0);
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  close(ready[1]);
+  char byte = 0;
+  const ssize_t got = ::read(ready[0], &byte, 1);
+  close(ready[0]);
+  REQUIRE(got == 1);  // the child is writing (0 would mean it died before the handshake)
+  // Mid-write: the child's hidden temporary exists and holds data, the target does not.
+  const std::string child_temp = ".atomic.csv.tmp-" + std::to_string(child) + "-";
+  uintmax_t temp_bytes = 0;
+  for (const auto& e : fs::directory_iterator(p.parent_path()))
+    if (e.path().filename().string().rfind(child_temp, 0) == 0) temp_bytes = fs::file_size(e.path());
+  CHECK(temp_bytes > 500000);
+  CHECK_FALSE(fs::exists(p));
   kill(child, SIGKILL);
   int status = 0;
   waitpid(child, &status, 0);

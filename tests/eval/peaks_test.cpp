@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -19,16 +20,18 @@ namespace {
 // The paper's algorithm, plainly: the scalogram entry m_{k,i} (0 at a maximum at scale k, else
 // 1) is evaluated on the fly rather than stored (O(N^2) time, O(N) memory, so large N fit), the
 // row sums γ_k, their first argmin λ, and the columns that are 0 in every row 1..λ. No ranks, no
-// bounds, no vectorisation: an independent reference for the library's search.
+// bounds, no vectorisation: an independent reference for the library's search. max_scale > 0
+// keeps only the rows 1..min(max_scale, L) (the truncated scalogram).
 struct Naive {
   std::vector<int64_t> peaks;
   int64_t scale = 0;
   std::vector<int64_t> counts;  // c_k = N − γ_k, k = 0..L (entry 0 unused)
 };
 
-Naive naive_ampd(const std::vector<double>& x) {
+Naive naive_ampd(const std::vector<double>& x, int64_t max_scale = 0) {
   const int64_t n = static_cast<int64_t>(x.size());
-  const int64_t L = (n + 1) / 2 - 1;
+  int64_t L = (n + 1) / 2 - 1;
+  if (max_scale > 0) L = std::min(L, max_scale);
   Naive out;
   if (L < 1) return out;
   auto m = [&](int64_t k, int64_t i) {  // k = 1..L
@@ -228,14 +231,19 @@ TEST_CASE("AMPD max_scale bounds the search like a truncated scalogram", "[peaks
   torch::manual_seed(5);
   auto x = torch::randn({500}, torch::kFloat64).cumsum(0);
   auto full = to_vec(motion::eval::detrend_linear(x));
-  // Truncated naive: only rows 1..S.
-  const int64_t S = 9;
-  auto r = ampd(x, AmpdOptions{true, S});
-  CHECK(r.max_scale == S);
-  CHECK(r.scale >= 1);
-  CHECK(r.scale <= S);
-  for (int64_t i : r.peaks)
-    for (int64_t k = 1; k <= r.scale; ++k) CHECK((full[i] > full[i - k] && full[i] > full[i + k]));
+  // The truncated scalogram computed naively (rows 1..S), for S below and above the full
+  // search's λ: the same λ and the same peaks.
+  const int64_t lambda = naive_ampd(full).scale;
+  REQUIRE(lambda > 3);
+  for (int64_t S : {int64_t{3}, lambda - 1, lambda, lambda + 5, int64_t{400}}) {
+    INFO("max_scale " << S << ", full lambda " << lambda);
+    const auto expected = naive_ampd(full, S);
+    REQUIRE(!expected.peaks.empty());
+    auto r = ampd(x, AmpdOptions{true, S});
+    CHECK(r.max_scale == std::min<int64_t>(S, 249));
+    CHECK(r.scale == expected.scale);
+    CHECK(r.peaks == expected.peaks);
+  }
 }
 
 TEST_CASE("select_peaks keeps peaks inside a mask", "[peaks]") {

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "common/cca_reference.h"
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/error.h"
 #include "libmotion/core/tensor_io.h"
@@ -130,8 +131,13 @@ TEST_CASE("evaluate: rotation angle peaks, pooled column peaks, JSON", "[eval]")
   CHECK(e.twv.n_true == static_cast<int64_t>(find_peaks(ref.norm(2, 1)).size()));
   auto j = e.to_json();
   CHECK(j["twv"]["n_true"] == e.twv.n_true);
-  CHECK(j["local_cca"].get<double>() == Approx(local_cca(ref, pred).score));
-  CHECK(j["nmse"].get<double>() == Approx(nmse(ref, pred).nmse));
+  // NMSE and local CCA against values computed here: the closed form mean_d(MSE_d / var_d)
+  // (population variance of the reference) and the QR route of tests/common/cca_reference.h.
+  const auto r64 = ref.to(torch::kFloat64), p64 = pred.to(torch::kFloat64);
+  const double nmse_ref =
+      ((p64 - r64).pow(2).mean(0) / (r64 - r64.mean(0, true)).pow(2).mean(0)).mean().item<double>();
+  CHECK(j["nmse"].get<double>() == Approx(nmse_ref).epsilon(1e-9));
+  CHECK(j["local_cca"].get<double>() == Approx(motion::test::qr_local_cca(ref, pred)).epsilon(1e-6));
   // Six columns (two joints of positions): peaks per column, counts pooled.
   auto ref6 = smooth_motion(800, 6, 3), pred6 = smooth_motion(800, 6, 4);
   o.positions = true;

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <string>
 
+#include "common/reference_tools.h"
 #include "libmotion/core/error.h"
 #include "libmotion/core/tensor_io.h"
 #include "libmotion/eval/tsne.h"
@@ -40,6 +41,9 @@ TEST_CASE("t-SNE separates clearly separated clusters", "[tsne]") {
   CHECK(agree == 3 * per);
 
   // scikit-learn's trustworthiness of the embedding.
+  if (!motion::test::require_tool(motion::test::python_has(MOTION_PYTHON, "numpy sklearn"),
+                                  "numpy and scikit-learn (" + std::string(MOTION_PYTHON) + ")"))
+    return;
   auto dir = fs::temp_directory_path() / ("motion_tsne_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   motion::core::write_npy((dir / "x.npy").string(), x);

@@ -9,11 +9,18 @@
 using motion::eval::twv;
 using motion::eval::TwvOptions;
 
-TEST_CASE("TWV constants are the thesis's", "[twv]") {
-  TwvOptions o;
-  CHECK(o.window == 51);
-  CHECK(o.guard == 21);
-  CHECK(o.beta() == Approx(9.9).epsilon(1e-12));
+TEST_CASE("TWV by default: a 51-frame window (matches within 25 frames), beta 9.9", "[twv]") {
+  // One reference peak at 100 in 1001 speech frames (N_NT = 1000). A prediction 25 frames away
+  // matches; 26 frames away it is a miss and a false alarm: TWV = 1 - 1 - 9.9 / 1000.
+  auto near = twv({100}, {125}, 1001);
+  CHECK(near.n_correct == 1);
+  CHECK(near.twv == Approx(1.0));
+  auto far = twv({100}, {74}, 1001);
+  CHECK(far.n_correct == 0);
+  CHECK(far.n_spurious == 1);
+  CHECK(far.p_miss == 1.0);
+  CHECK(far.p_fa == Approx(1.0 / 1000));
+  CHECK(far.twv == Approx(-9.9 / 1000).epsilon(1e-12));
 }
 
 TEST_CASE("TWV reproduces the thesis figure for subject A, M_MFCC", "[twv]") {
@@ -22,9 +29,6 @@ TEST_CASE("TWV reproduces the thesis figure for subject A, M_MFCC", "[twv]") {
   CHECK(motion::eval::twv_from_rates(0.677, 0.0055) == Approx(1 - 0.677 - 0.05445));
   CHECK(motion::eval::twv_from_rates(0.677, 0.0055) < 0.269);
   CHECK(motion::eval::twv_from_rates(0.677, 0.0045) > 0.269);
-  // The P_FA that gives exactly 0.269 rounds to 0.005.
-  const double p_fa = (1 - 0.677 - 0.269) / 9.9;
-  CHECK(p_fa == Approx(0.005).margin(0.0005));
   // The same figure from counts: 1000 reference peaks, 323 matched, 5 454 false alarms in
   // 1 001 000 speech frames → P_FA = 5454/1000000.
   std::vector<int64_t> ref, pred;

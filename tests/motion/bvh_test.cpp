@@ -19,7 +19,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const char* kWalk = MOTION_SHARED_DATA_DIR "/pymo_walk_120fps.bvh";
+const char* kWalk = MOTION_TEST_DATA_DIR "/motion/pymo_walk_120fps.bvh";
 
 double max_abs(const torch::Tensor& x) { return x.abs().max().item<double>(); }
 

@@ -92,8 +92,25 @@ TEST_CASE("rigid fit under noise and lost markers, flagged frames", "[kabsch]") 
   INFO("max angle error " << err_angle.max().item<double>() << " rad, mean " << err_angle.mean().item<double>());
   CHECK(err_angle.max().item<double>() < 0.02);
   CHECK(err_angle.mean().item<double>() < 0.006);
-  // The residual estimates the noise: RMS over 3 coordinates of markers ~ sigma*sqrt(3*(n-2)/n).
-  CHECK(fit_main.rms_error.index({ok}).mean().item<double>() == Approx(sigma * std::sqrt(3.0)).epsilon(0.5));
+  // The residual measures the noise. To first order (σ is tiny against the marker spread) the
+  // residual sum of squares of a frame with n markers is σ²·χ²(k), k = 3n − 6 (6 parameters
+  // fitted), so rms = sqrt(RSS/n) has E = σ·E[√χ²_k]/√n, E[√χ²_k] = √2·Γ((k+1)/2)/Γ(k/2), and
+  // Var = σ²·k/n − E². The mean over the frames must lie within 4 standard errors of that.
+  auto n_used = fit_main.markers_used.index({ok}).to(torch::kFloat64).contiguous();
+  const double observed = fit_main.rms_error.index({ok}).mean().item<double>();
+  const int64_t frames = n_used.size(0);
+  auto na = n_used.accessor<double, 1>();
+  double expect = 0, variance = 0;
+  for (int64_t i = 0; i < frames; ++i) {
+    const double n = na[i], k = 3 * n - 6;
+    const double e = sigma * std::sqrt(2.0) * std::exp(std::lgamma((k + 1) / 2) - std::lgamma(k / 2)) / std::sqrt(n);
+    expect += e;
+    variance += sigma * sigma * k / n - e * e;
+  }
+  expect /= frames;
+  const double standard_error = std::sqrt(variance) / frames;
+  INFO("mean rms " << observed << " mm, expected " << expect << " ± " << standard_error);
+  CHECK(std::abs(observed - expect) < 4 * standard_error);
 }
 
 TEST_CASE("head motion from markers: reference pose rule and filling", "[kabsch]") {

@@ -3,7 +3,7 @@ implementation of BVH forward kinematics), for tests/motion/bvh_test.cpp.
 
 Run (Blender 3.4, headless):
   blender -b --factory-startup --python tests/data/motion/blender_fk.py -- \
-      /work/shared/data/pymo_walk_120fps.bvh tests/data/motion/pymo_walk_blender_fk.csv 4
+      tests/data/motion/pymo_walk_120fps.bvh tests/data/motion/pymo_walk_blender_fk.csv 4
 Imports with axis conversion off (file axes = Blender axes, forward Y up Z, scale 1), native
 Euler orders, then for every STEP-th frame (0-based frame index f, Blender frame f + 1) writes
 the world-space head of every pose bone (= the joint's global position). Columns: frame, then
