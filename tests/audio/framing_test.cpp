@@ -90,7 +90,15 @@ TEST_CASE("every feature kind yields the same frame count", "[audio][framing]") 
 }
 
 TEST_CASE("waveform vectors: chapter 3 and chapter 5 sizes", "[audio][wave]") {
-  torch::Tensor x = 0.1 * torch::randn({44100 * 2});
+  // A 97 Hz tone at 44.1 kHz: at 4 kHz it is sin(2π·97·j/4000) whatever the resampler (97 Hz
+  // is far inside its pass band), so the frames have a closed form. A one-sample shift of
+  // the framing would move them by up to 0.5·2π·97/4000 ≈ 0.076.
+  const double f0 = 97;
+  torch::Tensor x = 0.5 * torch::sin(2 * M_PI * f0 * torch::arange(44100 * 2, torch::kFloat64) / 44100.0);
+  x = x.to(torch::kFloat32);
+  auto tone_4k = [&](int64_t first, int64_t n) {
+    return 0.5 * torch::sin(2 * M_PI * f0 * torch::arange(first, first + n, torch::kFloat64) / 4000.0);
+  };
   audio::WaveConfig ch3;  // 4 kHz, 25 ms
   torch::Tensor a = audio::wave_features(x, 44100, 100, ch3);
   CHECK(a.size(0) == 200);
@@ -100,10 +108,16 @@ TEST_CASE("waveform vectors: chapter 3 and chapter 5 sizes", "[audio][wave]") {
   torch::Tensor b = audio::wave_features(x, 44100, 20, ch5);
   CHECK(b.size(0) == 40);
   CHECK(b.size(1) == 500);
-  // Row t is the resampled signal around t / fps.
-  torch::Tensor r = audio::resample(x, 44100, 4000);
-  CHECK(torch::allclose(a[10], r.slice(0, 400 - 50, 400 + 50)));
-  CHECK(torch::allclose(b[3], r.slice(0, 600 - 250, 600 + 250)));
+  // Row t holds the 4 kHz samples [t·hop − W/2, t·hop + W/2): hop 40, W 100 (ch. 3) and
+  // hop 200, W 500 (ch. 5).
+  for (int64_t t : {10, 57, 180}) {
+    INFO("ch. 3 row " << t);
+    CHECK((a[t].to(torch::kFloat64) - tone_4k(t * 40 - 50, 100)).abs().max().item<double>() < 5e-3);
+  }
+  for (int64_t t : {3, 20, 36}) {
+    INFO("ch. 5 row " << t);
+    CHECK((b[t].to(torch::kFloat64) - tone_4k(t * 200 - 250, 500)).abs().max().item<double>() < 5e-3);
+  }
 }
 
 namespace {

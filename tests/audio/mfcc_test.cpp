@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "common/reference_tools.h"
 #include "libmotion/audio/framing.h"
 #include "libmotion/audio/io.h"
 #include "libmotion/audio/mfcc.h"
@@ -82,7 +83,16 @@ TEST_CASE("SPTK's mel filterbank: triangles at equal mel spacing", "[audio][mfcc
   for (int64_t k = 1; k < 256; ++k) {
     const double m = 1127.01048 * std::log(1 + k * 8000.0 / 256 / 700);
     if (m > sp && m <= 20 * sp) CHECK(col[k].item<double>() == Approx(1.0).margin(1e-12));
-    // The peak of filter i is at mel (i + 1) * sp.
+  }
+  // The peak of filter i is at mel (i + 1) * sp: its heaviest bin is a neighbour of that mel.
+  auto mel_of_bin = [](int64_t k) { return 1127.01048 * std::log(1 + k * 8000.0 / 256 / 700); };
+  for (int64_t i = 0; i < 20; ++i) {
+    const int64_t kmax = F[i].argmax().item<int64_t>();
+    INFO("filter " << i << " peaks at bin " << kmax);
+    REQUIRE(kmax > 0);
+    REQUIRE(kmax < 256);
+    CHECK(mel_of_bin(kmax - 1) <= (i + 1) * sp);
+    CHECK(mel_of_bin(kmax + 1) >= (i + 1) * sp);
   }
   // A bin exactly at a centre mel would weigh 1; check the rising edge closed form for one bin.
   const int64_t k = 40;
@@ -109,8 +119,7 @@ TEST_CASE("static MFCC matches SPTK on the recorded voice of alsa-utils", "[audi
 }
 
 TEST_CASE("static MFCC matches a live sptk run on a random-pitch tone", "[audio][mfcc]") {
-  INFO("needs sptk (scripts/setup.sh)");
-  REQUIRE(std::system("command -v sptk >/dev/null 2>&1") == 0);
+  if (!motion::test::require_tool(std::system("command -v sptk >/dev/null 2>&1") == 0, "sptk")) return;
   const fs::path dir = fs::temp_directory_path() / ("motion_mfcc_" + std::to_string(getpid()));
   fs::create_directories(dir);
   // 0.8 s chirp + noise at 8 kHz, given to SPTK as raw float in 16-bit scale.
@@ -170,7 +179,30 @@ TEST_CASE("MFCC-39 layout, deltas and the FBank", "[audio][mfcc]") {
   const double sp = 1127.01048 * std::log(1 + 8000.0 / 700) / 41;
   const int64_t want = std::llround(1127.01048 * std::log(1 + 1000.0 / 700) / sp) - 1;
   CHECK(fb[50].argmax().item<int64_t>() == want);
-  // The FBank equals the MFCC's log mel energies: the DCT of it gives the cepstra.
+  // The FBank with the MFCC's bands is its log mel energies: their orthonormal DCT-II,
+  // c_k = sqrt(2/B) sum_j fb_j cos(pi k (j + 1/2) / B), gives the (unliftered) cepstra.
+  audio::MfccConfig plain;
+  plain.lifter = 0;
+  plain.deltas = false;
+  plain.energy = false;
+  audio::FbankConfig same;
+  same.spectral = plain.spectral;
+  same.bands = plain.mel_bands;
+  torch::Tensor ceps = audio::mfcc(x, 16000, 100, plain).to(torch::kFloat64);
+  torch::Tensor logmel = audio::log_fbank(x, 16000, 100, same).to(torch::kFloat64);
+  REQUIRE(ceps.sizes() == std::vector<int64_t>{100, plain.order});
+  REQUIRE(logmel.sizes() == std::vector<int64_t>{100, plain.mel_bands});
+  const int64_t B = plain.mel_bands;
+  auto la = logmel.accessor<double, 2>();
+  auto ca = ceps.accessor<double, 2>();
+  double worst = 0;
+  for (int64_t f = 0; f < 100; ++f)
+    for (int64_t k = 1; k <= plain.order; ++k) {
+      double s = 0;
+      for (int64_t j = 0; j < B; ++j) s += la[f][j] * std::cos(M_PI * k * (j + 0.5) / B);
+      worst = std::max(worst, std::abs(std::sqrt(2.0 / B) * s - ca[f][k - 1]));
+    }
+  CHECK(worst < 1e-3);
 }
 
 TEST_CASE("MFCC and FBank configs are strict", "[audio][mfcc]") {

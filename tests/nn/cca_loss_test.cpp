@@ -8,6 +8,7 @@
 #include <cmath>
 #include <string>
 
+#include "common/cca_reference.h"
 #include "libmotion/core/error.h"
 #include "libmotion/nn/cca_loss.h"
 
@@ -17,14 +18,8 @@ using torch::Tensor;
 
 namespace {
 
-// Reference canonical correlations (no regulariser): singular values of Q1ᵀQ2 where Q1, Q2
-// are orthonormal bases of the centred views (Björck & Golub). Descending.
-Tensor qr_reference(const Tensor& x, const Tensor& y) {
-  const Tensor cx = x - x.mean(0, true), cy = y - y.mean(0, true);
-  const Tensor q1 = std::get<0>(torch::linalg_qr(cx));
-  const Tensor q2 = std::get<0>(torch::linalg_qr(cy));
-  return torch::linalg_svdvals(q1.t().mm(q2));
-}
+// Reference canonical correlations (no regulariser): tests/common/cca_reference.h.
+Tensor qr_reference(const Tensor& x, const Tensor& y) { return motion::test::qr_canonical_correlations(x, y); }
 
 Tensor randn(int64_t m, int64_t n, torch::Dtype dtype = torch::kDouble) {
   return torch::randn({m, n}, torch::TensorOptions().dtype(dtype));

@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 #include <torch/torch.h>
 
+#include "common/cca_reference.h"
 #include "libmotion/core/config.h"
 #include "libmotion/core/error.h"
 #include "libmotion/nn/cccae.h"
@@ -41,17 +42,33 @@ TEST_CASE("CCCAE: shapes and parameter count", "[nn][cccae]") {
   CHECK(m->forward(x).sizes() == std::vector<int64_t>{64, 100});
   CHECK(parameter_count(*m) == mlp({100, 512, 256, 30}) + mlp({30, 256, 512, 100}));
   CHECK(m->pretrain_stages() == 2);
-  // α = 1: a recon term and a CCA term in [0, 3] (k = min(30, 3)).
+  // The loss against independent values (α = 0.7, ridge 0): the reconstruction error computed
+  // here from the network's output, the CCA term against the QR/SVD canonical correlations of
+  // the bottleneck and the view; total = mean((p(f(x)) − x)²) − α·Σρ (nn/cccae.h).
+  CcaLossOptions plain;
+  plain.r1 = 0;
+  plain.r2 = 0;
+  Cccae mw(CccaeOptions(100).alpha(0.7).cca(plain));
   auto y = torch::randn({64, 3});
-  auto l = m->loss(x, y);
+  torch::Tensor rho, recon;
+  {
+    torch::NoGradGuard g;
+    y.narrow(1, 0, 2).add_(mw->encode(x).narrow(1, 0, 2));  // correlations well inside (0, 1)
+    rho = motion::test::qr_canonical_correlations(mw->encode(x), y);
+    recon = (mw->forward(x) - x).to(torch::kFloat64).pow(2).mean();
+  }
+  REQUIRE(rho.size(0) == 3);
+  const double sum_rho = rho.sum().item<double>();
+  CHECK(sum_rho > 0.5);
+  auto l = mw->loss(x, y);
   REQUIRE(l.terms.size() == 2);
+  CHECK(l.terms[0].first == "recon");
   CHECK(l.terms[1].first == "cca");
-  const double cca = l.terms[1].second.item<double>();
-  CHECK(cca >= 0);
-  CHECK(cca <= 3.0 + 1e-6);
-  CHECK(l.total.item<double>() == Approx(l.terms[0].second.item<double>() - cca).epsilon(1e-5));
+  CHECK(l.terms[0].second.item<double>() == Approx(recon.item<double>()).epsilon(1e-5));
+  CHECK(l.terms[1].second.item<double>() == Approx(sum_rho).epsilon(1e-4));
+  CHECK(l.total.item<double>() == Approx(recon.item<double>() - 0.7 * sum_rho).epsilon(1e-4));
   l.total.backward();
-  for (auto& p : m->parameters()) {
+  for (auto& p : mw->parameters()) {
     REQUIRE(p.grad().defined());
     CHECK(torch::isfinite(p.grad()).all().item<bool>());
   }
@@ -113,6 +130,19 @@ TEST_CASE("Double DCCCAE: shapes, terms and parameter count", "[nn][dcccae]") {
                   lt.terms[2].second.item<double>() - lt.terms[3].second.item<double>() -
                   0.5 * lt.terms[4].second.item<double>();
   CHECK(lt.total.item<double>() == Approx(expect).epsilon(1e-5));
+  // The terms against values computed here: each AE's reconstruction error from its own
+  // output, and the embedding CCA against the QR/SVD canonical correlations of the two
+  // embeddings (the default ridge 1e-4 moves them by less than 1e-2 here).
+  {
+    torch::NoGradGuard g;
+    auto zw = m->wave()->encode(x), zm = m->motion()->encode(y);
+    const double rw = (m->wave()->decode(zw) - x).to(torch::kFloat64).pow(2).mean().item<double>();
+    const double rm = (m->motion()->decode(zm) - y).to(torch::kFloat64).pow(2).mean().item<double>();
+    CHECK(lt.terms[0].second.item<double>() == Approx(rw).epsilon(1e-5));
+    CHECK(lt.terms[1].second.item<double>() == Approx(rm).epsilon(1e-5));
+    const double rho = motion::test::qr_canonical_correlations(zw, zm).sum().item<double>();
+    CHECK(lt.terms[4].second.item<double>() == Approx(rho).margin(1e-2));
+  }
   CHECK(m->predict(x).sizes() == std::vector<int64_t>{40, 5});
   CHECK_THROWS_AS(m->loss(x, torch::randn({40, 7})), ShapeError);
 }

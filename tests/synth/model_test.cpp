@@ -1,3 +1,5 @@
+#include <unistd.h>
+
 #include <catch2/catch.hpp>
 #include <torch/torch.h>
 
@@ -244,7 +246,7 @@ TEST_CASE("beat gestures peak at the pitch accents", "[synth][body]") {
 }
 
 TEST_CASE("a corpus is byte-identical for a seed and complete in every layout", "[synth][corpus]") {
-  const fs::path tmp = fs::temp_directory_path() / "libmotion_synth_test";
+  const fs::path tmp = fs::temp_directory_path() / ("libmotion_synth_test_" + std::to_string(::getpid()));
   fs::remove_all(tmp);
   for (Layout layout : {Layout::kUoe, Layout::kIemocap, Layout::kTrinity}) {
     CorpusOptions o;
@@ -307,15 +309,12 @@ TEST_CASE("append_fixed writes the characters of std::to_chars fixed", "[synth]"
     return s;
   };
   Rng rng(5);
-  int64_t n = 0;
   for (int d : {0, 2, 3, 4, 6, 7, 9})
     for (int k = 0; k < 20000; ++k) {
       const double mag = std::pow(10.0, rng.uniform(-8, 9));
       const double v = (rng.uniform() < 0.5 ? -1 : 1) * mag * rng.uniform();
       if (got(v, d) != ref(v, d)) FAIL("v " << v << " decimals " << d << ": " << got(v, d) << " vs " << ref(v, d));
-      ++n;
     }
-  CHECK(n == 140000);
   // Exact ties, values rounding to (minus) zero, large and non-finite values.
   for (double v : {0.03125, -0.03125, 0.5, 2.5, -2.5, 1.00005, 0.0, -0.0, -0.00001, 1e-300, 123456789.12345,
                    1e17, -1e300, 9.99995, 0.99999999, std::numeric_limits<double>::infinity(),

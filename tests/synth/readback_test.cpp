@@ -1,5 +1,7 @@
 // Synthetic corpora read back by libmotion's own readers (motion::read_uoe_*, read_iemocap_head,
 // read_bvh, the rigid-body fit) and the speech-motion relation measured with eval::local_cca.
+#include <unistd.h>
+
 #include <catch2/catch.hpp>
 #include <torch/torch.h>
 
@@ -23,7 +25,7 @@ namespace mm = motion::motion;
 namespace {
 
 fs::path fresh(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("libmotion_synth_" + name);
+  const fs::path p = fs::temp_directory_path() / ("libmotion_synth_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(p);
   return p;
 }
