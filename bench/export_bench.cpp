@@ -44,8 +44,8 @@
 #include "libmotion/export/from_run.h"
 #include "libmotion/export/model.h"
 #include "libmotion/export/stream.h"
-#include "libmotion/export/synth.h"
-#include "libmotion/nn/dcccae.h"
+#include "libmotion/export/synthesis.h"
+#include "libmotion/nn/double_dcccae.h"
 #include "libmotion/nn/frame_to_sequence.h"
 #include "libmotion/nn/postfilter.h"
 

@@ -24,7 +24,7 @@
 #include "libmotion/core/parallel.h"
 #include "libmotion/core/threads.h"
 #include "libmotion/nn/cccae.h"
-#include "libmotion/nn/dcccae.h"
+#include "libmotion/nn/double_dcccae.h"
 #include "libmotion/nn/frame_to_sequence.h"
 #include "libmotion/nn/layers.h"
 #include "libmotion/nn/postfilter.h"

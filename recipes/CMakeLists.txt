@@ -1,22 +1,34 @@
-# Recipes: one executable per thesis chapter (recipes/chN_*/main.cpp), sharing the stage
-# runner in recipes/common. Each recipe folder holds its YAML and a README citing the chapter.
+# Recipes: one executable per thesis chapter (recipes/chN_*/main.cpp and the other sources of its
+# folder), sharing the start-up and stage runner in recipes/common (all three recipes) and the
+# waveform embeddings in recipes/head (the head-motion recipes, chapters 3 and 4). Each recipe
+# folder holds its YAML and a README citing the chapter.
 file(GLOB MOTION_RECIPE_COMMON CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/common/*.cpp)
+find_package(CLI11 REQUIRED)
 add_library(motion_recipe_common STATIC ${MOTION_RECIPE_COMMON})
-target_link_libraries(motion_recipe_common PUBLIC motion)
+target_link_libraries(motion_recipe_common PUBLIC motion PRIVATE CLI11::CLI11)
 target_include_directories(motion_recipe_common PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(motion_recipe_common PUBLIC MOTION_RECIPE_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+target_compile_options(motion_recipe_common PRIVATE ${MOTION_WARNINGS})
 motion_use_pch(motion_recipe_common)
 
+file(GLOB MOTION_RECIPE_HEAD CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/head/*.cpp)
+add_library(motion_recipe_head STATIC ${MOTION_RECIPE_HEAD})
+target_link_libraries(motion_recipe_head PUBLIC motion_recipe_common)
+target_compile_options(motion_recipe_head PRIVATE ${MOTION_WARNINGS})
+motion_use_pch(motion_recipe_head)
+
 file(GLOB MOTION_RECIPE_DIRS LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ch*)
-find_package(CLI11 REQUIRED)
 foreach(dir ${MOTION_RECIPE_DIRS})
   if(IS_DIRECTORY ${dir} AND EXISTS ${dir}/main.cpp)
     get_filename_component(name ${dir} NAME)
     file(GLOB sources CONFIGURE_DEPENDS ${dir}/*.cpp)
     add_executable(${name} ${sources})
     set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
-    target_link_libraries(${name} PRIVATE motion_recipe_common CLI11::CLI11)
+    target_link_libraries(${name} PRIVATE motion_recipe_common)
+    if(name MATCHES "_head_")
+      target_link_libraries(${name} PRIVATE motion_recipe_head)
+    endif()
     target_compile_options(${name} PRIVATE ${MOTION_WARNINGS})
     motion_use_pch(${name})
   endif()
 endforeach()
-target_compile_definitions(motion_recipe_common PUBLIC MOTION_RECIPE_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")

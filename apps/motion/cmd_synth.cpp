@@ -10,7 +10,7 @@
 #include "libmotion/core/error.h"
 #include "libmotion/export/model.h"
 #include "libmotion/export/stream.h"
-#include "libmotion/export/synth.h"
+#include "libmotion/export/synthesis.h"
 
 namespace {
 

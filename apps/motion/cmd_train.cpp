@@ -1,11 +1,11 @@
 // `motion train --config CFG.yaml --out RUN_DIR [--set key=value ...] [--resume]`: trains any
 // network of models/*.yaml (embedding, regressor, post-filter) on aligned feature and motion
-// files (libmotion/train/run.h describes the configuration and the run folder).
+// files (libmotion/train/train_from_config.h describes the configuration and the run folder).
 // Exit status 130 after SIGINT/SIGTERM (a checkpoint is saved; continue with --resume).
 #include <spdlog/spdlog.h>
 
 #include "command.h"
-#include "libmotion/train/run.h"
+#include "libmotion/train/train_from_config.h"
 
 namespace {
 

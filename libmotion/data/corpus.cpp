@@ -414,11 +414,8 @@ std::string feature_config_text(const LoadConfig& c, const audio::FeatureConfig&
 
 }  // namespace
 
-Recording load_recording(const RecordingFiles& f, Layout layout, const LoadConfig& config,
-                         FeatureCache* cache) {
-  config.validate();
-  const double fps = config.fps_for(layout);
-  audio::Audio a = audio::read_audio(f.audio);
+int64_t target_channel(const RecordingFiles& f, const audio::Audio& a, Layout layout,
+                       const LoadConfig& config) {
   int64_t channel = config.channel_for(layout);
   // IEMOCAP dialog audio: channel 0 is the F actor's microphone, 1 the M actor's (the layout
   // of `motion datagen`); the target is the marker wearer. Mono files are used as they are.
@@ -427,6 +424,15 @@ Recording load_recording(const RecordingFiles& f, Layout layout, const LoadConfi
   if (channel >= a.channels())
     throw ShapeError(f.audio + ": audio channel " + std::to_string(channel) + " requested, file has " +
                      std::to_string(a.channels()));
+  return channel;
+}
+
+Recording load_recording(const RecordingFiles& f, Layout layout, const LoadConfig& config,
+                         FeatureCache* cache) {
+  config.validate();
+  const double fps = config.fps_for(layout);
+  audio::Audio a = audio::read_audio(f.audio);
+  const int64_t channel = target_channel(f, a, layout, config);
   torch::Tensor mono = audio::select_channel(a, channel);
   const int64_t Ta = audio::frame_count(a.frames(), a.sample_rate, fps);
 

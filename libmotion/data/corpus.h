@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "libmotion/audio/features.h"
+#include "libmotion/audio/io.h"
 #include "libmotion/audio/vad.h"
 #include "libmotion/core/config.h"
 #include "libmotion/data/cache.h"
@@ -113,6 +114,13 @@ struct LoadConfig {
   void validate() const;
   std::string to_string() const;
 };
+
+// The channel of `audio` (read from files.audio) that holds the target speaker as
+// load_recording takes it: LoadConfig::audio_channel when set, else channel 0 for UoE, the
+// marker wearer's microphone for IEMOCAP dialogs (mono files as they are), the mix otherwise
+// (-1). ShapeError naming the file when that channel does not exist.
+int64_t target_channel(const RecordingFiles& files, const audio::Audio& audio, Layout layout,
+                       const LoadConfig& config);
 
 // Loads and aligns one recording (features via `cache` when given).
 Recording load_recording(const RecordingFiles& files, Layout layout, const LoadConfig& config,

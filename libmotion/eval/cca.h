@@ -6,7 +6,7 @@
 //   Σxx = X̄ᵀX̄/(T−1) + reg·I, Σyy likewise, Σxy = X̄ᵀȲ/(T−1),
 //   T = Σxx^{-1/2} Σxy Σyy^{-1/2} = U S Vᵀ,  A = Σxx^{-1/2} U_k,  B = Σyy^{-1/2} V_k,
 // the canonical correlations are S_k (descending). With reg = 0 the projections X̄A, ȲB have
-// unit variance. Computed in float64 (nn::cca_decompose); eigenvalues of Σ below 1e-12·λmax
+// unit variance. Computed in float64 (linalg::cca_decompose); eigenvalues of Σ below 1e-12·λmax
 // are treated as zero, so constant or duplicated columns carry no correlation.
 //
 // Local CCA: A, B fitted once on the whole pair; windows of `window` frames starting at
@@ -16,6 +16,11 @@
 // A pair whose projection is constant inside a window (no variance, Pearson undefined)
 // counts as correlation 0 there.
 #include <torch/types.h>
+
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include <cstdint>
 #include <utility>
@@ -70,5 +75,19 @@ LocalCcaResult local_cca(const torch::Tensor& x, const torch::Tensor& y,
 // Local CCA with projections fitted elsewhere (options.k and options.reg are ignored).
 LocalCcaResult local_cca(const LinearCca& fitted, const torch::Tensor& x, const torch::Tensor& y,
                          const LocalCcaOptions& options = {});
+
+// Local CCA with one projection for many sequences (thesis Table 5.2): linear CCA of features
+// against motion fitted on the training frames (at most `fit_frames`, evenly spaced, with the
+// covariance regulariser `options.reg`), then the local CCA of every sequence of each part with
+// that projection, averaged per part over the sequences at least `options.window` long.
+struct FittedLocalCca {
+  bool fitted = false;  // false: fewer training frames than dimensions (see note)
+  std::string note;
+  std::map<std::string, double> by_part;  // part -> mean score (NaN when no sequence is long enough)
+};
+FittedLocalCca fitted_local_cca(
+    const std::vector<torch::Tensor>& train_x, const std::vector<torch::Tensor>& train_y,
+    const std::map<std::string, std::vector<std::pair<torch::Tensor, torch::Tensor>>>& parts,
+    const LocalCcaOptions& options, int64_t fit_frames = 20000);
 
 }  // namespace motion::eval

@@ -14,12 +14,12 @@
 #include "libmotion/export/model.h"
 #include "libmotion/export/spec_io.h"
 #include "libmotion/nn/cccae.h"
-#include "libmotion/nn/dcccae.h"
+#include "libmotion/nn/double_dcccae.h"
 #include "libmotion/nn/frame_to_sequence.h"
 #include "libmotion/nn/factory.h"
 #include "libmotion/nn/postfilter.h"
 #include "libmotion/nn/regressor.h"
-#include "libmotion/train/trainer.h"
+#include "libmotion/nn/weights.h"
 
 namespace motion::exporting {
 namespace fs = std::filesystem;
@@ -88,7 +88,7 @@ std::shared_ptr<nn::NetworkImpl> load_network(const core::ConfigNode& model, con
     model.fail("type", key + " must be a " + want_kind + " network, got '" + net->kind() + "'");
   const std::string weights = join(dir, "model.pt");
   if (!fs::exists(weights)) throw IoError(weights, "missing: the trained weights of the " + key);
-  train::load_weights(*net, weights);  // IoError naming the file and any tensor of another shape
+  nn::load_weights(*net, weights);  // IoError naming the file and any tensor of another shape
   net->eval();
   return net;
 }
@@ -153,6 +153,44 @@ YAML::Node network_entry(const std::string& dir, const core::ConfigNode& model) 
   n["dir"] = dir;
   n["model"] = YAML::Clone(model.raw());
   return n;
+}
+
+// The weights of a manifest's three networks exist (run_dir/<dir>/model.pt).
+template <class Manifest>
+void check_weights(const std::string& run_dir, const Manifest& m) {
+  for (const auto* d : {&m.encoder_dir, &m.regressor_dir, &m.postfilter_dir}) {
+    const std::string weights = join(join(run_dir, *d), "model.pt");
+    if (!fs::exists(weights)) throw IoError(weights, "missing: train the network before writing the manifest");
+  }
+}
+
+// The entries every manifest has: format, system, rates, channels and the three networks.
+template <class Manifest>
+YAML::Node manifest_root(const Manifest& m, const char* system) {
+  YAML::Node root(YAML::NodeType::Map);
+  root["format"] = kRunFormatName;
+  root["format_version"] = kRunFormatVersion;
+  root["system"] = system;
+  root["sample_rate"] = m.sample_rate;
+  root["fps"] = m.fps;
+  root["channels"] = m.channels;
+  root["representation"] = m.representation;
+  root["encoder"] = network_entry(m.encoder_dir, m.encoder_model);
+  root["regressor"] = network_entry(m.regressor_dir, m.regressor_model);
+  root["postfilter"] = network_entry(m.postfilter_dir, m.postfilter_model);
+  return root;
+}
+
+// run_dir/export.yaml with `info` (JSON text parsed by YAML: JSON is YAML), atomically.
+void write_manifest(const std::string& run_dir, YAML::Node root, const nlohmann::json& info,
+                    const std::string& what) {
+  root["info"] = YAML::Load(info.dump());
+  YAML::Emitter e;
+  e << root;
+  core::write_file_atomic(join(run_dir, kRunManifest), [&](std::ostream& o) {
+    o << "# The trained " << what << " of this run directory for `motion export --run` (docs/export.md).\n"
+      << e.c_str() << "\n";
+  });
 }
 
 // The framing hop: sample_rate / fps, which must be a whole number of samples.
@@ -257,39 +295,19 @@ PipelineSpec waveform_head_pipeline(const WaveformHeadSystem& sys) {
 void write_run_manifest(const std::string& run_dir, const RunManifest& m,
                         const core::Normalizer& wave_norm, const core::Normalizer& embedding_norm,
                         const core::Normalizer& motion_norm) {
-  for (const auto* d : {&m.encoder_dir, &m.regressor_dir, &m.postfilter_dir}) {
-    const std::string weights = join(join(run_dir, *d), "model.pt");
-    if (!fs::exists(weights)) throw IoError(weights, "missing: train the network before writing the manifest");
-  }
+  check_weights(run_dir, m);
   check_normalizers("run manifest", wave_norm, embedding_norm, motion_norm);
   write_normalizer(join(run_dir, m.wave_norm), wave_norm);
   write_normalizer(join(run_dir, m.embedding_norm), embedding_norm);
   write_normalizer(join(run_dir, m.motion_norm), motion_norm);
 
-  YAML::Node root(YAML::NodeType::Map);
-  root["format"] = kRunFormatName;
-  root["format_version"] = kRunFormatVersion;
-  root["system"] = kHeadSystem;
-  root["sample_rate"] = m.sample_rate;
-  root["fps"] = m.fps;
-  root["channels"] = m.channels;
-  root["representation"] = m.representation;
-  root["encoder"] = network_entry(m.encoder_dir, m.encoder_model);
-  root["regressor"] = network_entry(m.regressor_dir, m.regressor_model);
-  root["postfilter"] = network_entry(m.postfilter_dir, m.postfilter_model);
+  YAML::Node root = manifest_root(m, kHeadSystem);
   YAML::Node norms(YAML::NodeType::Map);
   norms["wave"] = m.wave_norm;
   norms["embedding"] = m.embedding_norm;
   norms["motion"] = m.motion_norm;
   root["normalizers"] = norms;
-  // info as JSON text parsed by YAML (JSON is YAML).
-  root["info"] = YAML::Load(m.info.dump());
-  YAML::Emitter e;
-  e << root;
-  core::write_file_atomic(join(run_dir, kRunManifest), [&](std::ostream& o) {
-    o << "# The trained system of this run directory for `motion export --run` (docs/export.md).\n"
-      << e.c_str() << "\n";
-  });
+  write_manifest(run_dir, root, m.info, "system");
 }
 
 std::string run_system(const std::string& run_dir) {
@@ -397,10 +415,7 @@ PipelineSpec body_pipeline(const BodySystem& sys) {
 void write_body_run_manifest(const std::string& run_dir, const BodyRunManifest& m,
                              const core::Normalizer& wave_norm, const core::Normalizer& embedding_norm,
                              const core::Normalizer& motion_norm, const torch::Tensor& values) {
-  for (const auto* d : {&m.encoder_dir, &m.regressor_dir, &m.postfilter_dir}) {
-    const std::string weights = join(join(run_dir, *d), "model.pt");
-    if (!fs::exists(weights)) throw IoError(weights, "missing: train the network before writing the manifest");
-  }
+  check_weights(run_dir, m);
   check_normalizers("body manifest", wave_norm, embedding_norm, motion_norm);
   if (motion_norm.dims() != static_cast<int64_t>(m.modelled.size()))
     throw ShapeError("body manifest: motion normaliser of " + std::to_string(motion_norm.dims()) +
@@ -415,17 +430,7 @@ void write_body_run_manifest(const std::string& run_dir, const BodyRunManifest& 
   write_normalizer(join(run_dir, "normalizers/motion"), motion_norm);
   core::write_npy(join(run_dir, "normalizers/columns.npy"), values.to(torch::kFloat64));
 
-  YAML::Node root(YAML::NodeType::Map);
-  root["format"] = kRunFormatName;
-  root["format_version"] = kRunFormatVersion;
-  root["system"] = kBodySystem;
-  root["sample_rate"] = m.sample_rate;
-  root["fps"] = m.fps;
-  root["channels"] = m.channels;
-  root["representation"] = m.representation;
-  root["encoder"] = network_entry(m.encoder_dir, m.encoder_model);
-  root["regressor"] = network_entry(m.regressor_dir, m.regressor_model);
-  root["postfilter"] = network_entry(m.postfilter_dir, m.postfilter_model);
+  YAML::Node root = manifest_root(m, kBodySystem);
   YAML::Node norms(YAML::NodeType::Map);
   norms["wave"] = "normalizers/wave";
   norms["embedding"] = "normalizers/embedding";
@@ -435,13 +440,7 @@ void write_body_run_manifest(const std::string& run_dir, const BodyRunManifest& 
   cols["modelled"] = m.modelled;
   cols["values"] = "normalizers/columns.npy";
   root["columns"] = cols;
-  root["info"] = YAML::Load(m.info.dump());
-  YAML::Emitter e;
-  e << root;
-  core::write_file_atomic(join(run_dir, kRunManifest), [&](std::ostream& o) {
-    o << "# The trained body system of this run directory for `motion export --run` (docs/export.md).\n"
-      << e.c_str() << "\n";
-  });
+  write_manifest(run_dir, root, m.info, "body system");
 }
 
 BodySystem load_body_run(const std::string& run_dir) {

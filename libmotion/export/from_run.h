@@ -19,7 +19,7 @@
 //     normalizers: {wave: normalizers/wave, embedding: normalizers/embedding,
 //                   motion: normalizers/motion}
 //     info: {...}                       # free provenance, copied to meta.json
-//   <dir>/model.pt               final weights of each network (train::save_weights)
+//   <dir>/model.pt               final weights of each network (nn::save_weights)
 //   <prefix>_mean.npy, <prefix>_std.npy   each normaliser's statistics ([D] float64; std > 0)
 // Paths are relative to the run directory.
 //

@@ -9,7 +9,7 @@
 // (no autograd through eigh or svd, hence no 1/(λi−λj) terms and no sqrt at 0), with
 // A = Σ11^{-1/2}U_k, B = Σ22^{-1/2}V_k, D = diag(top-k correlations):
 //   ∂(Σσ)/∂H1 = (H̄2·B − H̄1·A·D)·Aᵀ/(m−1),   ∂(Σσ)/∂H2 = (H̄1·A − H̄2·B·D)·Bᵀ/(m−1).
-// Inverse square roots come from eigh of the regularised covariances; eigenvalues below
+// The CCA itself is linalg::cca_of_centred (libmotion/linalg/cca.h): eigenvalues below
 // 1e-12·λmax are treated as zero (pseudo-inverse), so a constant or duplicated column adds no
 // correlation and no NaN even with r = 0. See docs/cca.md for the traps this avoids.
 #include <torch/nn/module.h>
@@ -25,29 +25,6 @@ struct CcaLossOptions {
   double r1 = 1e-4;  // ridge added to Σ11 (units of H1's variance)
   double r2 = 1e-4;  // ridge added to Σ22
 };
-
-// Relative eigenvalue floor of the covariance inverse square roots (see above).
-constexpr double kCcaEigenFloor = 1e-12;
-
-// The closed-form CCA of two views, float64, without autograd.
-struct CcaDecomposition {
-  torch::Tensor mean1;         // [o1] column means of H1
-  torch::Tensor mean2;         // [o2]
-  torch::Tensor a;             // [o1, k] A = Σ11^{-1/2} U_k (projections of the centred H1)
-  torch::Tensor b;             // [o2, k] B = Σ22^{-1/2} V_k
-  torch::Tensor correlations;  // [k] canonical correlations, descending
-};
-
-// Resolves k (0 → min(o1, o2)) and checks shapes: both 2-D, same number of rows m,
-// m > max(o1, o2) (a smaller batch makes the centred covariance singular: ShapeError naming
-// m, o1 and o2), 0 ≤ k ≤ min(o1, o2), r1, r2 ≥ 0 and finite. `what` prefixes the messages.
-int64_t cca_check(const torch::Tensor& h1, const torch::Tensor& h2, int64_t k, double r1,
-                  double r2, const char* what = "cca");
-
-// CCA of H1 [m, o1] and H2 [m, o2] (any floating dtype; computed in float64). k = 0 → min.
-// Note m ≤ o1 + o2 lets the two column spans meet, which makes some correlations trivially 1.
-CcaDecomposition cca_decompose(const torch::Tensor& h1, const torch::Tensor& h2, int64_t k = 0,
-                               double r1 = 0, double r2 = 0);
 
 // Loss = −Σ_{i≤k} ρ_i, a 0-dim tensor in h1's dtype; differentiable w.r.t. h1 and h2
 // (first order). Needs m > max(o1, o2) rows (ShapeError otherwise).

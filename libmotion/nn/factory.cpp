@@ -3,7 +3,7 @@
 #include <torch/torch.h>
 
 #include "libmotion/nn/cccae.h"
-#include "libmotion/nn/dcccae.h"
+#include "libmotion/nn/double_dcccae.h"
 #include "libmotion/nn/frame_to_sequence.h"
 #include "libmotion/nn/postfilter.h"
 #include "libmotion/nn/regressor.h"

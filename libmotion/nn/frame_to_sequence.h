@@ -6,7 +6,7 @@
 // Hidden sizes of the FNN (ours): 256 → 512 → 512 → 90.
 #include <torch/types.h>
 
-#include "libmotion/nn/dcccae.h"
+#include "libmotion/nn/double_dcccae.h"
 #include "libmotion/nn/layers.h"
 #include "libmotion/nn/network.h"
 

@@ -131,12 +131,4 @@ class InterruptGuard {
 bool interrupt_requested();
 void clear_interrupt();
 
-// Model weights alone (parameters and buffers), atomically.
-void save_weights(torch::nn::Module& model, const std::string& path);
-// Loads weights saved by save_weights into `model`. IoError naming `path` when the file is
-// missing or unreadable, lacks one of the model's tensors, or holds a tensor whose shape differs
-// from the model's (the message names the tensor and both shapes); the model is then left
-// unchanged.
-void load_weights(torch::nn::Module& model, const std::string& path);
-
 }  // namespace motion::train

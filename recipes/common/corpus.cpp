@@ -6,7 +6,6 @@
 
 #include "libmotion/core/error.h"
 #include "libmotion/core/hash.h"
-#include "libmotion/data/corpus.h"
 #include "libmotion/data/synth/corpus.h"
 
 namespace motion::recipes {
@@ -50,28 +49,6 @@ std::string prepare_corpus(const CorpusSpec& spec, const std::string& run_dir) {
   spdlog::info("synthetic {} corpus: {} recordings, {:.1f} min, in {}", spec.layout,
                summary.recordings, summary.seconds / 60, root);
   return root;
-}
-
-std::vector<data::Recording> load_recordings(const CorpusSpec& spec, const std::string& root,
-                                             const audio::FeatureConfig& features,
-                                             const std::string& cache_dir) {
-  data::LoadConfig lc;
-  lc.fps = features.fps;
-  lc.features = features;
-  lc.cache_dir = cache_dir;
-  auto corpus = data::load_corpus(data::layout_from_string(spec.layout), root, lc);
-  spdlog::info("{} features: {} recordings (cache: {} hits, {} computed)",
-               audio::to_string(features.kind), corpus.recordings.size(), corpus.cache_hits,
-               corpus.cache_misses);
-  return std::move(corpus.recordings);
-}
-
-std::string recording_audio(const CorpusSpec& spec, const std::string& root,
-                            const std::string& subject, const std::string& id) {
-  const auto scan = data::scan_corpus(data::layout_from_string(spec.layout), root);
-  for (const auto& r : scan.recordings)
-    if (r.subject == subject && r.id == id) return r.audio;
-  throw IoError(root, "no recording " + id + " of subject " + subject);
 }
 
 }  // namespace motion::recipes

@@ -1,13 +1,10 @@
 #pragma once
-// Corpus access for the recipes: an existing corpus root, or the embedded synthetic default
-// generated into the run folder; aligned recordings per feature kind through the corpus
-// loaders (libmotion/data) and their feature cache.
+// The corpus of a recipe: an existing corpus root, or the embedded synthetic default generated
+// into the run folder (the recipes then prepare it with libmotion/data/prepare.h).
 #include <string>
 #include <vector>
 
-#include "libmotion/audio/features.h"
 #include "libmotion/core/config.h"
-#include "libmotion/data/recording.h"
 
 namespace motion::recipes {
 
@@ -23,14 +20,5 @@ struct CorpusSpec {
 
 // Generates the synthetic corpus when spec.root is empty; returns the corpus root.
 std::string prepare_corpus(const CorpusSpec& spec, const std::string& run_dir);
-
-// Every recording of the corpus with `features` at `fps`, in the loader's order.
-std::vector<data::Recording> load_recordings(const CorpusSpec& spec, const std::string& root,
-                                             const audio::FeatureConfig& features,
-                                             const std::string& cache_dir);
-
-// The audio file of recording `id` of `subject` (IoError naming the corpus if absent).
-std::string recording_audio(const CorpusSpec& spec, const std::string& root,
-                            const std::string& subject, const std::string& id);
 
 }  // namespace motion::recipes

@@ -137,6 +137,42 @@ if grep -q "running" log1b.txt; then fail "rerun ran stages: $(grep running log1
 "$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/same_numbers.py" run1/results.json run2/results.json evaluation embedding figures \
   || fail "second run gave other numbers"
 
+# Reuse of trained embeddings through corpora.<name>.embeddings_from (a chapter-3 run's
+# embeddings.json; here one naming run1's own AE / CCCAE folders): the embedding stage loads those
+# weights, so its table equals run1's. Only the corpus and embedding stages are selected, so the
+# run stops, as it must, at the first regression stage it would need.
+"$MOTION_PYTHON" - run1 > emb.json <<'PY'
+import json, os, sys
+run = os.path.abspath(sys.argv[1])
+subjects = sorted(os.listdir(os.path.join(run, "uoe", "models")))
+print(json.dumps({"width": 30, "subjects": {s: {n: os.path.join(run, "uoe", "models", s, n) for n in ("ae30", "cccae30")}
+                                          for s in subjects}}))
+PY
+set +e
+"$recipe" --config "$cfg" --out run4 --set corpora.uoe.embeddings_from="$MOTION_SCRATCH/emb.json" \
+  --stage corpus --stage embedding > /dev/null 2> err4.txt; rc=$?
+set -e
+[ $rc -ne 0 ] && grep -q "regression.* is needed but not done" err4.txt || fail "embeddings_from run: $(tail -3 err4.txt)"
+"$MOTION_PYTHON" - run1/uoe/stages run4/uoe/stages <<'PY'
+import glob, json, os, sys
+a = sorted(glob.glob(os.path.join(sys.argv[2], "embedding.*.json")))
+assert a, "no embedding stage ran with embeddings_from"
+for f in a:
+    mine = json.load(open(f))["result"]
+    theirs = json.load(open(os.path.join(sys.argv[1], os.path.basename(f))))["result"]
+    assert mine == theirs, (f, mine, theirs)
+print("embeddings_from: %d embedding stages equal to the run that trained them" % len(a))
+PY
+# A manifest without the subject, and a missing file: errors naming the key, no report.
+echo '{"width": 30, "subjects": {}}' > emb_empty.json
+set +e
+"$recipe" --config "$cfg" --out run5 --set corpora.uoe.embeddings_from="$MOTION_SCRATCH/emb_empty.json" > /dev/null 2> err5.txt; rc=$?
+"$recipe" --config "$cfg" --out run6 --set corpora.uoe.embeddings_from=nothing.json > /dev/null 2> err6.txt; rc6=$?
+set -e
+[ $rc -ne 0 ] && grep -q "corpora.uoe.embeddings_from: no ae30 of subject" err5.txt || fail "empty manifest: $(cat err5.txt)"
+[ $rc6 -ne 0 ] && grep -q "embeddings_from" err6.txt || fail "missing manifest: $(cat err6.txt)"
+[ ! -e run5/results.md ] && [ ! -e run6/results.md ] || fail "a report was written with a bad embeddings_from"
+
 # Bad input: an unknown key fails with its path, exit 1, no report.
 set +e
 "$recipe" --config "$cfg" --out run3 --set regressors.MR.hiden=3 > /dev/null 2> err.txt; rc=$?

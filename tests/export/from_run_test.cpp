@@ -20,11 +20,12 @@
 #include "libmotion/export/from_run.h"
 #include "libmotion/export/model.h"
 #include "libmotion/export/stream.h"
-#include "libmotion/export/synth.h"
+#include "libmotion/export/synthesis.h"
 #include "libmotion/nn/factory.h"
 #include "libmotion/nn/frame_to_sequence.h"
 #include "libmotion/nn/postfilter.h"
 #include "libmotion/nn/regressor.h"
+#include "libmotion/nn/weights.h"
 #include "libmotion/train/dataset.h"
 #include "libmotion/train/trainer.h"
 
@@ -47,7 +48,7 @@ core::Normalizer random_norm(int64_t d, double scale) {
 }
 
 // Every frame of x through `net` with the training data layout (context frames clamped at the
-// ends), as recipes/common/experiment.cpp's run_frames does.
+// ends), as nn::run_sequence does.
 torch::Tensor per_frame(nn::NetworkImpl& net, const torch::Tensor& x) {
   torch::NoGradGuard g;
   const int64_t t = x.size(0);
@@ -76,7 +77,7 @@ void save_networks(const std::string& dir,
                    const std::vector<std::pair<std::shared_ptr<nn::NetworkImpl>, std::string>>& nets) {
   for (const auto& [net, sub] : nets) {
     fs::create_directories(dir + "/" + sub);
-    train::save_weights(*net, dir + "/" + sub + "/model.pt");
+    nn::save_weights(*net, dir + "/" + sub + "/model.pt");
     net->eval();
   }
 }
@@ -203,7 +204,7 @@ TEST_CASE("export --run: a run directory that lacks a piece is a clear error", "
   REQUIRE_NOTHROW(ex::read_run_manifest(r.dir));
   auto other = nn::build_network(core::ConfigNode::load_string(
       "{type: cccae, input_dim: 100, hidden: [20], bottleneck: 6}", "other"));
-  train::save_weights(*other, r.dir + "/cccae6/model.pt");
+  nn::save_weights(*other, r.dir + "/cccae6/model.pt");
   expect_error("cccae6/model.pt");
 }
 

@@ -10,6 +10,7 @@
 
 #include "common/cca_reference.h"
 #include "libmotion/core/error.h"
+#include "libmotion/linalg/cca.h"
 #include "libmotion/nn/cca_loss.h"
 
 using motion::nn::cca_loss;
@@ -82,7 +83,7 @@ TEST_CASE("cca_loss with r = 0 equals minus the sum of QR/SVD canonical correlat
     o.r1 = o.r2 = 0;
     REQUIRE(cca_loss(x, y, o).item<double>() ==
             Approx(-ref.sum().item<double>()).margin(1e-8).epsilon(0));
-    const auto d = motion::nn::cca_decompose(x, y, 0, 0, 0);
+    const auto d = motion::linalg::cca_decompose(x, y, 0, 0, 0);
     REQUIRE(d.correlations.size(0) == std::min(dims.first, dims.second));
     REQUIRE(max_abs(d.correlations - ref) < 1e-8);
     // Top-k sums the LARGEST k (the ascending-sort trap would pick the smallest).
@@ -178,7 +179,7 @@ TEST_CASE("cca_loss recovers planted correlations", "[cca]") {
     y.select(1, i).mul_(std::sqrt(1 - rho[i] * rho[i])).add_(x.select(1, i), rho[i]);
   x = x.mm(randn(3, 3) + 2 * torch::eye(3, torch::kDouble));
   y = y.mm(randn(3, 3) + 2 * torch::eye(3, torch::kDouble));
-  const auto d = motion::nn::cca_decompose(x, y);
+  const auto d = motion::linalg::cca_decompose(x, y);
   for (int i = 0; i < 3; ++i) REQUIRE(d.correlations[i].item<double>() == Approx(rho[i]).margin(0.01));
   REQUIRE(cca_loss(x, y).item<double>() == Approx(-1.8).margin(0.03));
 }

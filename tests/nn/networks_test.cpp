@@ -8,7 +8,7 @@
 #include "libmotion/core/config.h"
 #include "libmotion/core/error.h"
 #include "libmotion/nn/cccae.h"
-#include "libmotion/nn/dcccae.h"
+#include "libmotion/nn/double_dcccae.h"
 #include "libmotion/nn/factory.h"
 #include "libmotion/nn/frame_to_sequence.h"
 #include "libmotion/nn/postfilter.h"

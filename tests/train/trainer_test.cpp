@@ -16,6 +16,7 @@
 #include "libmotion/nn/cccae.h"
 #include "libmotion/nn/postfilter.h"
 #include "libmotion/nn/regressor.h"
+#include "libmotion/nn/weights.h"
 #include "libmotion/data/recording.h"
 #include "libmotion/train/dataset.h"
 #include "libmotion/train/trainer.h"
@@ -176,7 +177,7 @@ TEST_CASE("Trainer learns, logs one JSON line per epoch and saves the final mode
   CHECK(fs::exists(dir + "/model.pt"));
   CHECK(fs::exists(dir + "/checkpoint.pt"));
   auto reloaded = small_regressor();
-  load_weights(*reloaded, dir + "/model.pt");
+  nn::load_weights(*reloaded, dir + "/model.pt");
   CHECK(same_weights(*reloaded, *model));
 }
 
@@ -387,9 +388,9 @@ TEST_CASE("load_weights: tensors of another shape or missing tensors are an erro
   auto dir = fresh_dir("load_weights");
   const std::string path = dir + "/model.pt";
   auto saved = small_regressor();  // 6 -> 16 -> 8 -> 2
-  save_weights(*saved, path);
+  nn::save_weights(*saved, path);
   auto same = small_regressor();
-  load_weights(*same, path);
+  nn::load_weights(*same, path);
   CHECK(same_weights(*same, *saved));
 
   auto wider = std::make_shared<nn::RegressorImpl>(
@@ -398,7 +399,7 @@ TEST_CASE("load_weights: tensors of another shape or missing tensors are an erro
   for (const auto& p : wider->named_parameters()) original[p.key()] = p.value().clone();
   std::string what;
   try {
-    load_weights(*wider, path);
+    nn::load_weights(*wider, path);
   } catch (const IoError& e) {
     what = e.what();
   }
@@ -419,8 +420,8 @@ TEST_CASE("load_weights: tensors of another shape or missing tensors are an erro
   auto deeper = std::make_shared<nn::RegressorImpl>(nn::RegressorOptions(6).context(0).output_dim(2).hidden(
       {nn::LayerSpec::linear(16), nn::LayerSpec::linear(8), nn::LayerSpec::linear(4)}));
   auto before = deeper->named_parameters().values().front().clone();
-  CHECK_THROWS_AS(load_weights(*deeper, path), IoError);
-  CHECK_THROWS_WITH(load_weights(*deeper, path), Catch::Contains(path));
+  CHECK_THROWS_AS(nn::load_weights(*deeper, path), IoError);
+  CHECK_THROWS_WITH(nn::load_weights(*deeper, path), Catch::Contains(path));
   CHECK(torch::equal(deeper->named_parameters().values().front(), before));
-  CHECK_THROWS_WITH(load_weights(*deeper, dir + "/none.pt"), Catch::Contains("none.pt"));
+  CHECK_THROWS_WITH(nn::load_weights(*deeper, dir + "/none.pt"), Catch::Contains("none.pt"));
 }

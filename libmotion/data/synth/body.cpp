@@ -11,6 +11,7 @@
 
 #include "libmotion/core/error.h"
 #include "libmotion/data/synth/fixed.h"
+#include "libmotion/data/synth/processes.h"
 #include "libmotion/data/synth/rng.h"
 
 namespace motion::data::synth {
@@ -73,27 +74,6 @@ std::vector<SkeletonJoint> build_skeleton() {
   return j;
 }
 
-std::vector<double> ou(Rng& rng, int64_t T, double fps, double sd, double tau_s) {
-  std::vector<double> x(T);
-  const double rho = std::exp(-1.0 / (fps * tau_s));
-  const double s = sd * std::sqrt(1.0 - rho * rho);
-  double v = sd * rng.normal();
-  for (int64_t t = 0; t < T; ++t) {
-    x[t] = v;
-    v = rho * v + s * rng.normal();
-  }
-  return x;
-}
-
-void smooth(std::vector<double>& x, double cutoff_hz, double fps) {
-  if (x.empty()) return;
-  const double a = 1.0 - std::exp(-2.0 * 3.14159265358979323846 * cutoff_hz / fps);
-  double y = x.front();
-  for (auto& v : x) v = y += a * (v - y);
-  y = x.back();
-  for (auto it = x.rbegin(); it != x.rend(); ++it) *it = y += a * (*it - y);
-}
-
 }  // namespace
 
 const std::vector<SkeletonJoint>& genea_like_skeleton() {
@@ -141,47 +121,47 @@ BodyMotion generate_body(const Conversation& c, const HeadMotion& head, uint64_t
     const int64_t e = std::min<int64_t>(T, static_cast<int64_t>(std::ceil(turn.end * fps)));
     for (int64_t t = a; t < e; ++t) speaking[t] = 1.0;
   }
-  smooth(speaking, 0.6, fps);
+  zero_phase_lowpass(speaking, 0.6, fps);
   {
     auto drv = prosody_drivers(c.prosody[0], fps, T);
     const float* d = drv.data_ptr<float>();
     for (int64_t t = 0; t < T; ++t) energy[t] = d[2 * t];
-    smooth(energy, 1.0, fps);
+    zero_phase_lowpass(energy, 1.0, fps);
   }
 
   // Root: seated-standing sway; the hips carry a slow weight shift that the legs follow.
   {
-    auto x = ou(rng, T, fps, 2.0, 4.0), y = ou(rng, T, fps, 0.5, 3.0), z = ou(rng, T, fps, 1.5, 4.0);
+    auto x = ornstein_uhlenbeck(rng, T, fps, 2.0, 4.0), y = ornstein_uhlenbeck(rng, T, fps, 0.5, 3.0), z = ornstein_uhlenbeck(rng, T, fps, 1.5, 4.0);
     for (int64_t t = 0; t < T; ++t) {
       ch[t * C + 0] = x[t];
       ch[t * C + 1] = 95.0 + y[t];
       ch[t * C + 2] = z[t];
     }
-    add("Hips", 2, ou(rng, T, fps, 3.0, 5.0));
-    add("Hips", 0, ou(rng, T, fps, 1.0, 4.0));
-    add("Hips", 1, ou(rng, T, fps, 1.0, 4.0));
+    add("Hips", 2, ornstein_uhlenbeck(rng, T, fps, 3.0, 5.0));
+    add("Hips", 0, ornstein_uhlenbeck(rng, T, fps, 1.0, 4.0));
+    add("Hips", 1, ornstein_uhlenbeck(rng, T, fps, 1.0, 4.0));
     for (int64_t t = 0; t < T; ++t) ch[t * C + col("Hips", 0)] += 0.8 * x[t];  // lean with sway
   }
   // Legs: weight shift and knee flexion.
   {
-    auto w = ou(rng, T, fps, 2.0, 6.0);
+    auto w = ornstein_uhlenbeck(rng, T, fps, 2.0, 6.0);
     for (const char* S : {"Right", "Left"}) {
       const std::string side = S;
       add(side + "UpLeg", 0, w);
-      add(side + "UpLeg", 1, ou(rng, T, fps, 2.0, 5.0));
-      auto knee = ou(rng, T, fps, 1.0, 5.0);
+      add(side + "UpLeg", 1, ornstein_uhlenbeck(rng, T, fps, 2.0, 5.0));
+      auto knee = ornstein_uhlenbeck(rng, T, fps, 1.0, 5.0);
       for (auto& v : knee) v += 3.0;
       add(side + "Leg", 1, knee);
       std::vector<double> foot(T);
       for (int64_t t = 0; t < T; ++t) foot[t] = -w[t];
       add(side + "Foot", 0, foot);
-      add(side + "Foot", 1, ou(rng, T, fps, 1.0, 5.0));
+      add(side + "Foot", 1, ornstein_uhlenbeck(rng, T, fps, 1.0, 5.0));
     }
   }
   // Spine: forward lean with speaking energy, slow twist.
   {
-    auto twist = ou(rng, T, fps, 2.0, 4.0), bend = ou(rng, T, fps, 1.0, 4.0),
-         lean = ou(rng, T, fps, 1.0, 4.0);
+    auto twist = ornstein_uhlenbeck(rng, T, fps, 2.0, 4.0), bend = ornstein_uhlenbeck(rng, T, fps, 1.0, 4.0),
+         lean = ornstein_uhlenbeck(rng, T, fps, 1.0, 4.0);
     std::vector<double> x(T), y(T), z(T);
     for (int64_t t = 0; t < T; ++t) {
       x[t] = (lean[t] + 4.0 * energy[t]) / 4.0;
@@ -233,9 +213,9 @@ BodyMotion generate_body(const Conversation& c, const HeadMotion& head, uint64_t
     const std::string S = side == 0 ? "Right" : "Left";
     const double m = side == 0 ? 1.0 : -1.0;  // mirror: right-arm angles are negated on the left
     const double handed = side == 0 ? s.right_handed : 1.0 - s.right_handed;
-    auto ab = ou(rng, T, fps, 3.0, 3.0), fw = ou(rng, T, fps, 4.0, 3.0),
-         tw = ou(rng, T, fps, 5.0, 3.0), el = ou(rng, T, fps, 5.0, 2.0),
-         wr = ou(rng, T, fps, 5.0, 2.0), sh = ou(rng, T, fps, 1.5, 3.0);
+    auto ab = ornstein_uhlenbeck(rng, T, fps, 3.0, 3.0), fw = ornstein_uhlenbeck(rng, T, fps, 4.0, 3.0),
+         tw = ornstein_uhlenbeck(rng, T, fps, 5.0, 3.0), el = ornstein_uhlenbeck(rng, T, fps, 5.0, 2.0),
+         wr = ornstein_uhlenbeck(rng, T, fps, 5.0, 2.0), sh = ornstein_uhlenbeck(rng, T, fps, 1.5, 3.0);
     std::vector<double> arm_z(T), arm_y(T), arm_x(T), fore_y(T), hand_z(T), hand_x(T), sh_z(T);
     for (int64_t t = 0; t < T; ++t) {
       const double g = speaking[t] * (0.5 + handed);
@@ -255,16 +235,16 @@ BodyMotion generate_body(const Conversation& c, const HeadMotion& head, uint64_t
     add(S + "Hand", 0, hand_z);
     add(S + "Hand", 1, hand_x);
     // Fingers: a slow shared curl plus per-finger variation, spread over the phalanges.
-    auto curl = ou(rng, T, fps, 8.0, 2.0);
+    auto curl = ornstein_uhlenbeck(rng, T, fps, 8.0, 2.0);
     for (const char* f : {"Index", "Middle", "Ring", "Pinky"}) {
-      auto own = ou(rng, T, fps, 4.0, 1.5);
+      auto own = ornstein_uhlenbeck(rng, T, fps, 4.0, 1.5);
       for (int k = 1; k <= 3; ++k) {
         std::vector<double> v(T);
         for (int64_t t = 0; t < T; ++t) v[t] = m * (15.0 + curl[t] + own[t]) * (k == 1 ? 1.0 : 0.8);
         add(S + "Hand" + f + std::to_string(k), 0, v);
       }
     }
-    auto thumb = ou(rng, T, fps, 5.0, 2.0);
+    auto thumb = ornstein_uhlenbeck(rng, T, fps, 5.0, 2.0);
     for (int k = 1; k <= 3; ++k) {
       std::vector<double> v(T);
       for (int64_t t = 0; t < T; ++t) v[t] = m * (10.0 + thumb[t]) * 0.7;

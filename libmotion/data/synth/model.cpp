@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "libmotion/core/error.h"
+#include "libmotion/data/synth/processes.h"
 #include "libmotion/data/synth/rng.h"
 
 namespace motion::data::synth {
@@ -50,29 +51,6 @@ double interp(const float* x, int64_t n, double p) {
   if (k >= n - 1) return k == n - 1 ? x[n - 1] : 0.0;
   const double f = p - static_cast<double>(k);
   return x[k] + f * (x[k + 1] - x[k]);
-}
-
-// Zero-phase second-order low-pass: a one-pole filter run forward, then backward.
-void zero_phase_lowpass(std::vector<double>& x, double cutoff_hz, double fps) {
-  if (x.empty()) return;
-  const double a = 1.0 - std::exp(-2.0 * kPi * cutoff_hz / fps);
-  double y = x.front();
-  for (auto& v : x) v = y += a * (v - y);
-  y = x.back();
-  for (auto it = x.rbegin(); it != x.rend(); ++it) *it = y += a * (*it - y);
-}
-
-// Ornstein-Uhlenbeck process with stationary sd `sd` and time constant `tau_s`, T frames.
-std::vector<double> ornstein_uhlenbeck(Rng& rng, int64_t T, double fps, double sd, double tau_s) {
-  std::vector<double> x(T);
-  const double rho = std::exp(-1.0 / (fps * tau_s));
-  const double s = sd * std::sqrt(1.0 - rho * rho);
-  double v = sd * rng.normal();
-  for (int64_t t = 0; t < T; ++t) {
-    x[t] = v;
-    v = rho * v + s * rng.normal();
-  }
-  return x;
 }
 
 std::vector<Turn> sample_turns(Rng& rng, double duration, const ProsodyConfig& c) {

@@ -1,4 +1,4 @@
-#include "libmotion/export/synth.h"
+#include "libmotion/export/synthesis.h"
 
 #include <torch/torch.h>
 

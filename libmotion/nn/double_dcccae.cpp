@@ -1,4 +1,4 @@
-#include "libmotion/nn/dcccae.h"
+#include "libmotion/nn/double_dcccae.h"
 
 #include <torch/torch.h>
 

@@ -1,4 +1,4 @@
-#include "libmotion/train/run.h"
+#include "libmotion/train/train_from_config.h"
 
 #include <torch/torch.h>
 
@@ -19,6 +19,8 @@
 #include "libmotion/core/tensor_io.h"
 #include "libmotion/nn/factory.h"
 #include "libmotion/nn/layers.h"
+#include "libmotion/nn/run_sequence.h"
+#include "libmotion/nn/weights.h"
 
 namespace motion::train {
 namespace fs = std::filesystem;
@@ -172,13 +174,11 @@ std::shared_ptr<nn::NetworkImpl> embed_with_run(const core::ConfigNode& data, co
   if (net->kind() != "cccae" && net->kind() != "double_dcccae")
     data.fail("embedding_run", dir + " is a " + net->kind() +
                                    " run, not an embedding run (cccae or double_dcccae)");
-  load_weights(*net, weights);
+  nn::load_weights(*net, weights);
   net->eval();
   core::Normalizer norm;
   if (fs::exists(dir + "/feature_normalizer.json"))
     norm = core::Normalizer::load(dir + "/feature_normalizer.json");
-  const auto l = net->layout();
-  const data::WindowSpec spec{l.input_before, l.input_after};
   torch::NoGradGuard ng;
   for (auto& r : recs) {
     auto x = r.features.to(torch::kFloat);
@@ -189,19 +189,16 @@ std::shared_ptr<nn::NetworkImpl> embed_with_run(const core::ConfigNode& data, co
                                        " was trained on " + std::to_string(norm.dims()));
       x = norm.apply(x);
     }
-    const int64_t t = x.size(0);
-    std::vector<torch::Tensor> parts;
-    for (int64_t b = 0; b < t; b += 2048) {
-      auto anchors = torch::arange(b, std::min(t, b + 2048), torch::kLong);
-      auto w = data::gather_windows(x, anchors, spec, data::EdgeRule::kClamp);
-      try {
-        parts.push_back(net->predict(w.reshape({w.size(0), -1})));
-      } catch (const Error& e) {
-        data.fail("embedding_run", "features of " + r.subject + "/" + r.id +
-                                       " do not fit the encoder of " + dir + " (" + e.what() + ")");
-      }
+    if (x.size(0) == 0) {
+      r.features = torch::zeros({0, 0});
+      continue;
     }
-    r.features = t > 0 ? torch::cat(parts) : torch::zeros({0, 0});
+    try {
+      r.features = nn::run_sequence(*net, x, 2048);
+    } catch (const Error& e) {
+      data.fail("embedding_run", "features of " + r.subject + "/" + r.id +
+                                     " do not fit the encoder of " + dir + " (" + e.what() + ")");
+    }
   }
   return net;
 }

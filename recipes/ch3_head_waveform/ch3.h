@@ -1,0 +1,63 @@
+#pragma once
+// The pieces of the chapter-3 recipe (thesis ch. 3): its configuration, the stages' work and the
+// report. main.cpp lists the stages.
+#include <nlohmann/json.hpp>
+
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "libmotion/core/config.h"
+#include "libmotion/data/prepare.h"
+#include "libmotion/eval/tsne.h"
+#include "recipes/common/corpus.h"
+#include "recipes/common/stages.h"
+
+namespace motion::recipes::ch3 {
+
+using nlohmann::json;
+
+struct Config {
+  double fps = 100;
+  int64_t cca_window = 300, cca_hop = 150;
+  int64_t tsne_points = 40;
+  eval::TsneOptions tsne;
+  core::ConfigNode cccae, regressor, postfilter, eval, split;
+  std::vector<int64_t> widths;  // CCCAE bottleneck widths of table 3.1
+  int64_t width = 30;           // the width whose AE and CCCAE feed the regressors
+  std::vector<int64_t> regressor_hidden;
+  static Config from_config(const core::ConfigNode& cfg);
+};
+
+// Feature kinds loaded from the corpus, and the systems (name, feature kind) of tables 3.3-3.5.
+const std::vector<std::string>& feature_kinds();
+const std::vector<std::pair<std::string, std::string>>& systems();
+
+// Stage analysis: local CCA of each feature with head motion per subject (fig. 3.5) and the
+// chance level between subjects (table 3.4).
+json analysis(const Config& c, const std::vector<data::PreparedData>& subjects);
+
+// Stage regression: M on each feature kind of systems(); predictions of every train and test
+// segment in motion units under RUN/predictions/<subject>/<system>/<id>.npy.
+json regression(const Config& c, const data::PreparedData& s, const StageRunner& runner);
+
+// Stage postfilter: the learned post-filter and the classical filters on every system's
+// predictions; the metric summaries {system: {filter: {part: summary}}} (tables 3.3, 3.5).
+json postfilter(const Config& c, const data::PreparedData& s, const StageRunner& runner);
+
+// Stage report: the tables and figures (results.md, results.json, figures/).
+struct ReportInputs {
+  std::string corpus_root, layout;
+  json analysis;
+  std::map<std::string, json> embedding, results;
+};
+json write_report(const Config& c, const std::vector<data::PreparedData>& subjects,
+                  const ReportInputs& in, const StageRunner& runner);
+
+// Stage export: the M_CCCAE pipeline of the first subject as one TorchScript file, and the
+// first held-out recording synthesised with it: {"model", "synth": {"motion", ...}, ...}.
+json export_system(const Config& c, const data::PreparedData& s, const CorpusSpec& spec,
+                   const std::string& corpus_root, const std::string& out);
+
+}  // namespace motion::recipes::ch3

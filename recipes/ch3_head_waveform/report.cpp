@@ -1,0 +1,154 @@
+#include <torch/torch.h>
+
+#include <cmath>
+#include <optional>
+
+#include "libmotion/core/tensor_io.h"
+#include "libmotion/eval/divergence.h"
+#include "libmotion/eval/evaluate.h"
+#include "libmotion/eval/report.h"
+#include "libmotion/eval/tsne.h"
+#include "recipes/ch3_head_waveform/ch3.h"
+
+namespace motion::recipes::ch3 {
+
+json write_report(const Config& c, const std::vector<data::PreparedData>& subjects,
+                  const ReportInputs& in, const StageRunner& runner) {
+  // Mutable copies: a missing entry reads as null (NaN in the tables), never as an error.
+  auto embedding = in.embedding;
+  auto results = in.results;
+  json analysis = in.analysis;
+  eval::Report rep("Chapter 3: head motion from the speech waveform");
+  rep.add_text("Corpus: `" + in.corpus_root + "` (" + in.layout + "), " +
+               std::to_string(subjects.size()) + " subjects; systems trained on speaking frames, "
+               "evaluated on all frames of the held-out recordings.");
+  auto opt = [](const json& j) -> std::optional<double> {
+    if (j.is_number() && !std::isnan(j.get<double>())) return j.get<double>();
+    return std::nullopt;
+  };
+  for (const auto& s : subjects) {
+    std::vector<eval::WidthRow> rows;
+    for (auto w : c.widths) {
+      const auto& t = embedding[s.name]["table"]["cccae" + std::to_string(w)];
+      rows.push_back({w, {opt(t["train"]["nmse"]), opt(t["valid"]["nmse"]), opt(t["test"]["nmse"])},
+                      {opt(t["train"]["cca"]), opt(t["valid"]["cca"]), opt(t["test"]["cca"])}});
+    }
+    rep.add_table("table_3_1_" + s.name, eval::thesis_table_3_1(rows,
+        "Table 3.1 (subject " + s.name + "): CCCAE bottleneck width, reconstruction NMSE and local CCA of the bottleneck with head motion"));
+    const auto& t = embedding[s.name]["table"]["ae" + std::to_string(c.width)];
+    rep.add_table("table_3_1_ae_" + s.name, eval::thesis_table_3_1(
+        {{c.width, {opt(t["train"]["nmse"]), opt(t["valid"]["nmse"]), opt(t["test"]["nmse"])},
+          {opt(t["train"]["cca"]), opt(t["valid"]["cca"]), opt(t["test"]["cca"])}}},
+        "Table 3.1, plain AE (alpha = 0) at width " + std::to_string(c.width) + " (subject " + s.name + ")"));
+  }
+  // Table 3.2: symmetric KL between subjects per feature (embeddings pooled the same way).
+  std::vector<eval::NamedValue> kl;
+  const std::vector<std::pair<std::string, std::string>> kl_rows = {
+      {"F0+Energy", "prosody"}, {"FBank", "fbank"}, {"MFCC", "mfcc"}, {"Waveform", "wave"},
+      {"Wav_AE", "wav_ae"}, {"Wav_CCCAE", "wav_cccae"}};
+  for (const auto& [label, kind] : kl_rows) {
+    std::vector<torch::Tensor> sets_;
+    for (auto& s : subjects) sets_.push_back(data::concat_x(s.parts.at("train").at(kind)));
+    kl.push_back({label, subjects.size() > 1 ? eval::mean_symmetric_kl(sets_) : std::nan("")});
+  }
+  rep.add_table("table_3_2", eval::thesis_table_3_2(kl, "Table 3.2: symmetric KL divergence between subjects per feature"));
+  // The picture behind table 3.2: t-SNE of each feature's training frames, coloured by
+  // subject (the same number of frames from each subject, evenly spaced in time).
+  json tsne_json;
+  if (subjects.size() > 1) {
+    std::vector<std::string> names;
+    for (const auto& s : subjects) names.push_back(s.name);
+    for (const auto& [label, kind] : kl_rows) {
+      std::vector<torch::Tensor> xs;
+      std::vector<int64_t> labels;
+      for (size_t i = 0; i < subjects.size(); ++i) {
+        const auto x = data::concat_x(subjects[i].parts.at("train").at(kind));
+        const int64_t n = std::min<int64_t>(c.tsne_points, x.size(0));
+        const auto rows = torch::linspace(0, static_cast<double>(x.size(0) - 1), n, torch::kFloat64)
+                              .round().to(torch::kLong);
+        xs.push_back(x.index_select(0, rows).to(torch::kFloat64));
+        labels.insert(labels.end(), static_cast<size_t>(n), static_cast<int64_t>(i));
+      }
+      auto o = c.tsne;
+      o.max_points = static_cast<int64_t>(labels.size());
+      const auto t = eval::tsne(torch::cat(xs), o);
+      const std::string fig = "tsne_" + kind;
+      rep.add_figure(fig, eval::tsne_figure(t.embedding, labels, names, "t-SNE of " + label + " frames by subject"),
+                     "t-SNE of " + label + " training frames, coloured by subject (table 3.2's picture)");
+      tsne_json[kind] = {{"points", labels.size()}, {"kl", t.kl}};
+    }
+  }
+  std::vector<eval::NamedValue> chance;
+  for (const auto& s : subjects) chance.push_back({s.name, analysis["chance"][s.name].is_number() ? analysis["chance"][s.name].get<double>() : std::nan("")});
+  rep.add_table("table_3_4", eval::thesis_table_3_4(chance, "Table 3.4: local CCA of unsynchronised head motion (chance level)"));
+  std::vector<eval::TwvRow> twv_rows;
+  for (const auto& s : subjects) {
+    std::vector<eval::SystemRow> raw, post;
+    for (const auto& [sys, kind] : systems()) {
+      const auto& r = results[s.name][sys];
+      raw.push_back({sys, {opt(r["none"]["train"]["nmse"]), std::nullopt, opt(r["none"]["test"]["nmse"])},
+                     {opt(r["none"]["train"]["local_cca"]), std::nullopt, opt(r["none"]["test"]["local_cca"])}});
+      post.push_back({sys, {opt(r["postfilter"]["train"]["nmse"]), std::nullopt, opt(r["postfilter"]["test"]["nmse"])},
+                      {opt(r["postfilter"]["train"]["local_cca"]), std::nullopt, opt(r["postfilter"]["test"]["local_cca"])}});
+      const auto& tw = r["postfilter"]["test"]["twv"];
+      twv_rows.push_back({s.name, sys, tw["p_miss"].get<double>(), tw["p_fa"].get<double>(), tw["twv"].get<double>()});
+    }
+    rep.add_table("table_3_3_" + s.name, eval::thesis_table_3_3(raw, "Table 3.3 (subject " + s.name + "): NMSE and local CCA, regressor output"));
+    rep.add_table("table_3_3_postfilter_" + s.name, eval::thesis_table_3_3(post, "Table 3.3 (subject " + s.name + "), after the learned post-filter"));
+    // Post-filter against the classical filters, test set.
+    eval::MarkdownTable ft;
+    ft.caption = "Post-filters compared (subject " + s.name + ", test): NMSE / local CCA / TWV / mean jerk (ground truth " +
+                 eval::format_value(opt(results[s.name]["M_CCCAE"]["none"]["test"]["jerk_ref"])) + ")";
+    ft.header = {"System", "Filter", "NMSE", "Local CCA", "TWV", "Mean jerk"};
+    for (const auto& [sys, kind] : systems())
+      for (const std::string f : {"none", "postfilter", "moving_average", "gaussian", "savitzky_golay"}) {
+        const auto& m = results[s.name][sys][f]["test"];
+        ft.rows.push_back({sys, f, eval::format_value(opt(m["nmse"])), eval::format_value(opt(m["local_cca"])),
+                           eval::format_value(opt(m["twv"]["twv"])), eval::format_value(opt(m["jerk"]))});
+      }
+    rep.add_table("postfilters_" + s.name, ft);
+  }
+  rep.add_table("table_3_5", eval::thesis_table_3_5(twv_rows, "Table 3.5: peak detection on the test set after the post-filter"));
+  // Fig. 3.5: local CCA of each feature with head motion, per subject.
+  std::vector<std::pair<std::string, std::vector<double>>> series;
+  for (const auto& s : subjects) {
+    std::vector<double> v;
+    for (const auto& kind : feature_kinds()) v.push_back(analysis["feature_cca"][s.name][kind].get<double>());
+    series.push_back({s.name, v});
+  }
+  rep.add_figure("fig_3_5_feature_cca", eval::bar_figure("Local CCA of each feature with head motion", "local CCA",
+                                                         feature_kinds(), series),
+                 "Fig. 3.5: local CCA of each feature with head motion");
+  // Figs. 3.7-3.9: per-subject test NMSE and local CCA of each system (post-filtered).
+  std::vector<std::string> names;
+  for (const auto& s : subjects) names.push_back(s.name);
+  for (const std::string metric : {"nmse", "local_cca"}) {
+    std::vector<std::pair<std::string, std::vector<double>>> bars;
+    for (const auto& [sys, kind] : systems()) {
+      std::vector<double> v;
+      for (const auto& s : subjects) v.push_back(results[s.name][sys]["postfilter"]["test"][metric].get<double>());
+      bars.push_back({sys, v});
+    }
+    rep.add_figure("subjects_" + metric, eval::bar_figure("Test " + metric + " per subject", metric, names, bars),
+                   "Per-subject test " + metric + " of each system (post-filtered)");
+  }
+  // Trajectories, peaks and kinematic histograms of one held-out recording.
+  {
+    const auto& s = subjects.front();
+    const auto& q = s.parts.at("test").at("wave").front();
+    const auto ref = s.motion_norm.invert(q.y, torch::kFloat32);
+    const auto pred = core::read_npy(runner.path("predictions/" + s.name + "/M_CCCAE/postfiltered/" + q.id + ".npy"));
+    eval::EvalOptions eo;
+    eo.fps = c.fps;
+    eo.local_cca.window = c.cca_window;
+    eo.local_cca.hop = c.cca_hop;
+    const auto e = eval::evaluate(ref, pred, {"rx", "ry", "rz"}, q.speaking, eo);
+    rep.add_text("Held-out recording " + q.id + " of subject " + s.name + ", M_CCCAE with the post-filter:");
+    eval::add_evaluation(rep, e, ref, pred, q.speaking, {"rx", "ry", "rz"}, "example_");
+  }
+  rep.results() = {{"analysis", analysis}, {"embedding", embedding}, {"results", results}, {"tsne", tsne_json}};
+  rep.write(runner.run_dir());
+  return json{{"markdown", runner.run_dir() + "/results.md"}, {"json", runner.run_dir() + "/results.json"}};
+}
+
+}  // namespace motion::recipes::ch3

@@ -1,0 +1,141 @@
+#include <torch/torch.h>
+
+#include <cmath>
+#include <memory>
+
+#include "libmotion/core/tensor_io.h"
+#include "libmotion/eval/chance.h"
+#include "libmotion/eval/evaluate.h"
+#include "libmotion/eval/summary.h"
+#include "libmotion/nn/postfilter.h"
+#include "libmotion/nn/run_sequence.h"
+#include "libmotion/train/train_or_reuse.h"
+#include "recipes/ch3_head_waveform/ch3.h"
+#include "recipes/common/models.h"
+#include "recipes/head/embeddings.h"
+
+namespace motion::recipes::ch3 {
+
+Config Config::from_config(const core::ConfigNode& cfg) {
+  Config c;
+  c.fps = cfg.required<double>("fps");
+  c.split = cfg.child("split");
+  c.eval = cfg.child("eval");
+  c.eval.check_keys({"cca_window", "cca_hop", "tsne"});
+  c.cca_window = c.eval.required<int64_t>("cca_window");
+  c.cca_hop = c.eval.required<int64_t>("cca_hop");
+  auto ts = c.eval.child("tsne");
+  ts.check_keys({"points_per_subject", "perplexity", "iterations", "seed"});
+  c.tsne_points = ts.required<int64_t>("points_per_subject");
+  if (c.tsne_points < 2) ts.fail("points_per_subject", "must be at least 2");
+  c.tsne.perplexity = ts.required<double>("perplexity");
+  c.tsne.iterations = ts.required<int64_t>("iterations");
+  c.tsne.seed = ts.required<uint64_t>("seed");
+  c.tsne.validate();
+  c.cccae = cfg.child("cccae");
+  c.cccae.check_keys({"model", "widths", "width", "train"});
+  c.regressor = cfg.child("regressor");
+  c.regressor.check_keys({"model", "hidden", "train"});
+  c.postfilter = cfg.child("postfilter");
+  c.postfilter.check_keys({"model", "train", "moving_average", "gaussian_sigma", "savgol_window"});
+  c.widths = c.cccae.required<std::vector<int64_t>>("widths");
+  c.width = c.cccae.required<int64_t>("width");
+  c.regressor_hidden = c.regressor.required<std::vector<int64_t>>("hidden");
+  return c;
+}
+
+const std::vector<std::string>& feature_kinds() {
+  static const std::vector<std::string> k = {"wave", "mfcc", "fbank", "prosody"};
+  return k;
+}
+
+const std::vector<std::pair<std::string, std::string>>& systems() {
+  static const std::vector<std::pair<std::string, std::string>> s = {
+      {"M_waveform", "wave"}, {"M_MFCC", "mfcc"}, {"M_AE", "wav_ae"}, {"M_CCCAE", "wav_cccae"}};
+  return s;
+}
+
+json analysis(const Config& c, const std::vector<data::PreparedData>& subjects) {
+  json j;
+  for (const auto& s : subjects)
+    for (const auto& kind : feature_kinds()) {
+      std::vector<data::Sequence> all;
+      for (const auto& part : data::split_parts())
+        for (const auto& q : s.parts.at(part).at(kind)) all.push_back(q);
+      j["feature_cca"][s.name][kind] = feature_cca(all, c.cca_window, c.cca_hop);
+    }
+  // Chance: ground truth of subject s against the motion of the next subject (unsynchronised).
+  eval::LocalCcaOptions o;
+  o.window = c.cca_window;
+  o.hop = c.cca_hop;
+  o.reg = 1e-6;
+  for (size_t i = 0; i < subjects.size(); ++i) {
+    const auto& a = subjects[i].parts.at("test").at("wave").front().y;
+    const auto& b = subjects[(i + 1) % subjects.size()].parts.at("test").at("wave").back().y;
+    j["chance"][subjects[i].name] =
+        subjects.size() > 1
+            ? eval::chance_level(a.to(torch::kFloat64), {b.to(torch::kFloat64)}, o).mean
+            : std::nan("");
+  }
+  return j;
+}
+
+json regression(const Config& c, const data::PreparedData& s, const StageRunner& runner) {
+  json j;
+  for (const auto& [sys, kind] : systems()) {
+    auto model = model_node(c.regressor);
+    model.apply_override("feature_dim=" + std::to_string(s.parts.at("train").at(kind).front().x.size(1)));
+    model.apply_override("hidden=" + list_text(c.regressor_hidden));
+    auto net = train::train_or_reuse(model, c.regressor.child("train"), s.parts.at("train").at(kind),
+                                     s.parts.at("valid").at(kind),
+                                     runner.run_dir() + "/models/" + s.name + "/" + sys, s.name + "/" + sys);
+    for (const auto& part : {"train", "test"})
+      for (const auto& q : s.parts.at(part).at(kind))
+        core::write_npy(runner.path("predictions/" + s.name + "/" + sys + "/" + q.id + ".npy"),
+                        s.motion_norm.invert(nn::run_sequence(*net, q.x), torch::kFloat32));
+    j[sys] = "done";
+  }
+  return j;
+}
+
+json postfilter(const Config& c, const data::PreparedData& s, const StageRunner& runner) {
+  const auto& pf = c.postfilter;
+  auto net = train::train_or_reuse(model_node(pf), pf.child("train"), s.parts.at("train").at("wave"),
+                                   s.parts.at("valid").at("wave"),
+                                   runner.run_dir() + "/models/" + s.name + "/postfilter", s.name + "/postfilter");
+  std::vector<std::pair<std::string, std::shared_ptr<nn::MotionFilter>>> filters;
+  filters.push_back({"none", nullptr});
+  filters.push_back({"postfilter", std::make_shared<nn::AutoencoderFilter>(
+                                       std::dynamic_pointer_cast<nn::PostFilterAeImpl>(net))});
+  filters.push_back({"moving_average", nn::moving_average_filter(pf.required<int64_t>("moving_average"))});
+  filters.push_back({"gaussian", nn::gaussian_filter(pf.required<double>("gaussian_sigma"))});
+  filters.push_back({"savitzky_golay", nn::savitzky_golay_filter(pf.required<int64_t>("savgol_window"), 3)});
+  eval::EvalOptions eo;
+  eo.fps = c.fps;
+  eo.local_cca.window = c.cca_window;
+  eo.local_cca.hop = c.cca_hop;
+  json j;
+  for (const auto& [sys, kind] : systems())
+    for (const std::string part : {"train", "test"}) {
+      std::map<std::string, std::vector<eval::Evaluation>> per_filter;
+      for (const auto& q : s.parts.at(part).at("wave")) {
+        const auto ref = s.motion_norm.invert(q.y, torch::kFloat32);
+        const auto pred = core::read_npy(runner.path("predictions/" + s.name + "/" + sys + "/" + q.id + ".npy"));
+        for (const auto& [fname, filter] : filters) {
+          torch::Tensor out_pred = pred;
+          if (filter) {
+            torch::NoGradGuard ng;
+            // Filters work on standardised motion, like the post-filter's training data.
+            out_pred = s.motion_norm.invert(filter->apply(s.motion_norm.apply(pred, torch::kFloat32)), torch::kFloat32);
+          }
+          if (fname == "postfilter" && part == "test")
+            core::write_npy(runner.path("predictions/" + s.name + "/" + sys + "/postfiltered/" + q.id + ".npy"), out_pred);
+          per_filter[fname].push_back(eval::evaluate(ref, out_pred, {"rx", "ry", "rz"}, q.speaking, eo));
+        }
+      }
+      for (const auto& [fname, v] : per_filter) j[sys][fname][part] = eval::summarise(v).to_json();
+    }
+  return j;
+}
+
+}  // namespace motion::recipes::ch3
