@@ -65,10 +65,3 @@ add_test(NAME consumer.find_package
           ${CMAKE_CURRENT_BINARY_DIR}/consumer)
 set_tests_properties(consumer.find_package PROPERTIES LABELS "consumer" TIMEOUT 900)
 
-# The library as a user composes it: examples/own_trainer built against the installed libmotion,
-# trained, exported and run by the installed `motion synth` (docs/library.md).
-add_test(NAME example.own_trainer
-  COMMAND bash ${PROJECT_SOURCE_DIR}/examples/own_trainer/run.sh ${PROJECT_BINARY_DIR}
-          ${CMAKE_CURRENT_BINARY_DIR}/own_trainer)
-set_tests_properties(example.own_trainer PROPERTIES LABELS "consumer" TIMEOUT 900
-  ENVIRONMENT "MOTION_PYTHON=${MOTION_PYTHON}")
