@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <set>
 
 #include "libmotion/audio/io.h"
@@ -22,8 +23,10 @@
 #include "libmotion/core/logging.h"
 #include "libmotion/core/tensor_io.h"
 #include "libmotion/core/threads.h"
+#include "libmotion/data/head_reference.h"
 #include "libmotion/data/splits.h"
 #include "libmotion/eval/cca.h"
+#include "libmotion/eval/chance.h"
 #include "libmotion/eval/divergence.h"
 #include "libmotion/eval/evaluate.h"
 #include "libmotion/eval/report.h"
@@ -71,7 +74,32 @@ int main(int argc, char** argv) {
   try {
     auto cfg = cl.load_config();
     if (!root.empty()) cfg.apply_override("corpus.root=" + root);
-    cfg.check_keys({"corpus", "split", "fps", "cccae", "regressor", "postfilter", "eval", "threads"});
+    cfg.check_keys({"corpus", "split", "iemocap", "fps", "protocol", "cccae", "regressor", "postfilter", "eval", "threads"});
+    // Protocol choices the thesis leaves open (docs/fidelity.md), each stated in the report.
+    auto pr = cfg.child("protocol");
+    pr.check_keys({"head_reference", "twv_false_alarms", "subject_scaling"});
+    std::string head_ref = "recording_mean", false_alarms = "every_unmatched", scaling = "pooled";
+    pr.get("head_reference", head_ref);
+    pr.get("twv_false_alarms", false_alarms);
+    pr.get("subject_scaling", scaling);
+    motion::data::HeadReference head_reference{};
+    motion::eval::FalseAlarms twv_false_alarms{};
+    motion::eval::SubjectScaling subject_scaling{};
+    try {
+      head_reference = motion::data::head_reference_from_string(head_ref);
+    } catch (const motion::UsageError& e) {
+      pr.fail("head_reference", e.what());
+    }
+    try {
+      twv_false_alarms = motion::eval::false_alarms_from_string(false_alarms);
+    } catch (const motion::UsageError& e) {
+      pr.fail("twv_false_alarms", e.what());
+    }
+    try {
+      subject_scaling = motion::eval::subject_scaling_from_string(scaling);
+    } catch (const motion::UsageError& e) {
+      pr.fail("subject_scaling", e.what());
+    }
     auto threads = motion::core::ThreadConfig::from_config(cfg.child("threads"));
     threads.apply();
     const double fps = cfg.required<double>("fps");
@@ -109,8 +137,9 @@ int main(int argc, char** argv) {
       return json{{"root", mr::prepare_corpus(spec, out)}};
     });
     const std::string corpus_root = corpus["root"];
-    const std::string data_key = mr::stage_key({spec.key(), cfg.child("split").dump(), std::to_string(fps)});
-    auto subjects = mr::load_subjects(spec, corpus_root, cfg.child("split"), fps, out + "/cache", kFeatureKinds);
+    const std::string data_key = mr::stage_key({spec.key(), cfg.child("split").dump(), std::to_string(fps), head_ref});
+    auto subjects = mr::load_subjects(spec, corpus_root, cfg.child("split"), fps, out + "/cache", kFeatureKinds,
+                                      head_reference);
     spdlog::info("{} subjects: {}", subjects.size(), [&] {
       std::string s;
       for (const auto& x : subjects) s += (s.empty() ? "" : ", ") + x.name;
@@ -120,33 +149,59 @@ int main(int argc, char** argv) {
     // Stage analysis: local CCA of each feature with head motion (fig. 3.5), chance level
     // between subjects (table 3.4). Symmetric KL (table 3.2) is computed by the report, once
     // the embeddings exist.
-    json analysis = runner.run("analysis", mr::stage_key({"analysis", data_key, ev.dump()}), [&] {
+    // Optional IEMOCAP-layout corpus (§3.6.2): its own split, analysed like the main corpus
+    // (Table 3.4's IEMOCAP column, the feature CCA of Fig. 3.5).
+    auto iemo = cfg.child("iemocap");
+    std::optional<mr::CorpusSpec> iemo_spec;
+    if (iemo.defined()) {
+      iemo.check_keys({"corpus", "split"});
+      iemo_spec = mr::CorpusSpec::from_config(iemo.child("corpus"));
+      if (iemo_spec->layout != "iemocap") iemo.child("corpus").fail("layout", "expected iemocap");
+    }
+
+    // Stage analysis: local CCA of each feature with head motion on the test set (fig. 3.5),
+    // chance level between subjects (table 3.4). Symmetric KL (table 3.2) is computed by the
+    // report, once the embeddings exist.
+    auto analyse = [&](std::vector<mr::Subject>& group) {
       json j;
-      for (auto& s : subjects) {
-        for (const auto& kind : kFeatureKinds) {
-          std::vector<mr::Sequence> all;
-          for (const auto& part : kParts)
-            for (const auto& q : s.parts[part][kind]) all.push_back(q);
-          j["feature_cca"][s.name][kind] = mr::feature_cca(all, cw, ch);
+      for (auto& s : group)
+        for (const auto& kind : kFeatureKinds) j["feature_cca"][s.name][kind] = mr::feature_cca(s.parts["test"][kind], cw, ch);
+      // Chance: ground truth of subject s against the motion of the next subject
+      // (unsynchronised); a lone subject against its own test motion with blocks permuted.
+      motion::eval::LocalCcaOptions o;
+      o.window = cw;
+      o.hop = ch;
+      o.reg = 1e-6;
+      for (size_t i = 0; i < group.size(); ++i) {
+        const auto& a = group[i].parts["test"]["wave"].front().y;
+        double chance = std::nan("");
+        if (group.size() > 1) {
+          const auto& b = group[(i + 1) % group.size()].parts["test"]["wave"].back().y;
+          const int64_t n = std::min(a.size(0), b.size(0));
+          if (n >= cw)
+            chance = motion::eval::local_cca(a.slice(0, 0, n).to(torch::kFloat64), b.slice(0, 0, n).to(torch::kFloat64), o).score;
+        } else if (a.size(0) >= 2 * cw) {
+          motion::eval::ShuffleOptions so;
+          so.block = cw;
+          chance = motion::eval::shuffled_chance_level(a.to(torch::kFloat64), so, o).mean;
         }
-      }
-      // Chance: ground truth of subject s against the motion of the next subject (unsynchronised).
-      for (size_t i = 0; i < subjects.size(); ++i) {
-        const auto& a = subjects[i].parts["test"]["wave"].front().y;
-        const auto& b = subjects[(i + 1) % subjects.size()].parts["test"]["wave"].back().y;
-        const int64_t n = std::min(a.size(0), b.size(0));
-        motion::eval::LocalCcaOptions o;
-        o.window = cw;
-        o.hop = ch;
-        o.reg = 1e-6;
-        j["chance"][subjects[i].name] =
-            subjects.size() > 1 ? motion::eval::local_cca(a.slice(0, 0, n).to(torch::kFloat64),
-                                                          b.slice(0, 0, n).to(torch::kFloat64), o)
-                                      .score
-                                : std::nan("");
+        j["chance"][group[i].name] = chance;
       }
       return j;
-    });
+    };
+    json analysis = runner.run("analysis", mr::stage_key({"analysis", data_key, ev.dump()}), [&] { return analyse(subjects); });
+    json iemocap_analysis;
+    if (iemo_spec) {
+      const std::string iemo_root = runner.run("iemocap_corpus", mr::stage_key({"iemocap_corpus", iemo_spec->key()}), [&] {
+        return json{{"root", mr::prepare_corpus(*iemo_spec, out + "/iemocap")}};
+      })["root"];
+      auto iemo_subjects = mr::load_subjects(*iemo_spec, iemo_root, iemo.child("split"), fps, out + "/iemocap/cache",
+                                             kFeatureKinds, head_reference);
+      iemocap_analysis = runner.run("iemocap_analysis",
+                                    mr::stage_key({"iemocap_analysis", iemo_spec->key(), iemo.child("split").dump(),
+                                                   std::to_string(fps), head_ref, ev.dump()}),
+                                    [&] { return analyse(iemo_subjects); });
+    }
 
     // Stage embedding: CCCAE at each width (alpha = 1) and the AE (alpha = 0) per subject
     // (table 3.1); the width-`width` CCCAE and AE features feed the regressors.
@@ -197,7 +252,7 @@ int main(int argc, char** argv) {
     std::map<std::string, json> results;
     for (auto& s : subjects) {
       results[s.name] = runner.run("postfilter." + s.name,
-                                   mr::stage_key({"postfilter", data_key, cc.dump(), rg.dump(), pf.dump(), ev.dump(), s.name}), [&] {
+                                   mr::stage_key({"postfilter", data_key, cc.dump(), rg.dump(), pf.dump(), ev.dump(), false_alarms, s.name}), [&] {
         auto model = mr::model_node(pf);
         auto net = mr::train_network(model, pf.child("train"), s.parts["train"]["wave"],
                                      s.parts["valid"]["wave"], out + "/models/" + s.name + "/postfilter",
@@ -214,6 +269,7 @@ int main(int argc, char** argv) {
         eo.fps = fps;
         eo.local_cca.window = cw;
         eo.local_cca.hop = ch;
+        eo.twv.false_alarms = twv_false_alarms;
         for (const auto& [sys, kind] : systems) {
           for (const auto& part : {"train", "test"}) {
             std::map<std::string, std::vector<motion::eval::Evaluation>> per_filter;
@@ -245,8 +301,17 @@ int main(int argc, char** argv) {
       namespace ev_ = motion::eval;
       ev_::Report rep("Chapter 3: head motion from the speech waveform");
       rep.add_text("Corpus: `" + corpus_root + "` (" + spec.layout + "), " +
-                   std::to_string(subjects.size()) + " subjects; systems trained on speaking frames, "
-                   "evaluated on all frames of the held-out recordings.");
+                   std::to_string(subjects.size()) + " subjects; systems trained on speaking frames "
+                   "(a context when its centre and t ± 20 speak, Fig. 3.2), evaluated on all frames of the "
+                   "held-out recordings.");
+      rep.add_text("Protocol (docs/fidelity.md): head rotation relative to " +
+                   std::string(head_reference == motion::data::HeadReference::kRecordingMean ? "each recording's mean orientation"
+                               : head_reference == motion::data::HeadReference::kFirstFrame ? "each recording's first complete frame"
+                                                                                              : "each subject's neutral orientation (training frames)") +
+                   " (head_reference: " + head_ref + "); audio features at 4 kHz unless the model configs say otherwise; "
+                   "CCCAE reconstruction error summed (eq. 3.1); TWV false alarms: " + false_alarms +
+                   "; Table 3.2 and the t-SNE on features scaled " + scaling + " (subject_scaling). "
+                   "CCA chance columns: the same CCA on time-shuffled pairs of the same sizes.");
       auto opt = [](const json& j) -> std::optional<double> {
         if (j.is_number() && !std::isnan(j.get<double>())) return j.get<double>();
         return std::nullopt;
@@ -256,14 +321,16 @@ int main(int argc, char** argv) {
         for (auto w : widths) {
           const auto& t = embedding[s.name]["table"]["cccae" + std::to_string(w)];
           rows.push_back({w, {opt(t["train"]["nmse"]), opt(t["valid"]["nmse"]), opt(t["test"]["nmse"])},
-                          {opt(t["train"]["cca"]), opt(t["valid"]["cca"]), opt(t["test"]["cca"])}});
+                          {opt(t["train"]["cca"]), opt(t["valid"]["cca"]), opt(t["test"]["cca"])},
+                          {opt(t["train"]["cca_chance"]), opt(t["valid"]["cca_chance"]), opt(t["test"]["cca_chance"])}});
         }
         rep.add_table("table_3_1_" + s.name, ev_::thesis_table_3_1(rows,
             "Table 3.1 (subject " + s.name + "): CCCAE bottleneck width, reconstruction NMSE and local CCA of the bottleneck with head motion"));
         const auto& t = embedding[s.name]["table"]["ae" + std::to_string(width)];
         rep.add_table("table_3_1_ae_" + s.name, ev_::thesis_table_3_1(
             {{width, {opt(t["train"]["nmse"]), opt(t["valid"]["nmse"]), opt(t["test"]["nmse"])},
-              {opt(t["train"]["cca"]), opt(t["valid"]["cca"]), opt(t["test"]["cca"])}}},
+              {opt(t["train"]["cca"]), opt(t["valid"]["cca"]), opt(t["test"]["cca"])},
+              {opt(t["train"]["cca_chance"]), opt(t["valid"]["cca_chance"]), opt(t["test"]["cca_chance"])}}},
             "Table 3.1, plain AE (alpha = 0) at width " + std::to_string(width) + " (subject " + s.name + ")"));
       }
       // Table 3.2: symmetric KL between subjects per feature (embeddings pooled the same way).
@@ -271,12 +338,17 @@ int main(int argc, char** argv) {
       const std::vector<std::pair<std::string, std::string>> kl_rows = {
           {"F0+Energy", "prosody"}, {"FBank", "fbank"}, {"MFCC", "mfcc"}, {"Waveform", "wave"},
           {"Wav_AE", "wav_ae"}, {"Wav_CCCAE", "wav_cccae"}};
+      // Each subject's training features in their own units (the per-subject standardisation
+      // undone), then scaled as `subject_scaling` says (docs/fidelity.md item 7).
+      std::map<std::string, std::vector<torch::Tensor>> cross;
       for (const auto& [label, kind] : kl_rows) {
-        std::vector<torch::Tensor> sets_;
-        for (auto& s : subjects) sets_.push_back(mr::concat_x(s.parts["train"][kind]));
-        kl.push_back({label, subjects.size() > 1 ? ev_::mean_symmetric_kl(sets_) : std::nan("")});
+        std::vector<torch::Tensor> raw;
+        for (auto& s : subjects)
+          raw.push_back(s.feature_norm.at(kind).invert(mr::concat_x(s.parts["train"][kind]), torch::kFloat64));
+        cross[kind] = ev_::scale_subject_sets(raw, subject_scaling);
+        kl.push_back({label, subjects.size() > 1 ? ev_::mean_symmetric_kl(cross[kind]) : std::nan("")});
       }
-      rep.add_table("table_3_2", ev_::thesis_table_3_2(kl, "Table 3.2: symmetric KL divergence between subjects per feature"));
+      rep.add_table("table_3_2", ev_::thesis_table_3_2(kl, "Table 3.2: symmetric KL divergence between subjects per feature (features scaled " + scaling + ")"));
       // The picture behind table 3.2: t-SNE of each feature's training frames, coloured by
       // subject (the same number of frames from each subject, evenly spaced in time).
       json tsne_json;
@@ -287,7 +359,7 @@ int main(int argc, char** argv) {
           std::vector<torch::Tensor> xs;
           std::vector<int64_t> labels;
           for (size_t i = 0; i < subjects.size(); ++i) {
-            const auto x = mr::concat_x(subjects[i].parts["train"][kind]);
+            const auto& x = cross[kind][i];
             const int64_t n = std::min<int64_t>(tsne_points, x.size(0));
             const auto rows = torch::linspace(0, static_cast<double>(x.size(0) - 1), n, torch::kFloat64)
                                   .round().to(torch::kLong);
@@ -304,7 +376,10 @@ int main(int argc, char** argv) {
         }
       }
       std::vector<ev_::NamedValue> chance;
-      for (const auto& s : subjects) chance.push_back({s.name, analysis["chance"][s.name].is_number() ? analysis["chance"][s.name].get<double>() : std::nan("")});
+      auto number = [](const json& j) { return j.is_number() ? j.get<double>() : std::nan(""); };
+      for (const auto& s : subjects) chance.push_back({s.name, number(analysis["chance"][s.name])});
+      if (iemocap_analysis.is_object())
+        for (const auto& [name, v] : iemocap_analysis["chance"].items()) chance.push_back({"IEMOCAP " + name, number(v)});
       rep.add_table("table_3_4", ev_::thesis_table_3_4(chance, "Table 3.4: local CCA of unsynchronised head motion (chance level)"));
       std::vector<ev_::TwvRow> twv_rows;
       for (const auto& s : subjects) {
@@ -334,16 +409,38 @@ int main(int argc, char** argv) {
         rep.add_table("postfilters_" + s.name, ft);
       }
       rep.add_table("table_3_5", ev_::thesis_table_3_5(twv_rows, "Table 3.5: peak detection on the test set after the post-filter"));
-      // Fig. 3.5: local CCA of each feature with head motion, per subject.
+      // Fig. 3.5: local CCA of each feature with head motion on the test set, per subject,
+      // with the embeddings; the IEMOCAP speakers beside (their features, no embeddings).
+      std::vector<std::string> fig35_kinds = kFeatureKinds;
+      fig35_kinds.insert(fig35_kinds.end(), {"wav_ae", "wav_cccae"});
       std::vector<std::pair<std::string, std::vector<double>>> series;
-      for (const auto& s : subjects) {
+      ev_::MarkdownTable fcca;
+      fcca.caption = "Fig. 3.5 as a table: local CCA of each feature with head motion (test set)";
+      fcca.header = {"Subject"};
+      fcca.header.insert(fcca.header.end(), fig35_kinds.begin(), fig35_kinds.end());
+      for (auto& s : subjects) {
         std::vector<double> v;
-        for (const auto& kind : kFeatureKinds) v.push_back(analysis["feature_cca"][s.name][kind].get<double>());
+        for (const auto& kind : kFeatureKinds) v.push_back(number(analysis["feature_cca"][s.name][kind]));
+        for (const std::string kind : {"wav_ae", "wav_cccae"}) v.push_back(mr::feature_cca(s.parts["test"][kind], cw, ch));
         series.push_back({s.name, v});
       }
-      rep.add_figure("fig_3_5_feature_cca", ev_::bar_figure("Local CCA of each feature with head motion", "local CCA",
-                                                             kFeatureKinds, series),
-                     "Fig. 3.5: local CCA of each feature with head motion");
+      if (iemocap_analysis.is_object())
+        for (const auto& [name, by] : iemocap_analysis["feature_cca"].items()) {
+          std::vector<double> v;
+          for (const auto& kind : kFeatureKinds) v.push_back(number(by[kind]));
+          v.push_back(std::nan(""));
+          v.push_back(std::nan(""));
+          series.push_back({"IEMOCAP " + name, v});
+        }
+      for (const auto& [name, v] : series) {
+        std::vector<std::string> row{name};
+        for (double x : v) row.push_back(ev_::format_value(std::isnan(x) ? std::nullopt : std::optional<double>(x)));
+        fcca.rows.push_back(row);
+      }
+      rep.add_table("fig_3_5", fcca);
+      rep.add_figure("fig_3_5_feature_cca", ev_::bar_figure("Local CCA of each feature with head motion (test)", "local CCA",
+                                                             fig35_kinds, series),
+                     "Fig. 3.5: local CCA of each feature with head motion on the test set");
       // Figs. 3.7-3.9: per-subject test NMSE and local CCA of each system (post-filtered).
       std::vector<std::string> names;
       for (const auto& s : subjects) names.push_back(s.name);
@@ -367,11 +464,13 @@ int main(int argc, char** argv) {
         eo.fps = fps;
         eo.local_cca.window = cw;
         eo.local_cca.hop = ch;
+        eo.twv.false_alarms = twv_false_alarms;
         const auto e = ev_::evaluate(ref, pred, {"rx", "ry", "rz"}, q.speaking, eo);
         rep.add_text("Held-out recording " + q.id + " of subject " + s.name + ", M_CCCAE with the post-filter:");
         ev_::add_evaluation(rep, e, ref, pred, q.speaking, {"rx", "ry", "rz"}, "example_");
       }
-      rep.results() = {{"analysis", analysis}, {"embedding", embedding}, {"results", results}, {"tsne", tsne_json}};
+      rep.results() = {{"analysis", analysis}, {"embedding", embedding}, {"results", results}, {"tsne", tsne_json},
+                       {"iemocap_analysis", iemocap_analysis}};
       rep.write(out);
       return json{{"markdown", out + "/results.md"}, {"json", out + "/results.json"}};
     });

@@ -30,6 +30,7 @@
 #include "libmotion/eval/cca.h"
 #include "libmotion/eval/evaluate.h"
 #include "libmotion/eval/report.h"
+#include "libmotion/eval/set_cca.h"
 #include "libmotion/export/from_run.h"
 #include "libmotion/motion/bvh.h"
 #include "libmotion/nn/dcccae.h"
@@ -200,37 +201,23 @@ torch::Tensor stack_frames(const torch::Tensor& x, int64_t c) {
 }
 
 struct CcaOptions {
-  int64_t window = 60, hop = 30, fit_frames = 20000;
-  double reg = 1e-3;
+  motion::eval::SetCcaOptions set;      // protocol: analysis.cca_fit (docs/fidelity.md item 2)
+  motion::eval::CcaChanceOptions chance;  // analysis.chance_repeats
+  int64_t window() const { return set.local.window; }
+  int64_t hop() const { return set.local.hop; }
 };
 
-// Linear CCA of features against motion fitted on the training frames (at most fit_frames,
-// evenly spaced), then local CCA (eq. 3.7) of each training and validation sequence with that
-// projection, averaged per part.
-json fitted_local_cca(const std::vector<torch::Tensor>& train_x, const std::vector<torch::Tensor>& train_y,
-                      const std::map<std::string, std::vector<std::pair<torch::Tensor, torch::Tensor>>>& parts,
-                      const CcaOptions& o) {
-  auto x = torch::cat(train_x, 0).to(torch::kFloat64), y = torch::cat(train_y, 0).to(torch::kFloat64);
-  if (x.size(0) > o.fit_frames) {
-    auto idx = torch::linspace(0, x.size(0) - 1, o.fit_frames, torch::kFloat64).round().to(torch::kLong);
-    x = x.index_select(0, idx);
-    y = y.index_select(0, idx);
-  }
-  if (x.size(0) <= std::max(x.size(1), y.size(1)))
-    return json{{"note", "fewer training frames (" + std::to_string(x.size(0)) + ") than dims (" +
-                             std::to_string(x.size(1)) + ")"}};
-  motion::eval::LinearCca cca;
-  cca.fit(x, y, 0, o.reg);
-  motion::eval::LocalCcaOptions lo;
-  lo.window = o.window;
-  lo.hop = o.hop;
+// Table 5.2's local CCA of every part (eval/set_cca.h: projections fitted as o.set.fit says),
+// and beside each its chance level: the same CCA on time-shuffled pairs of the same sizes.
+json fitted_local_cca(const motion::eval::ViewPairs& train,
+                      const std::map<std::string, motion::eval::ViewPairs>& parts, const CcaOptions& o) {
   json j;
   for (const auto& [part, pairs] : parts) {
-    std::vector<double> v;
-    for (const auto& [px, py] : pairs)
-      if (px.size(0) >= o.window)
-        v.push_back(motion::eval::local_cca(cca, px.to(torch::kFloat64), py.to(torch::kFloat64), lo).score);
-    j[part] = mr::mean_of(v);
+    const auto r = motion::eval::set_local_cca(pairs, train, o.set);
+    j[part] = r.score;
+    if (!r.note.empty()) j["note"] = r.note;
+    if (o.chance.repeats > 0)
+      j[part + "_chance"] = motion::eval::set_local_cca_chance(pairs, train, o.set, o.chance).mean;
   }
   return j;
 }
@@ -238,19 +225,12 @@ json fitted_local_cca(const std::vector<torch::Tensor>& train_x, const std::vect
 // Local CCA of per-sequence features (already computed) with the motion of the same sequences.
 json fitted_feature_cca(const std::map<std::string, std::vector<torch::Tensor>>& feats, const BodyData& d,
                  const CcaOptions& o) {
-  std::vector<torch::Tensor> tx, ty;
-  std::map<std::string, std::vector<std::pair<torch::Tensor, torch::Tensor>>> parts;
+  std::map<std::string, motion::eval::ViewPairs> parts;
   for (const auto& p : kParts) {
     const auto& seqs = d.parts.at(p).at("wave");
-    for (size_t i = 0; i < seqs.size(); ++i) {
-      parts[p].push_back({feats.at(p)[i], seqs[i].y});
-      if (p == "train") {
-        tx.push_back(feats.at(p)[i]);
-        ty.push_back(seqs[i].y);
-      }
-    }
+    for (size_t i = 0; i < seqs.size(); ++i) parts[p].push_back({feats.at(p)[i], seqs[i].y});
   }
-  return fitted_local_cca(tx, ty, parts, o);
+  return fitted_local_cca(parts["train"], parts, o);
 }
 
 // Everything that depends on one configuration section, hashed into the model folder names so
@@ -471,22 +451,32 @@ int main(int argc, char** argv) {
     c.dd = cfg.child("ddcccae");
     c.dd.check_keys({"model", "set", "beta_variant", "train"});
     c.rg = cfg.child("regressor");
-    c.rg.check_keys({"model", "set", "mfcc_context", "train"});
+    c.rg.check_keys({"model", "set", "mfcc_context", "output_context", "train"});
     c.fs_ = cfg.child("frame_to_sequence");
     c.fs_.check_keys({"model", "set", "train"});
     c.pf = cfg.child("postfilter");
     c.pf.check_keys({"model", "set", "train"});
     auto an = cfg.child("analysis");
-    an.check_keys({"widths", "fit_frames", "reg"});
+    an.check_keys({"widths", "fit_frames", "reg", "cca_fit", "chance_repeats"});
     auto ev = cfg.child("eval");
     ev.check_keys({"cca_window", "cca_hop"});
     auto sy = cfg.child("synthesis");
     sy.check_keys({"representation", "audio"});
     CcaOptions co;
-    co.window = ev.required<int64_t>("cca_window");
-    co.hop = ev.required<int64_t>("cca_hop");
-    co.fit_frames = an.required<int64_t>("fit_frames");
-    co.reg = an.required<double>("reg");
+    co.set.local.window = ev.required<int64_t>("cca_window");
+    co.set.local.hop = ev.required<int64_t>("cca_hop");
+    co.set.fit_frames = an.required<int64_t>("fit_frames");
+    co.set.reg = an.required<double>("reg");
+    std::string cca_fit = motion::eval::to_string(co.set.fit);
+    an.get("cca_fit", cca_fit);
+    try {
+      co.set.fit = motion::eval::cca_fit_from_string(cca_fit);
+      co.set.validate();
+    } catch (const motion::UsageError& e) {
+      an.fail("cca_fit", e.what());
+    }
+    an.get("chance_repeats", co.chance.repeats);
+    if (co.chance.repeats < 0) an.fail("chance_repeats", "must be >= 0 (0: no chance columns)");
     const auto stack_widths = an.required<std::vector<int64_t>>("widths");
     for (auto w : stack_widths)
       if (w < 1 || w % 2 == 0) an.fail("widths", "stacking widths must be odd and >= 1");
@@ -496,6 +486,11 @@ int main(int argc, char** argv) {
     const double beta_variant = c.dd.required<double>("beta_variant");
     if (!(beta_variant > 0)) c.dd.fail("beta_variant", "must be > 0 (the variant's cross-embedding CCA weight)");
     const int64_t mfcc_context = c.rg.required<int64_t>("mfcc_context");
+    // Table 5.3's "7to7": the FNN baselines predict the same t±3 frames they take (default:
+    // mfcc_context); 0 maps to one frame (docs/fidelity.md item 1).
+    int64_t out_ctx = mfcc_context;
+    c.rg.get("output_context", out_ctx);
+    if (out_ctx < 0) c.rg.fail("output_context", "must be >= 0");
     const std::string synth_rep = sy.required<std::string>("representation");
     if (synth_rep != "rotvec")
       sy.fail("representation", "BVH output needs joint rotations: expected rotvec");
@@ -577,17 +572,21 @@ int main(int argc, char** argv) {
     };
     runner.run("regression", reg_key, [&] {
       json j;
-      // M_MFCC and M_DCCCAE: the FNN regressor of one motion frame from a context of features.
+      // M_MFCC and M_DCCCAE: the FNN regressor from a context of features to the t ± out_ctx
+      // motion frames (Table 5.3's "7to7": out_ctx 3), overlap-added into one stream.
       auto fnn = [&](const std::string& sys, std::map<std::string, std::vector<mr::Sequence>> seqs, int64_t ctx) {
+        const int64_t dim = data.motion_dims();
         auto m = model_node(c.rg, {{"feature_dim", std::to_string(seqs["train"].front().x.size(1))},
                                    {"context", std::to_string(ctx)},
-                                   {"output_dim", std::to_string(data.motion_dims())}});
+                                   {"output_dim", std::to_string(dim)},
+                                   {"output_context", std::to_string(out_ctx)}});
         auto net = mr::train_network(m, c.rg.child("train"), seqs["train"], seqs["valid"],
                                      model_dir(c, data, sys, c.rg.dump() + c.dc.dump()), rep + "/" + sys);
         for (const auto& p : kParts)
           for (const auto& q : seqs[p])
-            motion::core::write_npy(prediction_path(sys, p, q), mr::run_frames(*net, q.x));
-        j[sys] = {{"input_dim", seqs["train"].front().x.size(1)}, {"context", ctx}};
+            motion::core::write_npy(prediction_path(sys, p, q),
+                                    motion::nn::overlap_blocks(mr::run_frames(*net, q.x), 2 * out_ctx + 1, dim, out_ctx));
+        j[sys] = {{"input_dim", seqs["train"].front().x.size(1)}, {"context", ctx}, {"output_context", out_ctx}};
       };
       {
         std::map<std::string, std::vector<mr::Sequence>> mfcc;
@@ -614,8 +613,8 @@ int main(int argc, char** argv) {
     // motion), NMSE, local CCA and kinematics of every system with and without it (table 5.3).
     motion::eval::EvalOptions eo;
     eo.fps = fps;
-    eo.local_cca.window = co.window;
-    eo.local_cca.hop = co.hop;
+    eo.local_cca.window = co.window();
+    eo.local_cca.hop = co.hop();
     eo.joint_dims = 3;
     eo.positions = rep == "position";
     json results = runner.run("evaluation", mr::stage_key({"evaluation", reg_key, c.pf.dump(), ev.dump()}), [&] {
@@ -645,6 +644,7 @@ int main(int argc, char** argv) {
       return j;
     });
 
+    const int64_t dd_block_frames = ddcccae_model(c, data, 0.0).required<int64_t>("motion_frames");
     // Stage report: tables 5.2 and 5.3 of the thesis, kinematics, figures.
     const std::string cfg_key = motion::core::hash_bytes(cfg.dump());
     runner.run("report", mr::stage_key({"report", cfg_key}), [&] {
@@ -653,23 +653,35 @@ int main(int argc, char** argv) {
       r.add_text("Corpus: `" + corpus_root + "` (trinity), " + std::to_string(data.parts["train"]["wave"].size()) +
                  " training and " + std::to_string(data.parts["valid"]["wave"].size()) +
                  " validation segments; motion: " + std::to_string(data.joints()) + " upper-body joints as " +
-                 rep + " (" + std::to_string(data.motion_dims()) + " modelled columns) at " + ev_::format_value(fps, 0) + " fps. Local CCA: linear CCA fitted on the training "
-                 "frames, windows of " + std::to_string(co.window) + " frames, hop " + std::to_string(co.hop) + ".");
+                 rep + " (" + std::to_string(data.motion_dims()) + " modelled columns) at " + ev_::format_value(fps, 0) + " fps. Table 5.2's local CCA: linear CCA fitted on " +
+                 (co.set.fit == ev_::CcaFit::kTrainingSet ? std::string("the training frames")
+                  : co.set.fit == ev_::CcaFit::kEvaluatedSet ? std::string("the frames of each evaluated set")
+                                                             : std::string("each sequence")) +
+                 " (cca_fit: " + ev_::to_string(co.set.fit) + "), windows of " + std::to_string(co.window()) + " frames, hop " + std::to_string(co.hop()) +
+                 "; each chance column is the same CCA on time-shuffled pairs of the same sizes (" + std::to_string(co.chance.repeats) +
+                 " shuffles). Readings (docs/fidelity.md): double DCCCAE blocks of " + std::to_string(dd_block_frames) +
+                 " frames, CCCAE reconstruction error summed (eq. 5.6) unless the model says otherwise.");
       for (const std::string part : {"valid", "train"}) {
         std::vector<ev_::StackedRow> rows;
         for (const auto& [label, kind] : std::vector<std::pair<std::string, std::string>>{{"Waveform", "wave"}, {"MFCC", "mfcc"}}) {
-          ev_::StackedRow row{label, {}};
-          for (auto w : stack_widths)
+          ev_::StackedRow row{label, {}, {}};
+          for (auto w : stack_widths) {
             if (auto v = opt(stacking[kind][std::to_string(w)][part])) row.by_width[w] = *v;
+            if (auto v = opt(stacking[kind][std::to_string(w)][part + "_chance"])) row.chance_by_width[w] = *v;
+          }
           rows.push_back(row);
         }
-        ev_::StackedRow drow{"DCCCAE", {}};
-        for (auto w : dc_widths)
+        ev_::StackedRow drow{"DCCCAE", {}, {}};
+        for (auto w : dc_widths) {
           if (auto v = opt(dcccae[std::to_string(w)][part])) drow.by_width[w] = *v;
+          if (auto v = opt(dcccae[std::to_string(w)][part + "_chance"])) drow.chance_by_width[w] = *v;
+        }
         rows.push_back(drow);
         for (const auto& [name, beta] : dd_variants) {
-          ev_::StackedRow row{name, {}};
-          if (auto v = opt(ddcccae[name][part])) row.by_width[ddcccae[name]["width"].get<int64_t>()] = *v;
+          ev_::StackedRow row{name, {}, {}};
+          const int64_t w = ddcccae[name]["width"].get<int64_t>();
+          if (auto v = opt(ddcccae[name][part])) row.by_width[w] = *v;
+          if (auto v = opt(ddcccae[name][part + "_chance"])) row.chance_by_width[w] = *v;
           rows.push_back(row);
         }
         r.add_table("table_5_2_" + part, ev_::thesis_table_5_2(rows, stack_widths,
@@ -692,7 +704,10 @@ int main(int argc, char** argv) {
         std::vector<ev_::SystemRow> rows;
         for (const auto& sys : systems) {
           const auto& m = results[sys][f];
-          const std::string label = sys.rfind("M_D-DCCCAE", 0) == 0 ? sys + " (7to7)" : sys;
+          // Rows labelled by what they map: input frames "to" output frames.
+          const int64_t in_frames = 2 * mfcc_context + 1;
+          const int64_t out_frames = sys.rfind("M_D-DCCCAE", 0) == 0 ? dd_block_frames : 2 * out_ctx + 1;
+          const std::string label = sys + " (" + std::to_string(in_frames) + "to" + std::to_string(out_frames) + ")";
           rows.push_back({label, {opt(m["train"]["mse"]), opt(m["valid"]["mse"]), std::nullopt},
                           {opt(m["train"]["local_cca"]), opt(m["valid"]["local_cca"]), std::nullopt}});
         }

@@ -10,6 +10,7 @@
 #include "libmotion/data/splits.h"
 #include "libmotion/eval/cca.h"
 #include "libmotion/eval/metrics.h"
+#include "libmotion/eval/set_cca.h"
 #include "libmotion/nn/cccae.h"
 
 namespace motion::recipes {
@@ -24,7 +25,8 @@ const std::vector<std::string>& split_parts() {
 std::vector<Subject> load_subjects(const CorpusSpec& spec, const std::string& root,
                                    const core::ConfigNode& split, double fps,
                                    const std::string& cache_dir,
-                                   const std::vector<std::string>& kinds) {
+                                   const std::vector<std::string>& kinds,
+                                   data::HeadReference head_reference) {
   if (kinds.empty()) throw UsageError("load_subjects: no feature kinds");
   // data::load_corpus computes one feature configuration per pass (its cache keys one
   // configuration per file), so the corpus is read once per kind; reruns hit the cache.
@@ -40,6 +42,10 @@ std::vector<Subject> load_subjects(const CorpusSpec& spec, const std::string& ro
   std::vector<data::RecordingKey> keys;
   for (const auto& r : ref) keys.push_back({r.subject, r.id, r.frames(), r.fps});
   auto splits = data::make_split(keys, data::SplitConfig::from_config(split));
+  // One head-pose reference for every kind's copy of the motion (docs/fidelity.md item 0).
+  const auto refs = data::head_references(ref, head_reference, splits.part(data::SplitPart::kTrain));
+  for (auto& [kind, recs] : by_kind)
+    for (size_t i = 0; i < recs.size(); ++i) recs[i].motion = data::relative_to(recs[i].motion, refs[i]);
 
   std::map<std::string, Subject> subjects;
   for (const auto& part : split_parts()) {
@@ -131,7 +137,8 @@ nlohmann::json train_embeddings(const Subject& s, const std::vector<EmbeddingSpe
     auto emb = embed(s, *net, "wave");
     for (const auto& part : split_parts()) {
       j["table"][e.name][part] = {{"nmse", recon_nmse(*net, s.parts.at(part).at("wave"))},
-                                  {"cca", feature_cca(emb[part], cca_window, cca_hop)}};
+                                  {"cca", feature_cca(emb[part], cca_window, cca_hop)},
+                                  {"cca_chance", feature_cca_chance(emb[part], cca_window, cca_hop)}};
       for (const auto& q : emb[part])
         core::write_npy(runner.path("embeddings/" + s.name + "/" + e.name + "/" + q.id + ".npy"), q.x);
     }
@@ -179,6 +186,18 @@ double feature_cca(const std::vector<Sequence>& seqs, int64_t window, int64_t ho
     v.push_back(eval::local_cca(q.x.to(torch::kFloat64), q.y.to(torch::kFloat64), o).score);
   }
   return mean_of(v);
+}
+
+double feature_cca_chance(const std::vector<Sequence>& seqs, int64_t window, int64_t hop,
+                          int64_t repeats) {
+  eval::SetCcaOptions o;
+  o.fit = eval::CcaFit::kPerSequence;  // as feature_cca: each sequence fits its own projections
+  o.local.window = window;
+  o.local.hop = hop;
+  o.reg = 1e-6;
+  eval::ViewPairs pairs;
+  for (const auto& q : seqs) pairs.push_back({q.x, q.y});
+  return eval::set_local_cca_chance(pairs, {}, o, {repeats, 1}).mean;
 }
 
 double recon_nmse(nn::NetworkImpl& ae, const std::vector<Sequence>& seqs) {

@@ -12,6 +12,7 @@
 
 #include "libmotion/core/config.h"
 #include "libmotion/core/normalizer.h"
+#include "libmotion/data/head_reference.h"
 #include "libmotion/eval/evaluate.h"
 #include "libmotion/nn/network.h"
 #include "recipes/common/corpus.h"
@@ -40,10 +41,13 @@ struct Subject {
 // The motion normaliser is fitted on the valid frames of the training segments. ConfigError
 // naming `split` for a subject without training or test segments; ShapeError when two feature
 // kinds disagree on a recording's frames.
+// Head rotations are re-expressed relative to `head_reference` (data/head_reference.h, the
+// subject neutral from the training segments) before any statistics are fitted.
 std::vector<Subject> load_subjects(const CorpusSpec& spec, const std::string& root,
                                    const core::ConfigNode& split, double fps,
                                    const std::string& cache_dir,
-                                   const std::vector<std::string>& kinds);
+                                   const std::vector<std::string>& kinds,
+                                   data::HeadReference head_reference = data::HeadReference::kRecordingMean);
 
 // The model architecture named by `section.model`: a file in models/ (or an absolute path).
 core::ConfigNode model_node(const core::ConfigNode& section);
@@ -65,7 +69,7 @@ struct EmbeddingSpec {
 // resumed when present, and a finished model.pt there is used as it is), writes the
 // embedded features of every segment to RUN/embeddings/<subject>/<name>/<id>.npy and returns
 // the table {name: {part: {"nmse": reconstruction NMSE, "cca": local CCA of the bottleneck
-// with head motion}}} (table 3.1).
+// with head motion, "cca_chance": its chance level}}} (table 3.1).
 nlohmann::json train_embeddings(const Subject& s, const std::vector<EmbeddingSpec>& specs,
                                 const core::ConfigNode& cccae, const StageRunner& runner,
                                 int64_t cca_window, int64_t cca_hop,
@@ -82,6 +86,9 @@ std::map<std::string, std::vector<Sequence>> embed(const Subject& s, nn::Network
 
 // Local CCA of features with motion averaged over the sequences at least `window` long.
 double feature_cca(const std::vector<Sequence>& seqs, int64_t window, int64_t hop);
+// Its chance level: the same on time-shuffled pairs (eval/set_cca.h), `repeats` shuffles.
+double feature_cca_chance(const std::vector<Sequence>& seqs, int64_t window, int64_t hop,
+                          int64_t repeats = 2);
 
 // Reconstruction NMSE of an autoencoder (CCCAE) over sequences.
 double recon_nmse(nn::NetworkImpl& ae, const std::vector<Sequence>& seqs);
