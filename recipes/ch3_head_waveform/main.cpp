@@ -22,6 +22,7 @@
 #include "libmotion/core/logging.h"
 #include "libmotion/core/tensor_io.h"
 #include "libmotion/core/threads.h"
+#include "libmotion/data/corpus.h"
 #include "libmotion/data/splits.h"
 #include "libmotion/eval/cca.h"
 #include "libmotion/eval/divergence.h"
@@ -371,6 +372,25 @@ int main(int argc, char** argv) {
         rep.add_text("Held-out recording " + q.id + " of subject " + s.name + ", M_CCCAE with the post-filter:");
         ev_::add_evaluation(rep, e, ref, pred, q.speaking, {"rx", "ry", "rz"}, "example_");
       }
+      // A viewer per held-out recording (docs/viewer.md): the reference beside every system's
+      // post-filtered prediction, with the target speaker's audio of the recording.
+      rep.add_text("Viewers (reference and the post-filtered systems with the speech):");
+      for (const auto& s : subjects)
+        for (const auto& q : s.parts.at("test").at("wave")) {
+          ev_::ViewerPage page;
+          page.title = "Chapter 3: subject " + s.name + ", held-out recording " + q.id;
+          page.tracks.push_back(ev_::head_track("reference", s.motion_norm.invert(q.y, torch::kFloat32), fps));
+          for (const auto& [sys, kind] : systems)
+            page.tracks.push_back(ev_::head_track(
+                sys, motion::core::read_npy(runner.path("predictions/" + s.name + "/" + sys + "/postfiltered/" + q.id + ".npy")),
+                fps));
+          page.audio = mr::recording_audio(spec, corpus_root, s.name, q.id);
+          page.audio_channel = static_cast<int>(motion::data::LoadConfig{}.channel_for(motion::data::layout_from_string(spec.layout)));
+          page.audio_begin = static_cast<double>(q.begin) / fps;
+          page.audio_end = static_cast<double>(q.begin + q.y.size(0)) / fps;
+          page.speaking = ev_::mask_turns(q.speaking, fps);
+          rep.add_viewer(ev_::safe_name(s.name + "_" + q.id), std::move(page), s.name + " / " + q.id);
+        }
       rep.results() = {{"analysis", analysis}, {"embedding", embedding}, {"results", results}, {"tsne", tsne_json}};
       rep.write(out);
       return json{{"markdown", out + "/results.md"}, {"json", out + "/results.json"}};

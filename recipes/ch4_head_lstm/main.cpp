@@ -601,6 +601,25 @@ int main(int argc, char** argv) {
           }
         rep.add_figure("fig_4_4", f, "Fig. 4.4: distributions of head speed and acceleration, ground truth against M / MR / MR2 (test segments)");
       }
+      // A viewer per held-out segment (docs/viewer.md): the reference beside the systems of the
+      // subjective test, with the speech (the target speaker's channel of UoE recordings).
+      rep.add_text("Viewers (reference and the systems of the subjective test with the speech):");
+      for (auto& c : corpora)
+        for (const auto& s : c.subjects)
+          for (const auto& q : s.parts.at("test").at("wave")) {
+            ev::ViewerPage page;
+            page.title = "Chapter 4: " + c.name + ", subject " + s.name + ", held-out " + q.id;
+            page.tracks.push_back(ev::head_track("reference", truth(s, q), fps));
+            for (const auto& sys : stim_systems)
+              page.tracks.push_back(ev::head_track(sys, motion::core::read_npy(prediction_path(*c.runner, s.name, sys, q)), fps));
+            page.audio = mr::recording_audio(c.spec, c.root, s.name, q.id);
+            page.audio_channel = static_cast<int>(motion::data::LoadConfig{}.channel_for(motion::data::layout_from_string(c.spec.layout)));
+            page.audio_begin = static_cast<double>(q.begin) / fps;
+            page.audio_end = static_cast<double>(q.begin + q.y.size(0)) / fps;
+            page.speaking = ev::mask_turns(q.speaking, fps);
+            rep.add_viewer(ev::safe_name(c.name + "_" + s.name + "_" + segment_stem(q)), std::move(page),
+                           c.name + " / " + s.name + " / " + q.id + " from frame " + std::to_string(q.begin));
+          }
       rep.add_text("Stimuli of the subjective test: `" + stimuli["manifest"].get<std::string>() + "` (" +
                    std::to_string(stimuli["stimuli"].get<int64_t>()) + " utterances; page `" +
                    stimuli["page"].get<std::string>() + "`).");

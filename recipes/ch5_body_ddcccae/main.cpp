@@ -91,6 +91,7 @@ struct BodyData {
     return full.to(torch::kFloat32);
   }
   std::vector<std::string> held_out_audio;  // audio of the test takes and of audio-only takes
+  std::vector<std::string> held_out_motion;  // BVH of the test takes (the first of held_out_audio)
   std::string skeleton_bvh;                 // BVH of the first training take
   int64_t dims(const std::string& kind) const { return parts.at("train").at(kind).front().x.size(1); }
   int64_t motion_dims() const { return static_cast<int64_t>(channels.size()); }
@@ -141,7 +142,10 @@ BodyData load_body(const mr::CorpusSpec& spec, const std::string& root,
   d.all_channels = ref.recordings.front().motion_channels;
   const size_t first_train = split.train.front().recording;
   d.skeleton_bvh = ref.scan.recordings.at(first_train).motion;
-  for (const auto& seg : split.test) d.held_out_audio.push_back(ref.scan.recordings.at(seg.recording).audio);
+  for (const auto& seg : split.test) {
+    d.held_out_audio.push_back(ref.scan.recordings.at(seg.recording).audio);
+    d.held_out_motion.push_back(ref.scan.recordings.at(seg.recording).motion);
+  }
   // Audio-only takes (the scan skipped them for their missing motion file).
   const auto scan = motion::data::scan_corpus(motion::data::Layout::kTrinity, root, so);
   for (const auto& [file, reason] : scan.skipped) {
@@ -645,6 +649,67 @@ int main(int argc, char** argv) {
       return j;
     });
 
+    // Stage synthesis: the D-DCCCAE system trained on joint rotations (rotation vectors), run
+    // on held-out audio; BVH in the corpus skeleton at the recipe's frame rate, the joints
+    // outside the 15 kept the reference pose. Before the report, which links a viewer per file.
+    json synth = runner.run("synthesis", mr::stage_key({"synthesis", reg_key, c.pf.dump(), sy.dump()}), [&] {
+      BodyData rot = rep == synth_rep ? data : load_body(spec, corpus_root, lc, cfg.child("split"), synth_rep, out + "/cache");
+      auto s = train_dd_system(c, rot, 0.0, "D-DCCCAE");
+      auto pf_net = train_postfilter(c, rot);
+      motion::nn::AutoencoderFilter filter(std::dynamic_pointer_cast<motion::nn::PostFilterAeImpl>(pf_net));
+      auto skeleton = motion::motion::resample(motion::motion::read_bvh(rot.skeleton_bvh), fps);
+      std::vector<std::string> audio = rot.held_out_audio;
+      audio.insert(audio.end(), extra_audio.begin(), extra_audio.end());
+      if (audio.empty()) throw motion::ConfigError(sy.file(), sy.line(), sy.key_path("audio"),
+                                                   "no held-out audio: name test takes in split.test or files here");
+      auto fc = lc.features;
+      fc.kind = motion::audio::FeatureKind::kWave;
+      fc.fps = fps;
+      // The exportable run directory of this system (`motion export --run RUN/export/M_D-DCCCAE`),
+      // and, when the tables' systems are on rotations too, of the cross-embedding variant.
+      json exports = json::object();
+      exports["M_D-DCCCAE"] = write_export_dir(c, rot, s, "M_D-DCCCAE", fc.wave.sample_rate, fps,
+                                               runner.path("export/M_D-DCCCAE"));
+      if (rep == synth_rep) {
+        auto v = train_dd_system(c, rot, beta_variant, "D-DCCCAE+emb");
+        exports["M_D-DCCCAE+emb"] = write_export_dir(c, rot, v, "M_D-DCCCAE+emb", fc.wave.sample_rate, fps,
+                                                     runner.path("export/M_D-DCCCAE+emb"));
+      }
+      json files = json::array();
+      for (size_t k = 0; k < audio.size(); ++k) {
+        const std::string& wav = audio[k];
+        const auto a = motion::audio::read_audio(wav);
+        const auto wave = rot.feature_norm["wave"].apply(motion::audio::compute_features(fc, motion::audio::mix_down(a), a.sample_rate), torch::kFloat32);
+        torch::Tensor z;
+        {
+          torch::NoGradGuard ng;
+          z = filter.apply(dd_predict(s, wave, rot.motion_dims()));
+        }
+        const torch::Tensor full = rot.to_full(z);
+        // The motion itself ([T, D] rotation vectors, radians, columns as channels in export.yaml).
+        motion::core::write_npy(runner.path("synth/" + fs::path(wav).stem().string() + ".npy"), full);
+        motion::motion::Clip clip;
+        clip.data = full.to(torch::kFloat64);
+        clip.fps = fps;
+        clip.channels = rot.all_channels;
+        clip.representation = motion::motion::Representation::kRotvec;
+        const auto bvh = motion::motion::bvh_from_rotvec_clip(skeleton, clip);
+        const std::string path = runner.path("synth/" + fs::path(wav).stem().string() + ".bvh");
+        motion::motion::write_bvh(path, bvh);
+        // Read back: the written file parses and holds what was meant.
+        const auto back = motion::motion::read_bvh(path);
+        if (back.frames() != clip.frames() || back.joints.size() != skeleton.joints.size())
+          throw motion::ShapeError(path + ": read back " + std::to_string(back.frames()) + " frames of " +
+                                   std::to_string(back.joints.size()) + " joints");
+        const double secs = a.duration();
+        files.push_back({{"audio", wav}, {"bvh", path}, {"frames", back.frames()}, {"fps", back.fps()},
+                         {"joints", back.joints.size()}, {"seconds", secs},
+                         {"reference", k < rot.held_out_motion.size() ? rot.held_out_motion[k] : ""}});
+        spdlog::info("synthesised {} ({:.1f} s) -> {}", wav, secs, path);
+      }
+      return json{{"files", files}, {"skeleton", rot.skeleton_bvh}, {"export", exports}};
+    });
+
     // Stage report: tables 5.2 and 5.3 of the thesis, kinematics, figures.
     const std::string cfg_key = motion::core::hash_bytes(cfg.dump());
     runner.run("report", mr::stage_key({"report", cfg_key}), [&] {
@@ -744,68 +809,24 @@ int main(int argc, char** argv) {
         ev_::add_evaluation(r, e, ref, pred, {}, data.all_channels, "example");
       }
       r.results() = {{"stacking", stacking}, {"dcccae", dcccae}, {"ddcccae", ddcccae}, {"results", results}};
+      // A viewer per held-out take (docs/viewer.md): the take's motion (at the recipe's frame
+      // rate) beside M_D-DCCCAE's synthesis, with the speech; audio-only takes alone.
+      r.add_text("Viewers (held-out takes: reference and M_D-DCCCAE with the speech):");
+      for (const auto& f : synth["files"]) {
+        const std::string wav = f["audio"], reference = f.value("reference", "");
+        ev_::ViewerPage page;
+        page.title = "Chapter 5: " + fs::path(wav).stem().string();
+        if (!reference.empty())
+          page.tracks.push_back(ev_::body_track("reference", motion::motion::resample(motion::motion::read_bvh(reference), fps)));
+        page.tracks.push_back(ev_::body_track("M_D-DCCCAE", motion::motion::read_bvh(f["bvh"].get<std::string>())));
+        page.audio = wav;
+        r.add_viewer(ev_::safe_name(fs::path(wav).stem().string()), std::move(page),
+                     fs::path(wav).stem().string() + (reference.empty() ? " (audio only)" : ""));
+      }
       r.write(out);
       return json{{"markdown", out + "/results.md"}, {"json", out + "/results.json"}};
     });
 
-    // Stage synthesis: the D-DCCCAE system trained on joint rotations (rotation vectors), run
-    // on held-out audio; BVH in the corpus skeleton at the recipe's frame rate, the joints
-    // outside the 15 kept the reference pose.
-    json synth = runner.run("synthesis", mr::stage_key({"synthesis", reg_key, c.pf.dump(), sy.dump()}), [&] {
-      BodyData rot = rep == synth_rep ? data : load_body(spec, corpus_root, lc, cfg.child("split"), synth_rep, out + "/cache");
-      auto s = train_dd_system(c, rot, 0.0, "D-DCCCAE");
-      auto pf_net = train_postfilter(c, rot);
-      motion::nn::AutoencoderFilter filter(std::dynamic_pointer_cast<motion::nn::PostFilterAeImpl>(pf_net));
-      auto skeleton = motion::motion::resample(motion::motion::read_bvh(rot.skeleton_bvh), fps);
-      std::vector<std::string> audio = rot.held_out_audio;
-      audio.insert(audio.end(), extra_audio.begin(), extra_audio.end());
-      if (audio.empty()) throw motion::ConfigError(sy.file(), sy.line(), sy.key_path("audio"),
-                                                   "no held-out audio: name test takes in split.test or files here");
-      auto fc = lc.features;
-      fc.kind = motion::audio::FeatureKind::kWave;
-      fc.fps = fps;
-      // The exportable run directory of this system (`motion export --run RUN/export/M_D-DCCCAE`),
-      // and, when the tables' systems are on rotations too, of the cross-embedding variant.
-      json exports = json::object();
-      exports["M_D-DCCCAE"] = write_export_dir(c, rot, s, "M_D-DCCCAE", fc.wave.sample_rate, fps,
-                                               runner.path("export/M_D-DCCCAE"));
-      if (rep == synth_rep) {
-        auto v = train_dd_system(c, rot, beta_variant, "D-DCCCAE+emb");
-        exports["M_D-DCCCAE+emb"] = write_export_dir(c, rot, v, "M_D-DCCCAE+emb", fc.wave.sample_rate, fps,
-                                                     runner.path("export/M_D-DCCCAE+emb"));
-      }
-      json files = json::array();
-      for (const auto& wav : audio) {
-        const auto a = motion::audio::read_audio(wav);
-        const auto wave = rot.feature_norm["wave"].apply(motion::audio::compute_features(fc, motion::audio::mix_down(a), a.sample_rate), torch::kFloat32);
-        torch::Tensor z;
-        {
-          torch::NoGradGuard ng;
-          z = filter.apply(dd_predict(s, wave, rot.motion_dims()));
-        }
-        const torch::Tensor full = rot.to_full(z);
-        // The motion itself ([T, D] rotation vectors, radians, columns as channels in export.yaml).
-        motion::core::write_npy(runner.path("synth/" + fs::path(wav).stem().string() + ".npy"), full);
-        motion::motion::Clip clip;
-        clip.data = full.to(torch::kFloat64);
-        clip.fps = fps;
-        clip.channels = rot.all_channels;
-        clip.representation = motion::motion::Representation::kRotvec;
-        const auto bvh = motion::motion::bvh_from_rotvec_clip(skeleton, clip);
-        const std::string path = runner.path("synth/" + fs::path(wav).stem().string() + ".bvh");
-        motion::motion::write_bvh(path, bvh);
-        // Read back: the written file parses and holds what was meant.
-        const auto back = motion::motion::read_bvh(path);
-        if (back.frames() != clip.frames() || back.joints.size() != skeleton.joints.size())
-          throw motion::ShapeError(path + ": read back " + std::to_string(back.frames()) + " frames of " +
-                                   std::to_string(back.joints.size()) + " joints");
-        const double secs = a.duration();
-        files.push_back({{"audio", wav}, {"bvh", path}, {"frames", back.frames()}, {"fps", back.fps()},
-                         {"joints", back.joints.size()}, {"seconds", secs}});
-        spdlog::info("synthesised {} ({:.1f} s) -> {}", wav, secs, path);
-      }
-      return json{{"files", files}, {"skeleton", rot.skeleton_bvh}, {"export", exports}};
-    });
 
     std::cout << motion::core::read_file(out + "/results.md") << "\n";
     std::cout << "report:  " << out << "/results.md (and results.json, figures/)\n";
