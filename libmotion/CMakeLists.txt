@@ -27,3 +27,6 @@ set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/nn/dense_kernel.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/core/parallel.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/nn/dense_kernel.cpp PROPERTIES
   COMPILE_OPTIONS "-fno-math-errno;-O3")
+# Boost.Beast is header-only and stays out of the public headers (libmotion/serve/*.h), so
+# consumers of the installed library do not need Boost.
+target_include_directories(motion SYSTEM PRIVATE ${Boost_INCLUDE_DIRS})
