@@ -4,7 +4,9 @@
 //   dcccae     single CCCAEs over 1 and 7 stacked waveform frames (table 5.2 DCCCAE rows)
 //   ddcccae    the double DCCCAE, without and with the cross-embedding CCA term (table 5.2)
 //   regression M_MFCC, M_DCCCAE, M_D-DCCCAE "7to7" (and the cross-embedding variant)
-//   evaluation the body post-filter; MSE, local CCA, kinematics per system (table 5.3)
+//   evaluation the body post-filter; MSE, local CCA, kinematics per system (table 5.3); FGD
+//              (a chunk autoencoder trained here), raw FGD, diversity, beat alignment
+//              (docs/metrics.md)
 //   report     results.json / results.md / figures
 //   synthesis  held-out audio to BVH in the corpus skeleton (rotation-vector systems)
 #include <CLI/CLI.hpp>
@@ -16,6 +18,7 @@
 #include <set>
 
 #include "libmotion/audio/io.h"
+#include "libmotion/audio/onsets.h"
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/config.h"
 #include "libmotion/core/error.h"
@@ -90,6 +93,7 @@ struct BodyData {
     full.index_copy_(1, kept, motion_norm.invert(z, torch::kFloat32).to(torch::kFloat64));
     return full.to(torch::kFloat32);
   }
+  std::map<std::string, std::vector<std::string>> audio;  // part -> audio file of each sequence's take
   std::vector<std::string> held_out_audio;  // audio of the test takes and of audio-only takes
   std::string skeleton_bvh;                 // BVH of the first training take
   int64_t dims(const std::string& kind) const { return parts.at("train").at(kind).front().x.size(1); }
@@ -131,8 +135,10 @@ BodyData load_body(const mr::CorpusSpec& spec, const std::string& root,
         q.y = r.motion.slice(0, seg.begin, seg.end);
         q.speaking = r.speaking.slice(0, seg.begin, seg.end);
         q.valid = r.valid.slice(0, seg.begin, seg.end);
+        q.begin = seg.begin;
         d.parts[p][kind].push_back(q);
       }
+      d.audio[p].push_back(ref.scan.recordings.at(seg.recording).audio);
     }
   }
   if (d.parts["train"]["wave"].empty() || d.parts["valid"]["wave"].empty())
@@ -259,7 +265,7 @@ std::string short_hash(const std::string& s) { return motion::core::hash_bytes(s
 
 struct Context {
   std::string out;
-  ConfigNode cfg, dc, dd, rg, fs_, pf;
+  ConfigNode cfg, dc, dd, rg, fs_, pf, fg;
   std::string data_key;
 };
 
@@ -411,8 +417,10 @@ std::string write_export_dir(const Context& c, const BodyData& d, const DdSystem
 // Metrics of a system over sequences (means over sequences).
 json aggregate(const std::vector<motion::eval::Evaluation>& evals, const std::vector<double>& mse) {
   std::vector<double> nmse, cca, speed, acc, jerk, h_speed, h_acc, h_jerk, mae;
-  std::vector<double> r_speed, r_acc, r_jerk;
+  std::vector<double> r_speed, r_acc, r_jerk, beat, r_beat;
   for (const auto& e : evals) {
+    if (e.beat_pred && e.beat_pred->score) beat.push_back(*e.beat_pred->score);
+    if (e.beat_ref && e.beat_ref->score) r_beat.push_back(*e.beat_ref->score);
     nmse.push_back(e.nmse.nmse);
     if (e.local_cca) cca.push_back(e.local_cca->score);
     speed.push_back(e.kinematics.pred.velocity.mean);
@@ -432,7 +440,33 @@ json aggregate(const std::vector<motion::eval::Evaluation>& evals, const std::ve
           {"jerk", mr::mean_of(jerk)},        {"speed_ref", mr::mean_of(r_speed)},
           {"acceleration_ref", mr::mean_of(r_acc)}, {"jerk_ref", mr::mean_of(r_jerk)},
           {"hellinger_speed", mr::mean_of(h_speed)}, {"hellinger_acceleration", mr::mean_of(h_acc)},
-          {"hellinger_jerk", mr::mean_of(h_jerk)}, {"mae", mr::mean_of(mae)}};
+          {"hellinger_jerk", mr::mean_of(h_jerk)}, {"mae", mr::mean_of(mae)},
+          {"beat_alignment", mr::mean_of(beat)}, {"beat_alignment_ref", mr::mean_of(r_beat)}};
+}
+
+// FGD and diversity of the chunks of every sequence of a part pooled (docs/metrics.md), in the
+// learned space and raw; null (with a note) when the part gives fewer than 2 chunks.
+void add_fgd(json& j, const std::vector<torch::Tensor>& ref, const std::vector<torch::Tensor>& pred,
+             const motion::eval::FgdExtractor& fx, int64_t hop) {
+  for (const bool raw : {false, true}) {
+    std::vector<torch::Tensor> fr, fp;
+    for (size_t i = 0; i < ref.size(); ++i) {
+      fr.push_back(raw ? motion::eval::motion_chunks(ref[i], fx.chunk_length(), hop) : fx.features(ref[i], hop));
+      fp.push_back(raw ? motion::eval::motion_chunks(pred[i], fx.chunk_length(), hop) : fx.features(pred[i], hop));
+    }
+    const auto a = torch::cat(fr, 0), b = torch::cat(fp, 0);
+    const std::string key = raw ? "fgd_raw" : "fgd";
+    if (a.size(0) < 2) {
+      j[key] = nullptr;
+      j[key + "_note"] = std::to_string(a.size(0)) + " chunk(s) of " + std::to_string(fx.chunk_length()) + " frames";
+      continue;
+    }
+    const auto r = motion::eval::compare_features(a, b);
+    j[key] = r.fgd;
+    j[key + "_chunks"] = r.ref_chunks;
+    j[key == "fgd" ? "diversity" : "diversity_raw"] = r.diversity_pred;
+    j[key == "fgd" ? "diversity_ref" : "diversity_raw_ref"] = r.diversity_ref;
+  }
 }
 
 std::optional<double> opt(const json& j) {
@@ -460,7 +494,7 @@ int main(int argc, char** argv) {
     auto cfg = cl.load_config();
     if (!root.empty()) cfg.apply_override("corpus.root=" + root);
     cfg.check_keys({"corpus", "split", "data", "analysis", "dcccae", "ddcccae", "regressor",
-                    "frame_to_sequence", "postfilter", "synthesis", "eval", "threads"});
+                    "frame_to_sequence", "postfilter", "fgd", "synthesis", "eval", "threads"});
     auto threads = motion::core::ThreadConfig::from_config(cfg.child("threads"));
     threads.apply();
     Context c;
@@ -476,6 +510,8 @@ int main(int argc, char** argv) {
     c.fs_.check_keys({"model", "set", "train"});
     c.pf = cfg.child("postfilter");
     c.pf.check_keys({"model", "set", "train"});
+    c.fg = cfg.child("fgd");
+    c.fg.check_keys({"model", "set", "hop", "beat_sigma", "train"});
     auto an = cfg.child("analysis");
     an.check_keys({"widths", "fit_frames", "reg"});
     auto ev = cfg.child("eval");
@@ -618,16 +654,44 @@ int main(int argc, char** argv) {
     eo.local_cca.hop = co.hop;
     eo.joint_dims = 3;
     eo.positions = rep == "position";
-    json results = runner.run("evaluation", mr::stage_key({"evaluation", reg_key, c.pf.dump(), ev.dump()}), [&] {
+    eo.beat.sigma = c.fg.required<double>("beat_sigma");
+    const int64_t fx_chunk = model_node(c.fg).required<int64_t>("window");
+    const int64_t fgd_hop = c.fg.required<int64_t>("hop");
+    if (fgd_hop < 1) c.fg.fail("hop", "must be >= 1 frame");
+    json results = runner.run("evaluation", mr::stage_key({"evaluation", reg_key, c.pf.dump(), c.fg.dump(), ev.dump()}), [&] {
       auto pf_net = train_postfilter(c, data);
       motion::nn::AutoencoderFilter filter(std::dynamic_pointer_cast<motion::nn::PostFilterAeImpl>(pf_net));
+      // FGD's feature extractor: a chunk autoencoder of the standardised modelled motion.
+      auto fgd_net = mr::train_network(model_node(c.fg, {{"dim", std::to_string(data.motion_dims())}}), c.fg.child("train"),
+                                       data.parts["train"]["wave"], data.parts["valid"]["wave"],
+                                       model_dir(c, data, "fgd_ae", c.fg.dump()), rep + "/fgd_ae");
+      const motion::eval::FgdExtractor fx(std::dynamic_pointer_cast<motion::nn::PostFilterAeImpl>(fgd_net), {});
+      // Onsets of each take's speech (once per file), then those inside each sequence.
+      std::map<std::string, std::vector<double>> take_onsets;
+      auto onsets_of = [&](const std::string& p, size_t i, int64_t frames) {
+        const auto& file = data.audio.at(p).at(i);
+        if (!take_onsets.count(file)) {
+          const auto a = motion::audio::read_audio(file);
+          take_onsets[file] = motion::audio::spectral_flux_onsets(motion::audio::mix_down(a), a.sample_rate).times;
+        }
+        const double t0 = static_cast<double>(data.parts.at(p).at("wave").at(i).begin) / fps;
+        std::vector<double> v;
+        for (double t : take_onsets[file])
+          if (t >= t0 && t < t0 + static_cast<double>(frames) / fps) v.push_back(t - t0);
+        return v;
+      };
       json j;
       for (const auto& sys : systems)
         for (const auto& p : kParts) {
           std::map<std::string, std::vector<motion::eval::Evaluation>> evals;
           std::map<std::string, std::vector<double>> mse;
+          std::map<std::string, std::vector<torch::Tensor>> fgd_pred;
+          std::vector<torch::Tensor> fgd_ref;
           for (size_t i = 0; i < data.parts[p]["wave"].size(); ++i) {
             const auto& q = data.parts[p]["wave"][i];
+            auto eos = eo;
+            eos.onsets = onsets_of(p, i, q.y.size(0));
+            fgd_ref.push_back(q.y);
             const auto pred = motion::core::read_npy(prediction_path(sys, p, q));
             torch::Tensor filtered;
             {
@@ -637,10 +701,14 @@ int main(int argc, char** argv) {
             const auto& ref = data.full_motion[p][i];
             for (const auto& [fname, z] : std::vector<std::pair<std::string, torch::Tensor>>{{"none", pred}, {"postfilter", filtered}}) {
               mse[fname].push_back((z.to(torch::kFloat64) - q.y.to(torch::kFloat64)).pow(2).mean().item<double>());
-              evals[fname].push_back(motion::eval::evaluate(ref, data.to_full(z), data.all_channels, {}, eo));
+              evals[fname].push_back(motion::eval::evaluate(ref, data.to_full(z), data.all_channels, {}, eos));
+              fgd_pred[fname].push_back(z);
             }
           }
-          for (const auto& [fname, v] : evals) j[sys][fname][p] = aggregate(v, mse[fname]);
+          for (const auto& [fname, v] : evals) {
+            j[sys][fname][p] = aggregate(v, mse[fname]);
+            add_fgd(j[sys][fname][p], fgd_ref, fgd_pred[fname], fx, fgd_hop);
+          }
         }
       return j;
     });
@@ -704,18 +772,26 @@ int main(int argc, char** argv) {
         ev_::MarkdownTable kt;
         kt.caption = "Kinematics (validation, GENEA-style): mean speed, acceleration and jerk over joints "
                      "(units/s, /s², /s³), Hellinger distances of their histograms to the ground truth, NMSE" +
-                     std::string(eo.positions ? ", mean absolute position error" : "");
-        kt.header = {"System", "Filter", "Speed", "Accel.", "Jerk", "H speed", "H accel.", "H jerk", "NMSE", "MAE"};
+                     std::string(eo.positions ? ", mean absolute position error" : "") +
+                     "; FGD in the learned space of a chunk autoencoder and on raw chunks (standardised modelled "
+                     "motion, " + std::to_string(fx_chunk) + "-frame chunks), diversity (mean pairwise distance of "
+                     "the learned features), beat alignment of speech onsets and kinematic beats (σ = " +
+                     ev_::format_value(eo.beat.sigma) + " s); docs/metrics.md";
+        kt.header = {"System", "Filter", "Speed", "Accel.", "Jerk", "H speed", "H accel.", "H jerk", "NMSE", "MAE",
+                     "FGD", "FGD raw", "Diversity", "Beat align."};
         const auto& g = results[systems.front()]["none"]["valid"];
         kt.rows.push_back({"Ground truth", "–", ev_::format_value(opt(g["speed_ref"])), ev_::format_value(opt(g["acceleration_ref"])),
-                           ev_::format_value(opt(g["jerk_ref"])), "0", "0", "0", "0", "0"});
+                           ev_::format_value(opt(g["jerk_ref"])), "0", "0", "0", "0", "0", "0", "0",
+                           ev_::format_value(opt(g["diversity_ref"])), ev_::format_value(opt(g["beat_alignment_ref"]))});
         for (const auto& sys : systems)
           for (const std::string f : {"none", "postfilter"}) {
             const auto& m = results[sys][f]["valid"];
             kt.rows.push_back({sys, f, ev_::format_value(opt(m["speed"])), ev_::format_value(opt(m["acceleration"])),
                                ev_::format_value(opt(m["jerk"])), ev_::format_value(opt(m["hellinger_speed"])),
                                ev_::format_value(opt(m["hellinger_acceleration"])), ev_::format_value(opt(m["hellinger_jerk"])),
-                               ev_::format_value(opt(m["nmse"])), ev_::format_value(opt(m["mae"]))});
+                               ev_::format_value(opt(m["nmse"])), ev_::format_value(opt(m["mae"])),
+                               ev_::format_value(opt(m["fgd"])), ev_::format_value(opt(m["fgd_raw"])),
+                               ev_::format_value(opt(m["diversity"])), ev_::format_value(opt(m["beat_alignment"]))});
           }
         r.add_table("kinematics", kt);
       }
