@@ -1,5 +1,6 @@
 # Recipes: one executable per thesis chapter (recipes/chN_*/main.cpp), sharing the stage
 # runner in recipes/common. Each recipe folder holds its YAML and a README citing the chapter.
+include(GNUInstallDirs)
 file(GLOB MOTION_RECIPE_COMMON CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/common/*.cpp)
 add_library(motion_recipe_common STATIC ${MOTION_RECIPE_COMMON})
 target_link_libraries(motion_recipe_common PUBLIC motion)
@@ -17,6 +18,10 @@ foreach(dir ${MOTION_RECIPE_DIRS})
     target_link_libraries(${name} PRIVATE motion_recipe_common CLI11::CLI11)
     target_compile_options(${name} PRIVATE ${MOTION_WARNINGS})
     motion_use_pch(${name})
+    # Installed: PREFIX/bin/<recipe> finds its YAML and models/ in PREFIX/share/libmotion.
+    install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+    install(DIRECTORY ${dir}/ DESTINATION ${CMAKE_INSTALL_DATADIR}/libmotion/recipes/${name}
+      FILES_MATCHING PATTERN "*.yaml" PATTERN "*.md")
   endif()
 endforeach()
 target_compile_definitions(motion_recipe_common PUBLIC MOTION_RECIPE_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")

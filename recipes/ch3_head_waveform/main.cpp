@@ -49,7 +49,7 @@ const std::vector<std::string> kFeatureKinds = {"wave", "mfcc", "fbank", "prosod
 const std::vector<std::string>& kParts = mr::split_parts();
 
 std::string default_config() {
-  return std::string(MOTION_RECIPE_SOURCE_DIR) + "/ch3_head_waveform/ch3.yaml";
+  return mr::data_root() + "/recipes/ch3_head_waveform/ch3.yaml";
 }
 
 }  // namespace
@@ -167,13 +167,19 @@ int main(int argc, char** argv) {
     }
 
     // Stage regression: M on each feature (table 3.3 before post-filtering); predictions of
-    // every train and test recording saved in motion units.
+    // every train and test recording saved in motion units, with the reference motion they
+    // are scored against (predictions/<subject>/reference/<part>/), so the tables can be
+    // recomputed.
     const std::vector<std::pair<std::string, std::string>> systems = {
         {"M_waveform", "wave"}, {"M_MFCC", "mfcc"}, {"M_AE", "wav_ae"}, {"M_CCCAE", "wav_cccae"}};
     for (auto& s : subjects) {
       runner.run("regression." + s.name,
                  mr::stage_key({"regression", data_key, cc.dump(), rg.dump(), s.name}), [&] {
         json j;
+        for (const auto& part : kParts)
+          for (const auto& q : s.parts[part]["wave"])
+            motion::core::write_npy(runner.path("predictions/" + s.name + "/reference/" + part + "/" + q.id + ".npy"),
+                                    s.motion_norm.invert(q.y, torch::kFloat32));
         for (const auto& [sys, kind] : systems) {
           auto model = mr::model_node(rg);
           model.apply_override("feature_dim=" + std::to_string(s.parts["train"][kind].front().x.size(1)));

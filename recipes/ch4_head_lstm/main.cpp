@@ -50,7 +50,7 @@ namespace {
 const std::vector<std::string> kColumns = {"rx", "ry", "rz"};
 
 std::string default_config() {
-  return std::string(MOTION_RECIPE_SOURCE_DIR) + "/ch4_head_lstm/ch4.yaml";
+  return mr::data_root() + "/recipes/ch4_head_lstm/ch4.yaml";
 }
 
 // The chapter-3 features a regressor can take: label -> feature kind of mr::Subject.
@@ -343,6 +343,11 @@ int main(int argc, char** argv) {
           reg_keys.push_back(key);
           runner.run("regression." + s.name + "." + r.name, key, [&] {
             json j;
+            // The reference motion the predictions are scored against, beside them (the
+            // tests recompute the tables from these files).
+            for (const std::string part : {"train", "test"})
+              for (const auto& q : s.parts.at(part).at("wave"))
+                motion::core::write_npy(prediction_path(runner, s.name, "reference/" + part, q), truth(s, q));
             for (const auto& sys : systems) {
               if (sys.regressor != r.name) continue;
               const auto& train = s.parts.at("train").at(sys.kind);

@@ -52,7 +52,7 @@ const std::vector<std::string> kKinds = {"wave", "mfcc"};
 const std::vector<std::string> kParts = {"train", "valid"};
 
 std::string default_config() {
-  return std::string(MOTION_RECIPE_SOURCE_DIR) + "/ch5_body_ddcccae/ch5.yaml";
+  return mr::data_root() + "/recipes/ch5_body_ddcccae/ch5.yaml";
 }
 
 // The model named by `section.model` (mr::model_node) with the section's `set` entries and then
@@ -577,6 +577,10 @@ int main(int argc, char** argv) {
     };
     runner.run("regression", reg_key, [&] {
       json j;
+      // The standardised reference motion of table 5.3's MSE, beside the predictions (the tests
+      // recompute the table from these files).
+      for (const auto& p : kParts)
+        for (const auto& q : data.parts[p]["wave"]) motion::core::write_npy(prediction_path("reference", p, q), q.y);
       // M_MFCC and M_DCCCAE: the FNN regressor of one motion frame from a context of features.
       auto fnn = [&](const std::string& sys, std::map<std::string, std::vector<mr::Sequence>> seqs, int64_t ctx) {
         auto m = model_node(c.rg, {{"feature_dim", std::to_string(seqs["train"].front().x.size(1))},

@@ -47,7 +47,10 @@ std::vector<Subject> load_subjects(const CorpusSpec& spec, const std::string& ro
 
 // The model architecture named by `section.model`: a file in models/ (or an absolute path).
 core::ConfigNode model_node(const core::ConfigNode& section);
-std::string models_dir();  // the repository's models/ folder
+// The folder holding models/ and recipes/: PREFIX/share/libmotion for an installed recipe
+// (PREFIX/bin/<recipe>, `cmake --install`), else the source tree the recipe was built from.
+std::string data_root();
+std::string models_dir();  // data_root()/models
 
 // "[a,b,c]" for a config override of a list.
 std::string list_text(const std::vector<std::string>& items);
