@@ -27,3 +27,34 @@ set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/nn/dense_kernel.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/core/parallel.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/nn/dense_kernel.cpp PROPERTIES
   COMPILE_OPTIONS "-fno-math-errno;-O3")
+
+# The browser viewer (eval/viewer.h): three.js r111 from Debian's libjs-three and the page's own
+# files under eval/viewer/ are compiled into the library, so `motion view` writes self-contained
+# pages without a share directory or the source tree.
+set(MOTION_THREE_JS_DIR /usr/share/javascript/three CACHE PATH "three.js r111 (Debian package libjs-three)")
+set(MOTION_VIEWER_FILES
+  three_min_js=${MOTION_THREE_JS_DIR}/three.min.js
+  orbit_controls_js=${MOTION_THREE_JS_DIR}/examples/js/controls/OrbitControls.js
+  viewer_html=${CMAKE_CURRENT_SOURCE_DIR}/eval/viewer/viewer.html
+  viewer_css=${CMAKE_CURRENT_SOURCE_DIR}/eval/viewer/viewer.css
+  viewer_js=${CMAKE_CURRENT_SOURCE_DIR}/eval/viewer/viewer.js)
+set(MOTION_VIEWER_DEPENDS)
+foreach(entry ${MOTION_VIEWER_FILES})
+  string(REGEX REPLACE "^[^=]*=" "" path "${entry}")
+  if(NOT EXISTS ${path})
+    message(FATAL_ERROR "${path} not found: install the Debian package libjs-three (scripts/setup.sh) "
+                        "or set MOTION_THREE_JS_DIR")
+  endif()
+  list(APPEND MOTION_VIEWER_DEPENDS ${path})
+endforeach()
+set(MOTION_VIEWER_ASSETS ${PROJECT_BINARY_DIR}/generated/libmotion/eval/viewer_assets.cpp)
+string(REPLACE ";" "|" MOTION_VIEWER_FILES_ARG "${MOTION_VIEWER_FILES}")
+add_custom_command(OUTPUT ${MOTION_VIEWER_ASSETS}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${MOTION_VIEWER_ASSETS} -DNAMESPACE=motion::eval::viewer_assets
+          "-DFILES=${MOTION_VIEWER_FILES_ARG}" -P ${PROJECT_SOURCE_DIR}/cmake/EmbedText.cmake
+  DEPENDS ${MOTION_VIEWER_DEPENDS} ${PROJECT_SOURCE_DIR}/cmake/EmbedText.cmake
+  COMMENT "Embedding the viewer's scripts" VERBATIM)
+target_sources(motion PRIVATE ${MOTION_VIEWER_ASSETS})
+# Plain text, no LibTorch: no precompiled header; the literals exceed ISO's 64 KiB minimum.
+set_source_files_properties(${MOTION_VIEWER_ASSETS} PROPERTIES SKIP_PRECOMPILE_HEADERS ON
+  COMPILE_OPTIONS "-Wno-overlength-strings")

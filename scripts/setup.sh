@@ -10,11 +10,13 @@ build_pkgs=(
   libtorch-dev libopenblas0-pthread
   libsndfile1-dev libsoxr-dev libyaml-cpp-dev libspdlog-dev libfmt-dev
   catch2 libcli11-dev nlohmann-json3-dev libxxhash-dev libbenchmark-dev libsleef-dev
+  libjs-three
 )
 # Reference tools and data the tests compare against.
 test_pkgs=(
   python3 python3-numpy python3-scipy python3-sklearn python3-torch
   sptk espeak-ng alsa-utils sox xxhash
+  chromium chromium-driver python3-pil
 )
 # Optional: BVH import check in Blender (tests skip it, with a message, when absent).
 optional_pkgs=(blender)

@@ -56,30 +56,45 @@ std::string MarkdownTable::markdown() const {
 
 nlohmann::json MarkdownTable::json() const { return {{"caption", caption}, {"header", header}, {"rows", rows}}; }
 
+std::string safe_name(const std::string& s) {
+  std::string out = s.empty() ? "_" : s;
+  for (auto& c : out)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.')) c = '_';
+  return out;
+}
+
 Report::Report(std::string title) : title_(std::move(title)) {}
 
-void Report::check_name(const std::string& name, bool figure) const {
+void Report::check_name(const std::string& name, const char* kind) const {
   if (name.empty() || !std::all_of(name.begin(), name.end(), [](char c) {
         return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.';
       }))
     throw UsageError("report: bad name '" + name + "' (letters, digits, _ - . only)");
-  if (figure ? figures_.count(name) : tables_.count(name))
-    throw UsageError("report: duplicate " + std::string(figure ? "figure" : "table") + " '" + name + "'");
+  const std::string k = kind;
+  if (k == "figure" ? figures_.count(name) : k == "table" ? tables_.count(name) : viewers_.count(name))
+    throw UsageError("report: duplicate " + k + " '" + name + "'");
 }
 
 void Report::add_text(const std::string& markdown) { blocks_.push_back({Block::kText, "", markdown}); }
 
 void Report::add_table(const std::string& name, MarkdownTable table) {
-  check_name(name, false);
+  check_name(name, "table");
   tables_[name] = std::move(table);
   blocks_.push_back({Block::kTable, name, ""});
 }
 
 void Report::add_figure(const std::string& name, const Figure& figure, const std::string& caption) {
-  check_name(name, true);
+  check_name(name, "figure");
   if (figure.empty()) throw UsageError("report: figure '" + name + "' has no panels");
   figures_[name] = figure.svg();
   blocks_.push_back({Block::kFigure, name, caption});
+}
+
+void Report::add_viewer(const std::string& name, ViewerPage page, const std::string& caption) {
+  check_name(name, "viewer");
+  validate(page);
+  viewers_[name] = std::move(page);
+  blocks_.push_back({Block::kViewer, name, caption});
 }
 
 std::string Report::markdown() const {
@@ -87,6 +102,7 @@ std::string Report::markdown() const {
   for (const auto& b : blocks_) {
     if (b.kind == Block::kText) s += b.text + "\n\n";
     else if (b.kind == Block::kTable) s += tables_.at(b.name).markdown() + "\n";
+    else if (b.kind == Block::kViewer) s += "- [" + cell(b.text) + "](viewers/" + b.name + ".html)\n\n";
     else s += "![" + cell(b.text) + "](figures/" + b.name + ".svg)\n\n*" + cell(b.text) + "*\n\n";
   }
   return s;
@@ -100,6 +116,11 @@ void Report::write(const std::string& run_dir) const {
   for (const auto& [name, svg] : figures_)
     core::write_file_atomic((fs::path(run_dir) / "figures" / (name + ".svg")).string(),
                             [&](std::ostream& o) { o << svg; });
+  if (!viewers_.empty()) {
+    fs::create_directories(fs::path(run_dir) / "viewers", ec);
+    if (ec) throw IoError(run_dir, "cannot create the viewers folder: " + ec.message());
+  }
+  for (const auto& [name, page] : viewers_) write_viewer((fs::path(run_dir) / "viewers" / (name + ".html")).string(), page);
   nlohmann::json j = results_;
   if (!j.is_object()) j = nlohmann::json{{"results", results_}};
   if (!tables_.empty()) {

@@ -5,6 +5,7 @@
 //   DIR/results.json      results() plus every table as {"caption", "header", "rows"}
 //   DIR/results.md        title, text blocks, tables and figure links in insertion order
 //   DIR/figures/<name>.svg
+//   DIR/viewers/<name>.html  browser viewer pages (eval/viewer.h), linked from results.md
 //
 // Every file is written atomically (temporary name, then rename); figures first, results.md
 // last, so a results.md never links a missing figure. The directory is created if needed.
@@ -17,6 +18,7 @@
 #include <vector>
 
 #include "libmotion/eval/svg.h"
+#include "libmotion/eval/viewer.h"
 
 namespace motion::eval {
 
@@ -29,6 +31,10 @@ struct MarkdownTable {
   std::string markdown() const;  // GitHub-flavoured pipe table with the caption above
   nlohmann::json json() const;
 };
+
+// `s` as a name for Report's tables, figures and viewers: characters other than letters,
+// digits, '_', '-' and '.' become '_'.
+std::string safe_name(const std::string& s);
 
 // Formats a value with `precision` decimals; missing values are "–".
 std::string format_value(std::optional<double> v, int precision = 3);
@@ -43,12 +49,15 @@ class Report {
   // also for a duplicate name).
   void add_table(const std::string& name, MarkdownTable table);
   void add_figure(const std::string& name, const Figure& figure, const std::string& caption);
+  // A viewer page (validated now, written by write()) and a link to it with `caption`, e.g. one
+  // per held-out recording: reference against a system with the recording's audio.
+  void add_viewer(const std::string& name, ViewerPage page, const std::string& caption);
   std::string markdown() const;
   void write(const std::string& run_dir) const;
 
  private:
   struct Block {
-    enum Kind { kText, kTable, kFigure } kind;
+    enum Kind { kText, kTable, kFigure, kViewer } kind;
     std::string name, text;
   };
   std::string title_;
@@ -56,7 +65,8 @@ class Report {
   std::vector<Block> blocks_;
   std::map<std::string, MarkdownTable> tables_;
   std::map<std::string, std::string> figures_;  // name -> SVG document
-  void check_name(const std::string& name, bool figure) const;
+  std::map<std::string, ViewerPage> viewers_;
+  void check_name(const std::string& name, const char* kind) const;
 };
 
 // Adds the figures of an evaluation (docs/metrics.md): trajectories of reference vs prediction with
