@@ -92,9 +92,11 @@ std::string wav_pcm16(const torch::Tensor& mono, double sample_rate) {
   put_le(s, 16, 2);
   s += "data";
   put_le(s, static_cast<uint32_t>(2 * n), 4);
+  // Scaled by 2^15 as decoders read 16-bit PCM back (libsndfile's and the browsers' x / 32768),
+  // so a sample decodes to itself within half a step; +1 clips to the largest code.
   for (int64_t i = 0; i < n; ++i) {
-    const float v = std::clamp(p[i], -1.0f, 1.0f);
-    put_le(s, static_cast<uint32_t>(static_cast<uint16_t>(static_cast<int16_t>(std::lround(v * 32767.0f)))), 2);
+    const long q = std::clamp(std::lround(static_cast<double>(p[i]) * 32768.0), -32768L, 32767L);
+    put_le(s, static_cast<uint32_t>(static_cast<uint16_t>(static_cast<int16_t>(q))), 2);
   }
   return s;
 }

@@ -9,6 +9,7 @@
 #include "libmotion/eval/report.h"
 #include "libmotion/eval/tsne.h"
 #include "recipes/ch3_head_waveform/ch3.h"
+#include "recipes/head/viewers.h"
 
 namespace motion::recipes::ch3 {
 
@@ -145,6 +146,22 @@ json write_report(const Config& c, const std::vector<data::PreparedData>& subjec
     const auto e = eval::evaluate(ref, pred, {"rx", "ry", "rz"}, q.speaking, eo);
     rep.add_text("Held-out recording " + q.id + " of subject " + s.name + ", M_CCCAE with the post-filter:");
     eval::add_evaluation(rep, e, ref, pred, q.speaking, {"rx", "ry", "rz"}, "example_");
+  }
+  // A viewer per held-out recording (docs/viewer.md): the reference beside every system's
+  // post-filtered prediction, with the target speaker's speech.
+  rep.add_text("Viewers (held-out recordings: the reference and the post-filtered systems with the speech):");
+  HeadViewers v;
+  v.title = "Chapter 3";
+  v.layout = data::layout_from_string(in.layout);
+  v.corpus_root = in.corpus_root;
+  v.fps = c.fps;
+  for (const auto& sk : systems()) v.systems.push_back(sk.first);
+  for (const auto& s : subjects) {
+    v.reference = [&](const data::Sequence& q) { return s.motion_norm.invert(q.y, torch::kFloat32); };
+    v.prediction = [&](const std::string& sys, const data::Sequence& q) {
+      return core::read_npy(runner.path("predictions/" + s.name + "/" + sys + "/postfiltered/" + q.id + ".npy"));
+    };
+    add_head_viewers(rep, v, s);
   }
   rep.results() = {{"analysis", analysis}, {"embedding", embedding}, {"results", results}, {"tsne", tsne_json}};
   rep.write(runner.run_dir());

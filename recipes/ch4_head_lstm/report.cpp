@@ -8,6 +8,7 @@
 #include "libmotion/eval/report.h"
 #include "libmotion/eval/summary.h"
 #include "recipes/ch4_head_lstm/ch4.h"
+#include "recipes/head/viewers.h"
 
 namespace motion::recipes::ch4 {
 
@@ -153,6 +154,25 @@ json write_report(const Config& c, const std::vector<CorpusRun>& corpora,
         }
       }
     rep.add_figure("fig_4_4", f, "Fig. 4.4: distributions of head speed and acceleration, ground truth against M / MR / MR2 (test segments)");
+  }
+  // A viewer per held-out segment (docs/viewer.md): the reference beside the systems of the
+  // subjective test, with the target speaker's speech.
+  rep.add_text("Viewers (held-out segments: the reference and the systems of the subjective test with the speech):");
+  for (const auto& run : corpora) {
+    HeadViewers v;
+    v.title = "Chapter 4: " + run.name;
+    v.prefix = run.name + "_";
+    v.layout = data::layout_from_string(run.spec.layout);
+    v.corpus_root = run.root;
+    v.fps = c.fps;
+    v.systems = c.stim_systems;
+    for (const auto& s : run.subjects) {
+      v.reference = [&](const data::Sequence& q) { return truth(s, q); };
+      v.prediction = [&](const std::string& sys, const data::Sequence& q) {
+        return core::read_npy(prediction_path(*run.runner, s.name, sys, q));
+      };
+      add_head_viewers(rep, v, s);
+    }
   }
   rep.add_text("Stimuli of the subjective test: `" + stimuli["manifest"].get<std::string>() + "` (" +
                std::to_string(stimuli["stimuli"].get<int64_t>()) + " utterances; page `" +

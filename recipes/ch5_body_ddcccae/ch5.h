@@ -107,9 +107,11 @@ json evaluation(const Context& c, BodyData& data, const StageRunner& runner);
 struct ReportInputs {
   std::string corpus_root;
   json stacking, dcccae, ddcccae, results;
+  json synthesis;  // the synthesis stage's result: its files are linked as viewers
 };
 json write_report(const Context& c, BodyData& data, const ReportInputs& in, const StageRunner& runner);
-// Stage synthesis: held-out audio to BVH through the rotation-vector D-DCCCAE system.
+// Stage synthesis: held-out audio to BVH through the rotation-vector D-DCCCAE system (run before
+// the report, which links a viewer per file).
 json synthesis(const Context& c, const BodyData& data, const std::string& corpus_root, const StageRunner& runner);
 
 }  // namespace motion::recipes::ch5

@@ -5,8 +5,8 @@
 //   ddcccae    the double DCCCAE, without and with the cross-embedding CCA term (table 5.2)
 //   regression M_MFCC, M_DCCCAE, M_D-DCCCAE "7to7" (and the cross-embedding variant)
 //   evaluation the body post-filter; MSE, local CCA, kinematics per system (table 5.3)
-//   report     results.json / results.md / figures
 //   synthesis  held-out audio to BVH in the corpus skeleton (rotation-vector systems)
+//   report     results.json / results.md / figures, a viewer per synthesised file
 // The stages' work is in systems.cpp, stages.cpp, report.cpp and synthesis.cpp.
 #include <spdlog/spdlog.h>
 
@@ -97,13 +97,15 @@ int run(mr::Recipe& r) {
   rep.results = runner.run("evaluation", mr::stage_key({"evaluation", reg_key, c.pf.dump(), c.ev.dump()}),
                            [&] { return ch5::evaluation(c, data, runner); });
 
-  // Stage report: tables 5.2 and 5.3, kinematics, figures.
-  runner.run("report", mr::stage_key({"report", r.config_key()}),
-             [&] { return ch5::write_report(c, data, rep, runner); });
-
-  // Stage synthesis: held-out audio to BVH through the rotation-vector D-DCCCAE system.
+  // Stage synthesis: held-out audio to BVH through the rotation-vector D-DCCCAE system; before the
+  // report, which links a viewer per synthesised file.
   const json synth = runner.run("synthesis", mr::stage_key({"synthesis", reg_key, c.pf.dump(), c.sy.dump()}),
                                 [&] { return ch5::synthesis(c, data, root, runner); });
+
+  // Stage report: tables 5.2 and 5.3, kinematics, figures, viewers.
+  rep.synthesis = synth;
+  runner.run("report", mr::stage_key({"report", r.config_key()}),
+             [&] { return ch5::write_report(c, data, rep, runner); });
 
   std::cout << motion::core::read_file(out + "/results.md") << "\n";
   std::cout << "report:  " << out << "/results.md (and results.json, figures/)\n";

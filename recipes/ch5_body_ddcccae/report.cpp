@@ -1,10 +1,13 @@
 #include <torch/torch.h>
 
 #include <cmath>
+#include <filesystem>
+#include <map>
 
 #include "libmotion/core/tensor_io.h"
 #include "libmotion/eval/evaluate.h"
 #include "libmotion/eval/report.h"
+#include "libmotion/motion/bvh.h"
 #include "libmotion/nn/postfilter.h"
 #include "recipes/ch5_body_ddcccae/ch5.h"
 
@@ -107,6 +110,27 @@ json write_report(const Context& c, BodyData& data, const ReportInputs& in, cons
     const auto e = eval::evaluate(ref, pred, data.all_channels, {}, eo);
     r.add_text("Validation segment " + q.id + ", M_D-DCCCAE with the post-filter:");
     eval::add_evaluation(r, e, ref, pred, {}, data.all_channels, "example");
+  }
+  // A viewer per synthesised file (docs/viewer.md): a held-out take's motion, at the recipe's
+  // frame rate, beside M_D-DCCCAE's synthesis with the speech; audio-only takes alone.
+  if (in.synthesis.contains("files")) {
+    r.add_text("Viewers (held-out takes: the reference and M_D-DCCCAE with the speech):");
+    data::ScanOptions so;
+    so.skip_incomplete = true;
+    std::map<std::string, std::string> motion_of;  // audio file -> its take's BVH
+    for (const auto& f : data::scan_corpus(data::Layout::kTrinity, in.corpus_root, so).recordings)
+      motion_of[f.audio] = f.motion;
+    for (const auto& f : in.synthesis["files"]) {
+      const std::string wav = f["audio"], take = std::filesystem::path(wav).stem().string();
+      const auto ref = motion_of.find(wav);
+      eval::ViewerPage page;
+      page.title = "Chapter 5: " + take;
+      if (ref != motion_of.end())
+        page.tracks.push_back(eval::body_track("reference", motion::resample(motion::read_bvh(ref->second), c.fps)));
+      page.tracks.push_back(eval::body_track("M_D-DCCCAE", motion::read_bvh(f["bvh"].get<std::string>())));
+      page.audio = wav;
+      r.add_viewer(eval::safe_name(take), std::move(page), take + (ref == motion_of.end() ? " (audio only)" : ""));
+    }
   }
   r.results() = {{"stacking", stacking}, {"dcccae", dcccae}, {"ddcccae", ddcccae}, {"results", results}};
   r.write(runner.run_dir());

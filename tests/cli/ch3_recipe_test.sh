@@ -28,6 +28,8 @@ motion=$(sed -n 's/^motion: *//p' out1.txt)
 [ -s "$model" ] || fail "model file '$model' missing"
 [ -s "$motion" ] || fail "motion file '$motion' missing"
 head -1 "$motion" | grep -q '^rx,ry,rz$' || fail "motion header: $(head -1 "$motion")"
+# The report links a viewer per held-out recording; each page holds its tracks and opens in Chromium.
+"$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/report_viewers.py" run1 head 2 reference M_waveform M_MFCC M_AE M_CCCAE
 
 # The exported file checked against the C++ reference inside the recipe, and in Python.
 "$MOTION_PYTHON" - "$MOTION_SCRATCH/run1/stages/export.json" <<'PY'

@@ -19,6 +19,9 @@ for caption in "Chapter 4 (uoe)" "Chapter 4 (iemocap)" "Chapter 4 summary" "Fig.
   grep -q "$caption" out1.txt || fail "printed report lacks '$caption'"
 done
 grep -q "^stimuli: " out1.txt || fail "no stimuli line printed"
+# The report links a viewer per held-out recording; each page holds its tracks and opens in Chromium.
+"$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/report_viewers.py" run1 head 3 reference \
+  M_AE M_CCCAE M_MFCC MR_AE MR_CCCAE MR_MFCC MR2_AE MR2_CCCAE MR2_MFCC
 
 "$MOTION_PYTHON" - run1 <<'PY'
 import csv, json, math, os, sys, wave

@@ -21,6 +21,8 @@ for caption in "Table 5.2 (valid)" "Table 5.2 (train)" "Table 5.3:" "Table 5.3, 
   grep -q "$caption" out1.txt || fail "printed report lacks '$caption'"
 done
 ls run1/figures/*.svg > /dev/null || fail "no figures"
+# The report links a viewer per held-out recording; each page holds its tracks and opens in Chromium.
+"$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/report_viewers.py" run1 body 1 reference M_D-DCCCAE
 
 # Every row and column of both tables, with numbers where the layout has them.
 "$MOTION_PYTHON" - run1/results.json <<'PY'

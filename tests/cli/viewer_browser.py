@@ -1,6 +1,6 @@
 """Checks pages of `motion view` in headless Chromium, driven over WebDriver (chromedriver).
 
-usage: viewer_browser.py SCRATCH
+usage: viewer_browser.py SCRATCH [--only head|body|errors] | SCRATCH --docs FOLDER
 SCRATCH holds the fixtures (viewer_fixtures.py), the pages head.html / body.html /
 bad_json.html / bad_frame.html and fk_pred.csv / fk_ref.csv (libmotion's forward kinematics:
 `motion bvh positions`). Each check prints one line; any failure raises.
@@ -20,18 +20,17 @@ import numpy as np
 from PIL import Image
 from scipy.spatial.transform import Rotation
 
-scratch = sys.argv[1]
 FPS = 20
 
 
 class Browser:
     """A WebDriver session of headless Chromium in a fresh profile."""
 
-    def __init__(self):
+    def __init__(self, folder):
         with socket.socket() as s:
             s.bind(("127.0.0.1", 0))
             self.port = s.getsockname()[1]
-        self.profile = tempfile.mkdtemp(prefix="profile.", dir=scratch)
+        self.profile = tempfile.mkdtemp(prefix="profile.", dir=folder)
         self.driver = subprocess.Popen(["/usr/bin/chromedriver", "--port=%d" % self.port],
                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         for _ in range(200):
@@ -116,7 +115,7 @@ def check_head(b):
     refs = {"reference": load_csv(scratch + "/head_ref.csv")[1][:, 1:],
             "prediction": load_csv(scratch + "/head_pred.csv")[1][:, 1:]}
     worst = 0.0
-    for t in [0.0, 0.8, 1.27, 3.05, 4.5, 5.85]:
+    for t in [0.0, 0.8, 1.27, 2.38, 3.05, 4.5, 5.85]:
         st = seek(b, t)
         frame = int(np.floor(t * FPS + 1e-9))
         assert abs(st["time"] - t) < 1e-6, st
@@ -128,7 +127,7 @@ def check_head(b):
             angle = (got.inv() * want).magnitude()
             worst = max(worst, angle)
     assert worst < 1e-5, "head rotation differs from the rotation vector by %g rad" % worst
-    print("head: rotations at 6 times x 2 tracks match the rotation vectors (worst %.2g rad)" % worst)
+    print("head: rotations at 7 times x 2 tracks match the rotation vectors (worst %.2g rad)" % worst)
 
     # Screenshots: drawn (head pixels present) and different where the head moves.
     seek(b, 0.5)
@@ -218,7 +217,7 @@ def check_body(b):
     pts = fk[0].reshape(-1, 3)
     scale = np.linalg.norm(pts.max(0) - pts.min(0))
     worst = 0.0
-    for t in [0.0, 1.1, 2.37, 4.0, 5.85]:
+    for t in [0.0, 1.1, 2.38, 4.0, 5.85]:
         seek(b, t)
         frame = int(np.floor(t * FPS + 1e-9))
         for name, (cols, fk) in fks.items():
@@ -236,7 +235,10 @@ def check_body(b):
     seek(b, 3.0)
     c = stage_pixels(b.screenshot(), b)
     drawn = (np.abs(a - 255).sum(2) > 60).mean()
-    red = ((a[:, :, 0] > 150) & (a[:, :, 1] < 110) & (a[:, :, 2] < 110)).mean()  # GENEA joints
+    # The GENEA joints' red (0xc0392b, any shade: green and blue below 0.4 of red) in the
+    # reference's view (the left half), whose other bones are blue; the prediction's are orange.
+    left = a[:, :a.shape[1] // 2]
+    red = ((left[:, :, 0] > 90) & (left[:, :, 1] < 0.4 * left[:, :, 0]) & (left[:, :, 2] < 0.4 * left[:, :, 0])).mean()
     changed = (np.abs(a - c).sum(2) > 30).mean()
     assert drawn > 0.005 and red > 0.001, (drawn, red)
     assert changed > 0.002, changed
@@ -276,13 +278,20 @@ def save_docs(b, folder):
             f.write(png)
 
 
-b = Browser()
-try:
-    if len(sys.argv) > 2:
-        save_docs(b, sys.argv[2])
-    else:
-        check_head(b)
-        check_body(b)
-        check_errors(b)
-finally:
-    b.close()
+if __name__ == "__main__":
+    scratch = sys.argv[1]
+    CHECKS = {"head": check_head, "body": check_body, "errors": check_errors}
+    options = sys.argv[2:]
+    if options and not (len(options) == 2 and options[0] in ("--only", "--docs")
+                        and (options[0] == "--docs" or options[1] in CHECKS)):
+        sys.exit(__doc__)
+    b = Browser(scratch)
+    try:
+        if options and options[0] == "--docs":
+            save_docs(b, options[1])
+        else:
+            for name, check in CHECKS.items():
+                if not options or options[1] == name:
+                    check(b)
+    finally:
+        b.close()

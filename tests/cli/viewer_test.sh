@@ -47,6 +47,13 @@ got=$?
 set -e
 [ "$got" = 1 ] && grep -q "nodir/v.html" err.txt || fail "unwritable output: exit $got, $(cat err.txt)"
 [ ! -e nodir ] || fail "created nodir"
+# No output named: a usage error naming --out.
+set +e
+"$MOTION" view --motion head_pred.csv >out.txt 2>err.txt
+got=$?
+set -e
+[ "$got" = 2 ] && grep -qF -- "--out" err.txt || fail "no --out: exit $got, $(cat err.txt)"
+ls -A | grep -q -e '\.html' -e '\.tmp-' && fail "no --out: wrote $(ls -A)"
 
 # The pages.
 "$MOTION" view --motion head_pred.csv --ref head_ref.csv --audio "$wav" --speaking turns.csv \

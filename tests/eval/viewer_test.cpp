@@ -213,7 +213,7 @@ TEST_CASE("the page embeds the audio as 16-bit WAV that decodes to the input", "
   CHECK(back.sample_rate == 8000);
   REQUIRE(back.channels() == 1);
   REQUIRE(back.frames() == n);
-  CHECK((back.samples[0] - a.samples[1]).abs().max().item<float>() < 0.6f / 32767);
+  CHECK((back.samples[0] - a.samples[1]).abs().max().item<float>() < 0.51f / 32768);
 
   // A part of the audio: samples [400, 800) of channel 1.
   page.audio_begin = 0.05;
@@ -226,7 +226,7 @@ TEST_CASE("the page embeds the audio as 16-bit WAV that decodes to the input", "
   }
   const auto part = motion::audio::read_audio((dir / "part.wav").string());
   REQUIRE(part.frames() == 400);
-  CHECK((part.samples[0] - a.samples[1].slice(0, 400, 800)).abs().max().item<float>() < 0.6f / 32767);
+  CHECK((part.samples[0] - a.samples[1].slice(0, 400, 800)).abs().max().item<float>() < 0.51f / 32768);
   page.audio_begin = 0.3;
   CHECK_THROWS_WITH(viewer_html(page), Catch::Contains("is empty or outside the audio"));
   page.audio_begin = page.audio_end = 0;

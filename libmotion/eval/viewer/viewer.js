@@ -349,14 +349,17 @@
       renderer.render(scene, camera);
       return;
     }
-    const vw = w / tracks.length;
+    // Views on whole pixels that tile the canvas (fractional ones leave uncleared seams).
+    renderer.setScissorTest(false);
+    renderer.clear();
     renderer.setScissorTest(true);
-    camera.aspect = vw / h;
+    camera.aspect = w / tracks.length / h;
     camera.updateProjectionMatrix();
     tracks.forEach((tr, i) => {
       tracks.forEach((other, k) => { other.object.visible = k === i && other.data.frames.length > 0; });
-      renderer.setViewport(i * vw, 0, vw, h);
-      renderer.setScissor(i * vw, 0, vw, h);
+      const x0 = Math.round(i * w / tracks.length), x1 = Math.round((i + 1) * w / tracks.length);
+      renderer.setViewport(x0, 0, x1 - x0, h);
+      renderer.setScissor(x0, 0, x1 - x0, h);
       renderer.render(scene, camera);
     });
     renderer.setScissorTest(false);
