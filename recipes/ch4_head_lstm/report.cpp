@@ -162,6 +162,7 @@ json write_report(const Config& c, const std::vector<CorpusRun>& corpora,
     HeadViewers v;
     v.title = "Chapter 4: " + run.name;
     v.prefix = run.name + "_";
+    v.label = run.name + ": ";
     v.layout = data::layout_from_string(run.spec.layout);
     v.corpus_root = run.root;
     v.fps = c.fps;

@@ -50,7 +50,7 @@ int run(mr::Recipe& r) {
   spdlog::info("{} training and {} validation segments; motion {} ({} dims) at {} fps",
                data.parts["train"]["wave"].size(), data.parts["valid"]["wave"].size(), data.representation,
                data.motion_dims(), c.fps);
-  ch5::ReportInputs rep{root, {}, {}, {}, {}};
+  ch5::ReportInputs rep{root, {}, {}, {}, {}, {}};
 
   // Stage stacking: local CCA of 1/3/5/7 stacked waveform or MFCC frames with body motion
   // (linear CCA fitted on training frames; table 5.2's raw rows).

@@ -25,7 +25,7 @@ void add_head_viewers(eval::Report& rep, const HeadViewers& v, const data::Prepa
     page.speaking = eval::mask_turns(q.speaking, v.fps);
     const std::string suffix = q.begin ? "_from" + std::to_string(q.begin) : "";
     rep.add_viewer(eval::safe_name(v.prefix + s.name + "_" + q.id + suffix), std::move(page),
-                   s.name + " / " + q.id + (q.begin ? " from frame " + std::to_string(q.begin) : ""));
+                   v.label + s.name + " / " + q.id + (q.begin ? " from frame " + std::to_string(q.begin) : ""));
   }
 }
 

@@ -17,6 +17,7 @@ namespace motion::recipes {
 struct HeadViewers {
   std::string title;   // page titles: title + ", subject S, held-out ID"
   std::string prefix;  // page names: prefix + subject + "_" + id (+ "_from" + first frame)
+  std::string label;   // link captions: label + subject + " / " + id (+ " from frame " + first)
   data::Layout layout = data::Layout::kUoe;
   std::string corpus_root;
   double fps = 100;
