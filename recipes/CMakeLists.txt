@@ -2,6 +2,7 @@
 # folder), sharing the start-up and stage runner in recipes/common (all three recipes) and the
 # waveform embeddings in recipes/head (the head-motion recipes, chapters 3 and 4). Each recipe
 # folder holds its YAML and a README citing the chapter.
+include(GNUInstallDirs)
 file(GLOB MOTION_RECIPE_COMMON CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/common/*.cpp)
 find_package(CLI11 REQUIRED)
 add_library(motion_recipe_common STATIC ${MOTION_RECIPE_COMMON})
@@ -30,5 +31,9 @@ foreach(dir ${MOTION_RECIPE_DIRS})
     endif()
     target_compile_options(${name} PRIVATE ${MOTION_WARNINGS})
     motion_use_pch(${name})
+    # Installed: PREFIX/bin/<recipe> finds its YAML and models/ in PREFIX/share/libmotion.
+    install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+    install(DIRECTORY ${dir}/ DESTINATION ${CMAKE_INSTALL_DATADIR}/libmotion/recipes/${name}
+      FILES_MATCHING PATTERN "*.yaml" PATTERN "*.md")
   endif()
 endforeach()

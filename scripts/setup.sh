@@ -14,11 +14,12 @@ build_pkgs=(
 )
 # Reference tools and data the tests compare against.
 test_pkgs=(
-  python3 python3-numpy python3-scipy python3-sklearn python3-torch
+  python3 python3-numpy python3-scipy python3-sklearn python3-torch python3-yaml
   sptk espeak-ng alsa-utils sox xxhash
   chromium chromium-driver python3-pil
 )
-# Optional: BVH import check in Blender (tests skip it, with a message, when absent).
+# Blender, for the BVH import checks: large, so MOTION_SETUP_OPTIONAL=0 leaves it out; the
+# tests then fail unless they run with MOTION_ALLOW_SKIP=1 (shown as skipped).
 optional_pkgs=(blender)
 
 # MOTION_SETUP_TOOLS=0 skips the reference tools (the main job needs none of them);

@@ -49,7 +49,8 @@ foreach(domain ${MOTION_TEST_DOMAINS})
 endforeach()
 
 # CLI smoke tests: tests/cli/*_test.sh, run with MOTION (the executable), MOTION_PYTHON,
-# MOTION_SOURCE_DIR and a private scratch folder. A script that exits 77 shows as "skipped".
+# MOTION_SOURCE_DIR and a private scratch folder. A script exits 77 ("skipped") when a reference
+# tool is missing and MOTION_ALLOW_SKIP=1 (tests/cli/common.sh); without it, it fails.
 file(GLOB MOTION_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*_test.sh)
 foreach(script ${MOTION_CLI_TESTS})
   get_filename_component(name ${script} NAME_WE)
@@ -65,3 +66,12 @@ add_test(NAME consumer.find_package
           ${CMAKE_CURRENT_BINARY_DIR}/consumer)
 set_tests_properties(consumer.find_package PROPERTIES LABELS "consumer" TIMEOUT 900)
 
+# Installed programs stand alone: the installed ch3 recipe runs its installed tiny.yaml with the
+# source and build trees hidden (tests/install/standalone.sh).
+if(TARGET ch3_head_waveform AND TARGET motion_cli)
+  add_test(NAME install.standalone
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/standalone.sh ${PROJECT_BINARY_DIR}
+            ${PROJECT_SOURCE_DIR})
+  set_tests_properties(install.standalone PROPERTIES LABELS "install" TIMEOUT 900
+    SKIP_RETURN_CODE 77)
+endif()

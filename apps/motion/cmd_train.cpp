@@ -2,7 +2,11 @@
 // network of models/*.yaml (embedding, regressor, post-filter) on aligned feature and motion
 // files (libmotion/train/train_from_config.h describes the configuration and the run folder).
 // Exit status 130 after SIGINT/SIGTERM (a checkpoint is saved; continue with --resume).
+// --stop-at-step N stops the process (SIGSTOP) right after optimiser step N, before that
+// step's checkpoint, so that a test or a debugger acts at a known point; SIGCONT continues.
 #include <spdlog/spdlog.h>
+
+#include <csignal>
 
 #include "command.h"
 #include "libmotion/train/train_from_config.h"
@@ -13,6 +17,7 @@ struct Opts {
   motion::train::RunOptions run;
   bool progress = false;
   bool no_progress = false;
+  int64_t stop_at_step = 0;
 };
 
 motion::app::Registrar reg(
@@ -29,9 +34,17 @@ motion::app::Registrar reg(
       sub.add_flag("--resume", o->run.resume, "Continue the run in --out from its checkpoint");
       sub.add_flag("--progress", o->progress, "Always show the progress bar");
       sub.add_flag("--no-progress", o->no_progress, "Never show the progress bar");
+      sub.add_option("--stop-at-step", o->stop_at_step,
+                     "Stop the process (SIGSTOP) after optimiser step N; SIGCONT continues")
+          ->check(CLI::PositiveNumber);
       return [o] {
         if (o->progress) o->run.progress = 1;
         if (o->no_progress) o->run.progress = 0;
+        if (o->stop_at_step > 0)
+          o->run.step_hook = [n = o->stop_at_step](int64_t step) {
+            if (step == n) std::raise(SIGSTOP);
+            return true;
+          };
         auto r = motion::train::run_training(o->run);
         motion::app::print_json(r.metrics);
         if (r.metrics["interrupted"].get<bool>()) {

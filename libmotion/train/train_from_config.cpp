@@ -370,6 +370,7 @@ RunSummary run_training(const RunOptions& ro) {
   if (ny.fitted()) ny.save(ro.out + "/motion_normalizer.json");
   Trainer trainer(model, topt, ro.out);
   trainer.set_config_text(resolved);
+  if (ro.step_hook) trainer.set_step_hook(ro.step_hook);
   if (nx.fitted()) {
     trainer.set_extra("feature_mean", nx.mean());
     trainer.set_extra("feature_std", nx.std());

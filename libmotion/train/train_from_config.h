@@ -41,6 +41,8 @@
 // that train on motion alone (the post-filter).
 #include <nlohmann/json.hpp>
 
+#include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -54,6 +56,9 @@ struct RunOptions {
   std::vector<std::string> overrides;  // "a.b=value", applied after the model is inlined
   bool resume = false;                 // continue from out/checkpoint.pt
   int progress = -1;                   // overrides train.progress when >= 0
+  // Called after every optimiser step with the global step count (Trainer::set_step_hook);
+  // returning false stops the run at once without saving.
+  std::function<bool(int64_t)> step_hook;
 };
 
 struct RunSummary {

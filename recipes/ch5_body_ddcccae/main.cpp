@@ -56,6 +56,13 @@ int run(mr::Recipe& r) {
   // (linear CCA fitted on training frames; table 5.2's raw rows).
   rep.stacking = runner.run("stacking", mr::stage_key({"stacking", c.data_key, c.an.dump(), c.ev.dump()}), [&] {
     json j;
+    // The unstacked features, named like the reference motion they are paired with (the tests
+    // recompute table 5.2 from these files and predictions/reference/).
+    for (const auto& kind : ch5::kinds())
+      for (const auto& p : ch5::parts())
+        for (size_t i = 0; i < data.parts[p][kind].size(); ++i)
+          motion::core::write_npy(runner.path("features/" + kind + "/" + p + "/" + data.parts[p]["wave"][i].id + ".npy"),
+                                  data.parts[p][kind][i].x);
     for (const auto& kind : ch5::kinds())
       for (auto w : c.stack_widths) {
         std::map<std::string, std::vector<torch::Tensor>> feats;

@@ -90,6 +90,10 @@ std::string prediction_path(const StageRunner& runner, const std::string& system
 
 json regression(const Context& c, BodyData& data, const StageRunner& runner) {
   json j;
+  // The standardised reference motion of table 5.3's MSE, beside the predictions (the tests
+  // recompute the table from these files).
+  for (const auto& p : parts())
+    for (const auto& q : data.parts.at(p)["wave"]) core::write_npy(prediction_path(runner, "reference", p, q), q.y);
   // M_MFCC and M_DCCCAE: the FNN regressor of one motion frame from a context of features.
   auto fnn = [&](const std::string& sys, std::map<std::string, std::vector<data::Sequence>> seqs, int64_t ctx) {
     auto m = model_node(c.rg, {{"feature_dim", std::to_string(seqs["train"].front().x.size(1))},

@@ -5,7 +5,20 @@
 namespace motion::recipes {
 namespace fs = std::filesystem;
 
-std::string models_dir() { return std::string(MOTION_RECIPE_SOURCE_DIR) + "/../models"; }
+std::string data_root() {
+  static const std::string root = [] {
+    std::error_code ec;
+    const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+    if (!ec) {
+      const fs::path installed = exe.parent_path().parent_path() / "share" / "libmotion";
+      if (fs::is_directory(installed / "models", ec)) return installed.string();
+    }
+    return fs::path(MOTION_RECIPE_SOURCE_DIR).parent_path().string();
+  }();
+  return root;
+}
+
+std::string models_dir() { return data_root() + "/models"; }
 
 core::ConfigNode model_node(const core::ConfigNode& section) {
   std::string file = section.required<std::string>("model");

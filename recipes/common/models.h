@@ -11,7 +11,10 @@ namespace motion::recipes {
 
 // The model architecture named by `section.model`: a file in models/ (or an absolute path).
 core::ConfigNode model_node(const core::ConfigNode& section);
-std::string models_dir();  // the repository's models/ folder
+// The folder holding models/ and recipes/: PREFIX/share/libmotion for an installed recipe
+// (PREFIX/bin/<recipe> after `cmake --install`), else the source tree the recipe was built from.
+std::string data_root();
+std::string models_dir();  // data_root()/models
 
 // "[a,b,c]" for a config override of a list.
 std::string list_text(const std::vector<std::string>& items);

@@ -10,6 +10,7 @@
 #include "libmotion/core/hash.h"
 #include "libmotion/core/logging.h"
 #include "libmotion/core/threads.h"
+#include "recipes/common/models.h"
 
 namespace motion::recipes {
 namespace fs = std::filesystem;
@@ -27,7 +28,7 @@ StageRunner Recipe::runner(const std::string& dir) const { return StageRunner(di
 int run(int argc, char** argv, const RecipeInfo& info, const std::function<int(Recipe&)>& body) {
   CLI::App app{info.title};
   Recipe r;
-  r.config_path = std::string(MOTION_RECIPE_SOURCE_DIR) + "/" + info.name + "/" + info.config_file;
+  r.config_path = data_root() + "/recipes/" + info.name + "/" + info.config_file;
   r.out = info.default_out;
   std::vector<std::string> sets, stages, roots;
   bool verbose = false;

@@ -5,7 +5,8 @@ set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SOURCE_DIR:?}"
 mkdir -p "$MOTION_SCRATCH"
 cd "$MOTION_SCRATCH"
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+need numpy "$MOTION_PYTHON" -c "import numpy"
 walk=$MOTION_SOURCE_DIR/tests/data/motion/pymo_walk_120fps.bvh
 fk=$MOTION_SOURCE_DIR/tests/data/motion/pymo_walk_blender_fk.csv
 
@@ -79,4 +80,4 @@ grep -q "Neck1" err.txt || fail "unknown joint error: $(cat err.txt)"
 [ $rc -eq 1 ] || fail "missing file exit $rc"
 "$MOTION" bvh 2>err.txt; rc=$?
 [ $rc -eq 2 ] || fail "bare 'bvh' exit $rc, expected 2"
-echo "bvh CLI: ok"
+finish "bvh CLI: ok"

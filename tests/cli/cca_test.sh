@@ -5,7 +5,8 @@ set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}"
 mkdir -p "$MOTION_SCRATCH"
 cd "$MOTION_SCRATCH"
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+need numpy/scipy "$MOTION_PYTHON" -c "import numpy, scipy"
 
 # Data: 2000 frames, X 5 columns, Y 3 columns with a time-varying coupling.
 "$MOTION_PYTHON" - <<'PY'
@@ -90,4 +91,4 @@ expect_error 2 "hop must be" --x x.csv --y y.csv --hop 0
 expect_error 2 "reg must be" --x x.csv --y y.csv --reg -1
 expect_error 2 "k must be" --x x.csv --y y.csv --k -1
 expect_error 2 "window must be" --x x.csv --y y.csv --window 1
-echo "cca CLI: ok"
+finish "cca CLI: ok"

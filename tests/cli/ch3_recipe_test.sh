@@ -9,7 +9,8 @@ cfg="$MOTION_SOURCE_DIR/recipes/ch3_head_waveform/tiny.yaml"
 rm -rf "$MOTION_SCRATCH"
 mkdir -p "$MOTION_SCRATCH"
 cd "$MOTION_SCRATCH"
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+need numpy "$MOTION_PYTHON" -c "import numpy"
 
 "$recipe" --config "$cfg" --out run1 > out1.txt 2> log1.txt || { cat log1.txt >&2; fail "recipe failed"; }
 for t in table_3_1 table_3_2 table_3_3 table_3_4 table_3_5 postfilters; do
@@ -20,6 +21,9 @@ for caption in "Table 3.1" "Table 3.2" "Table 3.3" "Table 3.4" "Table 3.5" "Post
   grep -q "$caption" out1.txt || fail "printed report lacks '$caption'"
 done
 ls run1/figures/*.svg > /dev/null || fail "no figures"
+# Tables 3.1-3.4 and 3.5's TWV recomputed from the saved predictions with numpy; finite cells.
+"$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/recipe_numbers.py" ch3 run1 > numbers.txt \
+  || { cat numbers.txt >&2; fail "the tables disagree with their predictions"; }
 for k in prosody fbank mfcc wave wav_ae wav_cccae; do
   grep -q "<circle" "run1/figures/tsne_$k.svg" || fail "t-SNE figure of $k missing or empty"
 done
@@ -70,4 +74,4 @@ set -e
 [ $rc -ne 0 ] || fail "unknown key accepted"
 grep -q "cccae.widht: unknown key" err.txt || fail "error does not name the key: $(cat err.txt)"
 [ ! -e run3/results.md ] || fail "a report was written for a bad config"
-echo "ch3 recipe: ok"
+finish "ch3 recipe: ok"

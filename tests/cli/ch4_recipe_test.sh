@@ -11,7 +11,8 @@ cfg="$MOTION_SOURCE_DIR/recipes/ch4_head_lstm/tiny.yaml"
 rm -rf "$MOTION_SCRATCH"
 mkdir -p "$MOTION_SCRATCH"
 cd "$MOTION_SCRATCH"
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+need numpy "$MOTION_PYTHON" -c "import numpy"
 
 "$recipe" --config "$cfg" --out run1 > out1.txt 2> log1.txt || { cat log1.txt >&2; fail "recipe failed"; }
 for caption in "Chapter 4 (uoe)" "Chapter 4 (iemocap)" "Chapter 4 summary" "Fig. 4.3" "Fig. 4.4"; do
@@ -22,6 +23,9 @@ grep -q "^stimuli: " out1.txt || fail "no stimuli line printed"
 # The report links a viewer per held-out recording; each page holds its tracks and opens in Chromium.
 "$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/report_viewers.py" run1 head 3 reference \
   M_AE M_CCCAE M_MFCC MR_AE MR_CCCAE MR_MFCC MR2_AE MR2_CCCAE MR2_MFCC
+# The chapter-4 tables recomputed from the saved predictions with numpy; finite cells.
+"$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/recipe_numbers.py" ch4 run1 > numbers.txt \
+  || { cat numbers.txt >&2; fail "the tables disagree with their predictions"; }
 
 "$MOTION_PYTHON" - run1 <<'PY'
 import csv, json, math, os, sys, wave
@@ -46,7 +50,7 @@ for corpus, subs in subjects.items():
             row = rows[(s, name)]
             cells = row[2:] if name != "Anchor" else [row[3]] + row[5:]
             for c in cells:
-                float(c)  # a number, never the missing mark
+                assert math.isfinite(float(c)), (corpus, s, name, row)  # never "–", "nan", "inf"
             if name == "Anchor":
                 assert row[2] == "–" and row[4] == "–", row
 summary = r["tables"]["table_4_summary"]
@@ -55,7 +59,7 @@ assert summary["header"] == ["System"] + [f"{c} {m}" for c in ("uoe", "iemocap")
 assert [row[0] for row in summary["rows"]] == systems + ["Anchor"], summary["rows"]
 for row in summary["rows"]:
     for c in row[1:]:
-        float(c)
+        assert math.isfinite(float(c)), row
 
 # The summary is the mean over subjects of the per-subject tables (3 decimals).
 ev = r["evaluation"]
@@ -183,4 +187,4 @@ set -e
 [ $rc -ne 0 ] || fail "unknown key accepted"
 grep -q "regressors.MR.hiden: unknown key" err.txt || fail "error does not name the key: $(cat err.txt)"
 [ ! -e run3/results.md ] || fail "a report was written for a bad config"
-echo "ch4 recipe: ok"
+finish "ch4 recipe: ok"

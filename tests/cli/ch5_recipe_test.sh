@@ -13,7 +13,8 @@ cfg="$MOTION_SOURCE_DIR/recipes/ch5_body_ddcccae/tiny.yaml"
 rm -rf "$MOTION_SCRATCH"
 mkdir -p "$MOTION_SCRATCH"
 cd "$MOTION_SCRATCH"
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+need numpy "$MOTION_PYTHON" -c "import numpy"
 
 "$recipe" --config "$cfg" --out run1 > out1.txt 2> log1.txt || { cat log1.txt >&2; fail "recipe failed"; }
 for caption in "Table 5.2 (valid)" "Table 5.2 (train)" "Table 5.3:" "Table 5.3, after the body post-filter" "Kinematics"; do
@@ -23,6 +24,9 @@ done
 ls run1/figures/*.svg > /dev/null || fail "no figures"
 # The report links a viewer per held-out recording; each page holds its tracks and opens in Chromium.
 "$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/report_viewers.py" run1 body 1 reference M_D-DCCCAE
+# Tables 5.2 and 5.3 recomputed from the saved predictions with numpy; finite cells.
+"$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/recipe_numbers.py" ch5 run1 > numbers.txt \
+  || { cat numbers.txt >&2; fail "the tables disagree with their predictions"; }
 
 # Every row and column of both tables, with numbers where the layout has them.
 "$MOTION_PYTHON" - run1/results.json <<'PY'
@@ -125,8 +129,10 @@ import numpy as np
 t = np.arange(16000) / 2000.0
 np.save('w2k.npy', (0.3 * np.sin(2 * np.pi * 150 * t) * np.sin(2 * np.pi * 2 * t) + 0.05 * np.random.RandomState(1).randn(16000)).astype(np.float32))"
 "$MOTION" synth --model body.pt --audio w2k.npy --out w2k_motion.npy > /dev/null || fail "synth w2k.npy"
-"$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/export/check_torchscript.py" body.pt w2k.npy w2k_motion.npy \
-  || [ $? -eq 3 ] || fail "python check of the body model"
+if have python3-torch "$MOTION_PYTHON" -c "import torch"; then
+  "$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/export/check_torchscript.py" body.pt w2k.npy w2k_motion.npy \
+    || fail "python check of the body model"
+fi
 # A body model streams: 40 ms chunks give the batch output (the recipe's own synthesis).
 "$MOTION" synth --model body.pt --audio $audio --out body_stream.npy --stream --chunk-ms 40 > stream.json \
   || fail "synth --stream of a body model"
@@ -151,11 +157,12 @@ set -e
 [ ! -e bad.bvh ] && [ ! -e bad.npy ] || fail "an output was written for bad input"
 
 frames=$(sed -n 's/^Frames: *//p' "$bvh")
-if command -v blender > /dev/null; then
+blender=${MOTION_BLENDER:-blender}
+if have blender command -v "$blender"; then
   # Debian's Blender 3.4 importer opens files with mode 'rU', which its Python 3.11 rejects:
   # strip the 'U' (as tests/cli/export_test.sh does; no other change to the importer).
   # Both the recipe's BVH and the one `motion synth` wrote, in one Blender session.
-  timeout 300 blender -b --factory-startup --python-exit-code 1 --python-expr "
+  timeout 300 "$blender" -b --factory-startup --python-exit-code 1 --python-expr "
 import builtins, bpy
 _o = builtins.open
 builtins.open = lambda f, mode='r', *a, **k: _o(f, mode.replace('U', ''), *a, **k)
@@ -170,8 +177,6 @@ for name, path in (('recipe', '$PWD/$bvh'), ('synth', '$PWD/body.bvh')):
   for name in recipe synth; do
     grep -q "BLENDER_BVH $name 64 $frames 20\$" blender.txt || fail "blender import ($name): $(grep BLENDER blender.txt)"
   done
-else
-  echo "skipped: blender is not installed (BVH import check)"
 fi
 
 # A rerun skips every stage.
@@ -202,4 +207,4 @@ set -e
 [ $rc -ne 0 ] || fail "unknown key accepted"
 grep -q "ddcccae.beta_varaint: unknown key" err.txt || fail "error does not name the key: $(cat err.txt)"
 [ ! -e run3/results.md ] || fail "a report was written for a bad config"
-echo "ch5 recipe: ok"
+finish "ch5 recipe: ok"

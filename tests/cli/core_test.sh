@@ -4,7 +4,7 @@ set -euo pipefail
 : "${MOTION:?}"
 mkdir -p "$MOTION_SCRATCH"
 cd "$MOTION_SCRATCH"
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$MOTION_SOURCE_DIR/tests/cli/common.sh"
 
 v=$("$MOTION" --version)
 [[ $v =~ ^libmotion\ [0-9]+\.[0-9]+\.[0-9]+$ ]] || fail "--version printed '$v'"
@@ -33,4 +33,4 @@ MOTION_INTRA_OP_THREADS=x "$MOTION" info >out.txt 2>err.txt; rc=$?
 [ $rc -eq 1 ] || fail "bad env exit $rc, expected 1"
 [ "$(wc -l <err.txt)" -eq 1 ] || fail "expected one error line, got: $(cat err.txt)"
 grep -q MOTION_INTRA_OP_THREADS err.txt || fail "error does not name the variable"
-echo "core CLI: ok"
+finish "core CLI: ok"

@@ -4,7 +4,8 @@
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}"
 rm -rf "$MOTION_SCRATCH"; mkdir -p "$MOTION_SCRATCH"; cd "$MOTION_SCRATCH"
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+need numpy "$MOTION_PYTHON" -c "import numpy"
 
 # UoE-style: subject A with two recordings of 2.0 s and 3.0 s (16 kHz, 3 channels), head
 # rotations at 100 Hz with a 3-frame gap (filled) and a 40-frame gap (masked) in rec02,
@@ -86,4 +87,4 @@ PY
 else
   echo "datagen not built in: datagen corpora not summarised"
 fi
-echo "data CLI: ok"
+finish "data CLI: ok"

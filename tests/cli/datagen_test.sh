@@ -8,7 +8,8 @@ set -euo pipefail
 rm -rf "$MOTION_SCRATCH"
 mkdir -p "$MOTION_SCRATCH"
 cd "$MOTION_SCRATCH"
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+need numpy/scipy "$MOTION_PYTHON" -c "import numpy, scipy"
 
 "$MOTION" datagen --layout uoe --out uoe --subjects 3 --recordings 2 --minutes 2 --seed 5 --truth >uoe.json
 "$MOTION" datagen --layout uoe --out uoe2 --subjects 3 --recordings 2 --minutes 2 --seed 5 --truth --jobs 2 >/dev/null
@@ -180,4 +181,4 @@ touch afile
 [ $rc -eq 1 ] || fail "unwritable output exit $rc"
 [ "$(wc -l <err.txt)" -eq 1 ] || fail "expected one error line: $(cat err.txt)"
 set -e
-echo "datagen CLI: ok"
+finish "datagen CLI: ok"

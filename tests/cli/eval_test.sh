@@ -6,7 +6,8 @@ set -euo pipefail
 mkdir -p "$MOTION_SCRATCH"
 cd "$MOTION_SCRATCH"
 rm -rf run err.txt
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+need numpy/scipy "$MOTION_PYTHON" -c "import numpy, scipy"
 
 "$MOTION_PYTHON" - <<'PY'
 import numpy as np
@@ -157,4 +158,4 @@ rm -rf run2; touch run2
 "$MOTION" eval --ref ref.csv --pred pred.csv --out run2 >out.txt 2>err.txt; rc=$?
 [ $rc -eq 1 ] || fail "unwritable run dir exit $rc"
 set -e
-echo "eval CLI: ok"
+finish "eval CLI: ok"

@@ -6,8 +6,8 @@
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SOURCE_DIR:?}" "${MOTION_SCRATCH:?}" "${MOTION_BUILD_DIR:?}"
 rm -rf "$MOTION_SCRATCH"; mkdir -p "$MOTION_SCRATCH"; cd "$MOTION_SCRATCH"
-fail() { echo "FAIL: $*" >&2; exit 1; }
-if ! "$MOTION_PYTHON" -c "import numpy" 2>/dev/null; then echo "skipped: numpy is not available"; exit 0; fi
+. "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+need numpy "$MOTION_PYTHON" -c "import numpy"
 
 recipe="$MOTION_BUILD_DIR/bin/ch3_head_waveform"
 "$recipe" --config "$MOTION_SOURCE_DIR/recipes/ch3_head_waveform/tiny.yaml" --out run > recipe.txt 2> recipe.log \
@@ -40,8 +40,10 @@ import numpy as np
 t = np.arange(12000) / 4000.0
 np.save('w4k.npy', (0.3 * np.sin(2 * np.pi * 150 * t) * np.sin(2 * np.pi * 2 * t) + 0.05 * np.random.RandomState(1).randn(12000)).astype(np.float32))"
 "$MOTION" synth --model a.pt --audio w4k.npy --out w4k_motion.npy > /dev/null
-"$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/export/check_torchscript.py" a.pt w4k.npy w4k_motion.npy \
-  || [ $? -eq 3 ] || fail "python check"
+if have python3-torch "$MOTION_PYTHON" -c "import torch"; then
+  "$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/export/check_torchscript.py" a.pt w4k.npy w4k_motion.npy \
+    || fail "python check"
+fi
 
 # Incomplete run directories: one error line naming what is missing, non-zero exit, no file.
 set +e
@@ -57,4 +59,4 @@ rm run/models/A/normalizers/motion_mean.npy
 "$MOTION" export --run run/models/A --pipeline x.yaml --out b.pt 2> err.txt; rc=$?
 [ $rc -eq 2 ] || fail "--run with --pipeline: rc $rc"
 [ ! -e b.pt ] || fail "a model was written for an incomplete run directory"
-echo "export --run: ok"
+finish "export --run: ok"

@@ -6,8 +6,8 @@
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SOURCE_DIR:?}" "${MOTION_SCRATCH:?}"
 rm -rf "$MOTION_SCRATCH"; mkdir -p "$MOTION_SCRATCH"; cd "$MOTION_SCRATCH"
-fail() { echo "FAIL: $*" >&2; exit 1; }
-if ! "$MOTION_PYTHON" -c "import numpy" 2>/dev/null; then echo "skipped: numpy is not available"; exit 0; fi
+. "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+need numpy "$MOTION_PYTHON" -c "import numpy"
 
 for kind in fnn lstm; do
   "$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/export/make_pipeline.py" "p_$kind" "$kind" >/dev/null
@@ -32,8 +32,10 @@ assert abs(csv["time"][1] - 0.01) < 1e-12
 assert np.abs(np.stack([csv["rx"], csv["ry"], csv["rz"]], 1) - expect).max() < 1e-5
 PY
   # Python torch 1.13 loads the file and gives the same output.
-  "$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/export/check_torchscript.py" "$kind.pt" "p_$kind/wave.npy" "p_$kind/expect.npy" \
-    || [ $? -eq 3 ] || fail "python check ($kind)"
+  if have python3-torch "$MOTION_PYTHON" -c "import torch"; then
+    "$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/export/check_torchscript.py" "$kind.pt" "p_$kind/wave.npy" \
+      "p_$kind/expect.npy" || fail "python check ($kind)"
+  fi
 done
 
 # Any input rate: a 16 kHz WAV made by sox from the same samples.
@@ -55,10 +57,11 @@ grep -q '"source_rate": 16000' wav.json || fail "source rate: $(cat wav.json)"
 grep -q "JOINT Head" head.bvh || fail "no Head joint"
 grep -q "Frames: 225" head.bvh || fail "frame count"
 grep -q "Frame Time: 0.01" head.bvh || fail "frame time"
-if command -v blender >/dev/null 2>&1; then
+blender=${MOTION_BLENDER:-blender}
+if have blender command -v "$blender"; then
   # Debian's Blender 3.4 importer opens files with mode 'rU', which its Python 3.11 rejects:
   # strip the 'U' (no other change to the importer).
-  timeout 300 blender -b --factory-startup --python-expr "
+  timeout 300 "$blender" -b --factory-startup --python-expr "
 import builtins, bpy
 _o = builtins.open
 builtins.open = lambda f, mode='r', *a, **k: _o(f, mode.replace('U', ''), *a, **k)
@@ -70,8 +73,6 @@ fr = int(round(r[1] - r[0] + 1))
 print('BLENDER_BVH', names, fr)
 " > blender.log 2>&1 || fail "blender import: $(tail -5 blender.log)"
   grep -q "BLENDER_BVH \['Head', 'Neck'\] 225" blender.log || fail "blender bones: $(grep BLENDER blender.log)"
-else
-  echo "skipped: blender is not installed (BVH import check)"
 fi
 
 # Bad input: one clear error line, non-zero exit, no output file.
@@ -92,4 +93,4 @@ sed 's/window: 100}/window: 100, hop: 3}/' p_fnn/pipeline.yaml > p_fnn/typo.yaml
 "$MOTION" export --pipeline p_fnn/typo.yaml --out typo.pt 2>err.txt; rc=$?
 [ $rc -ne 0 ] && grep -q "hop" err.txt && grep -q "typo.yaml" err.txt || fail "unknown key: rc $rc $(cat err.txt)"
 [ ! -e typo.pt ] || fail "model written for a bad pipeline"
-echo "export CLI: ok"
+finish "export CLI: ok"

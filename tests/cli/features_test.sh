@@ -5,7 +5,8 @@ set -euo pipefail
 : "${MOTION:?}"
 mkdir -p "$MOTION_SCRATCH"
 cd "$MOTION_SCRATCH"
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+need numpy "$MOTION_PYTHON" -c "import numpy"
 
 # 2.5 s, 44.1 kHz, 3 channels: a 150 Hz harmonic tone, noise, silence (sox).
 sox -n -r 44100 -b 16 tone.wav synth 2.5 sawtooth 150 vol 0.3
@@ -73,4 +74,4 @@ expect 2 ".csv or .npy" -- "$MOTION" features --audio rec.wav --kind mfcc --out 
 expect 1 "mfcc.mel_band" -- "$MOTION" features --audio rec.wav --kind mfcc --set mfcc.mel_band=3 --out x.csv
 expect 1 "nodir" -- "$MOTION" features --audio rec.wav --kind mfcc --out nodir/x.csv
 [ ! -e x.csv ] || fail "a failed run left x.csv behind"
-echo "features CLI: ok"
+finish "features CLI: ok"

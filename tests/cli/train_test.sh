@@ -3,11 +3,12 @@
 # final weights, byte for byte), SIGINT saves and exits 130, strict configuration, bad data;
 # then every stage (embedding, FNN and LSTM regressors, post-filter) on a datagen corpus.
 set -euo pipefail
-: "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SCRATCH:?}"
+: "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SCRATCH:?}" "${MOTION_SOURCE_DIR:?}"
 rm -rf "$MOTION_SCRATCH"
 mkdir -p "$MOTION_SCRATCH"
 cd "$MOTION_SCRATCH"
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+need numpy "$MOTION_PYTHON" -c "import numpy"
 
 "$MOTION_PYTHON" - <<'PY'
 import numpy as np
@@ -50,19 +51,42 @@ done
 [ "$(wc -l < runA/metrics.jsonl)" = 20 ] || fail "expected 20 metrics lines"
 "$MOTION_PYTHON" - <<'PY' || fail "run A did not learn"
 import json
+import numpy as np
 lines = [json.loads(l) for l in open("runA/metrics.jsonl")]
 first, best = lines[0]["valid_loss"], min(l["valid_loss"] for l in lines)
-print(f"valid NMSE epoch 1 {first:.4f}, best {best:.4f}")
+# The reference: numpy's least-squares linear fit on the same (masked) training frames, scored
+# by NMSE on the validation frames. It cannot model y2 = 0.3 x3 x4 (NMSE about 1 there), so a
+# network that learned the nonlinear part beats it clearly; a still prediction scores 1.
+x, y, m = np.load("train_x.npy"), np.load("train_y.npy"), np.load("train_mask.npy") > 0
+vx, vy = np.load("valid_x.npy"), np.load("valid_y.npy")
+w = np.linalg.lstsq(np.c_[x[m], np.ones(m.sum())], y[m], rcond=None)[0]
+linear = float((((np.c_[vx, np.ones(len(vx))] @ w - vy) ** 2).mean(0) / vy.var(0)).mean())
+print(f"valid NMSE epoch 1 {first:.4f}, best {best:.4f}, numpy linear least squares {linear:.4f}")
 assert best < 0.8 * first
+assert best < 0.5 * linear, (best, linear)
 s = json.load(open("runA/final_metrics.json"))
 assert s["train_items"] == 2700 and s["steps"] == 20 * (2700 // 32), s
 PY
 
-# 2. SIGKILL as soon as a checkpoint exists; a restart needs --resume; then equal weights.
-"$MOTION" train --config cfg.yaml --out runB --no-progress > /dev/null 2> b.log &
+# Handshake: --stop-at-step N makes the run stop itself (SIGSTOP) right after step N; a stopped
+# process stays stopped, so the signal below always lands at that step.
+wait_stopped() {  # pid: true once the process is stopped, false if it ends first (or in 120 s)
+  local state
+  for _ in $(seq 1 1200); do
+    state=$(awk '{print $3}' "/proc/$1/stat" 2> /dev/null) || return 1
+    case $state in T) return 0 ;; Z|X) return 1 ;; esac
+    sleep 0.1
+  done
+  return 1
+}
+
+# 2. SIGKILL at step 8 (the step-7 checkpoint exists); a restart needs --resume; then equal
+# weights.
+"$MOTION" train --config cfg.yaml --out runB --no-progress --stop-at-step 8 > /dev/null 2> b.log &
 pid=$!
-for _ in $(seq 1 1000); do [ -f runB/checkpoint.pt ] && break; sleep 0.01; done
-kill -9 $pid 2>/dev/null || fail "run B ended before it could be killed"
+wait_stopped $pid || fail "run B did not stop at step 8: $(cat b.log)"
+[ -f runB/checkpoint.pt ] || fail "no checkpoint at step 8"
+kill -9 $pid
 status=0; wait $pid || status=$?
 [ $status = 137 ] || fail "run B was not killed by SIGKILL (status $status)"
 [ ! -f runB/model.pt ] || fail "the killed run already had a final model"
@@ -83,13 +107,15 @@ for x, y in zip(a, b):
 " || fail "metrics of the resumed run differ"
 
 # 3. SIGINT: checkpoint saved, exit 130, no final metrics; resume ends equal as well.
-"$MOTION" train --config cfg.yaml --out runC --no-progress > c.json 2> c.log &
+# SIGINT at step 8 (delivered once the stopped run continues).
+"$MOTION" train --config cfg.yaml --out runC --no-progress --stop-at-step 8 > c.json 2> c.log &
 pid=$!
-for _ in $(seq 1 1000); do [ -f runC/checkpoint.pt ] && break; sleep 0.01; done
-kill -INT $pid 2>/dev/null || fail "run C ended before SIGINT"
+wait_stopped $pid || fail "run C did not stop at step 8: $(cat c.log)"
+kill -INT $pid
+kill -CONT $pid
 status=0; wait $pid || status=$?
 [ $status = 130 ] || fail "SIGINT exit status $status, expected 130"
-grep -q "interrupted" c.log || fail "no interruption message"
+grep -q "interrupted after step 8" c.log || fail "no interruption message at step 8: $(cat c.log)"
 [ ! -f runC/final_metrics.json ] || fail "an interrupted run wrote final metrics"
 "$MOTION" train --config cfg.yaml --out runC --resume > /dev/null 2>&1
 cmp runA/model.pt runC/model.pt || fail "SIGINT + resume differs from the uninterrupted run"
@@ -153,7 +179,7 @@ grep -q "4 recordings of 2 subjects" run_fnn/train.log || fail "train.log lacks 
 [ -s run_fnn/feature_normalizer.json ] || fail "no feature normaliser"
 [ ! -e run_postfilter/feature_normalizer.json ] || fail "the post-filter normalised features"
 "$MOTION_PYTHON" - <<'PY' || fail "corpus runs"
-import json
+import json, math
 
 def summary(name):
     return json.load(open(f"run_{name}/final_metrics.json"))
@@ -167,7 +193,17 @@ assert 0 < lstm["train_items"] <= 48, lstm
 for name in ("fnn", "lstm", "cccae", "postfilter"):
     lines = [json.loads(l) for l in open(f"run_{name}/metrics.jsonl")]
     assert len(lines) == 3 and all("valid_loss" in l for l in lines), (name, lines)
-    print(name, "valid loss", " ".join(f"{l['valid_loss']:.4f}" for l in lines))
+    train = [l["train_loss"] for l in lines]
+    valid = [l["valid_loss"] for l in lines]
+    print(name, "train loss", " ".join(f"{v:.4f}" for v in train), "valid loss", " ".join(f"{v:.4f}" for v in valid))
+    # Something was learned: finite losses, the training loss falls from the first epoch and so
+    # does the validation loss (subject B) of the networks that generalise across subjects
+    # here. The FNN on 3 prosody dimensions fits subject A and rises on B (1.32, 1.45, 1.62
+    # when this check was written), so only its training loss is required to fall.
+    assert all(math.isfinite(v) for v in train + valid), (name, train, valid)
+    assert train[-1] < train[0], (name, "training loss did not fall", train)
+    if name != "fnn":
+        assert valid[-1] < valid[0], (name, "validation loss did not fall", valid)
 n = json.load(open("run_fnn/motion_normalizer.json"))
 assert len(n["mean"]) == 3 and len(n["std"]) == 3, n
 PY
@@ -218,4 +254,4 @@ expect_error 1 "is not a finished training run" --config cfg_f2s.yaml --out bad1
 expect_error 1 "data.embedding_run" --config cfg_f2s.yaml --out bad11 \
   --set model.decoder_hidden=[16]
 [ ! -e bad9/model.pt ] && [ ! -e bad11/model.pt ] || fail "a failed embedding run left a model"
-echo "train CLI: ok"
+finish "train CLI: ok"

@@ -4,7 +4,7 @@
 usage: check_torchscript.py MODEL.pt WAVE.npy EXPECT.npy [TOL]
 
 Exit 0 when the outputs agree to TOL (1e-5), 1 when they do not, 3 (with a message) when
-torch is not importable (the check is then skipped by the caller).
+numpy or torch is not importable (the caller fails, or skips with MOTION_ALLOW_SKIP=1).
 """
 import json
 import sys
@@ -13,7 +13,7 @@ try:
     import numpy as np
     import torch
 except ImportError as e:  # pragma: no cover - depends on the machine
-    print("skipped: python3-torch is not available (%s)" % e)
+    print("python3-torch is not available (%s)" % e)
     sys.exit(3)
 
 

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <unistd.h>
 
+#include "common/reference_tools.h"
 #include "export/test_specs.h"
 #include "libmotion/audio/framing.h"
 #include "libmotion/core/atomic_file.h"
@@ -276,10 +277,10 @@ TEST_CASE("Python torch.jit.load gives the C++ output to 1e-5", "[export][python
                             " > " + scratch("py_" + tag + ".log") + " 2>&1";
     const int status = std::system(cmd.c_str());
     const std::string log = core::read_file(scratch("py_" + tag + ".log"));
-    if (WIFEXITED(status) && WEXITSTATUS(status) == 3) {
-      WARN("Python check skipped: " << log);
+    // check_torchscript.py exits 3 when numpy or torch cannot be imported.
+    if (WIFEXITED(status) && WEXITSTATUS(status) == 3 &&
+        !motion::test::require_tool(false, "python3-torch (" + std::string(MOTION_PYTHON) + "): " + log))
       return;
-    }
     INFO(log);
     REQUIRE(WIFEXITED(status));
     REQUIRE(WEXITSTATUS(status) == 0);

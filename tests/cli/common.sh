@@ -1,0 +1,28 @@
+# Sourced by tests/cli/*_test.sh: failure and skip helpers.
+# A reference tool (numpy, python3-torch, Blender, ...) that is missing fails the test: scripts/
+# setup.sh installs every one. With MOTION_ALLOW_SKIP=1 the check is left out instead and the
+# script ends with exit 77, which CTest (SKIP_RETURN_CODE 77) shows as "skipped", never "passed".
+fail() { echo "FAIL: $*" >&2; exit 1; }
+motion_skipped=""
+# have TOOL CMD...: runs CMD quietly; true when it succeeds. Otherwise fails the script, or with
+# MOTION_ALLOW_SKIP=1 records TOOL as skipped and returns false (the caller leaves its check out).
+have() {
+  local tool=$1
+  shift
+  if "$@" > /dev/null 2>&1; then return 0; fi
+  [ "${MOTION_ALLOW_SKIP:-0}" = 1 ] \
+    || fail "$tool is not available (scripts/setup.sh installs it; MOTION_ALLOW_SKIP=1 skips)"
+  echo "skipped: $tool is not available (MOTION_ALLOW_SKIP=1)" >&2
+  motion_skipped="$motion_skipped $tool"
+  return 1
+}
+# need TOOL CMD...: as have, but the whole script depends on TOOL: exits 77 at once when skipped.
+need() { have "$@" || exit 77; }
+# finish MESSAGE: the script's last line: exit 77 when a check was skipped, else print MESSAGE.
+finish() {
+  if [ -n "$motion_skipped" ]; then
+    echo "skipped checks:$motion_skipped" >&2
+    exit 77
+  fi
+  echo "$*"
+}

@@ -1,0 +1,226 @@
+"""Recomputes numbers of a recipe's tables from its saved predictions with numpy
+(tests/cli/numpy_reference.py; RUN/config.yaml read with python3-yaml), rejects non-finite cells and checks plausibility bands.
+
+usage: recipe_numbers.py ch3|ch4|ch5 RUN_DIR
+Exit 1 with the first disagreement; prints what was recomputed.
+"""
+import glob
+import json
+import math
+import os
+import sys
+
+import numpy as np
+import yaml
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from numpy_reference import (fitted_local_cca, local_cca, nmse, non_finite, stack_frames,  # noqa: E402
+                             standardise, symmetric_kl)
+
+
+def fail(msg):
+    raise SystemExit("FAIL: " + msg)
+
+
+def close(name, got, want, tol):
+    if got is None or want is None or not abs(got - want) <= tol * max(1.0, abs(want)):
+        fail("%s: results.json %r, numpy %r" % (name, got, want))
+    print("%-60s results %.6f  numpy %.6f" % (name, got, want))
+
+
+def stems(folder):
+    return sorted(os.path.splitext(os.path.basename(p))[0] for p in glob.glob(os.path.join(folder, "*.npy")))
+
+
+def table_cells(r):
+    """Every cell of every table that is not a label or the missing mark must be finite."""
+    for name, t in r.get("tables", {}).items():
+        for row in t.get("rows", []):
+            for c in row:
+                if isinstance(c, str):
+                    try:
+                        v = float(c)
+                    except ValueError:
+                        continue  # a label or "–"
+                    if not math.isfinite(v):
+                        fail("table %s has a non-finite cell: %s" % (name, row))
+
+
+def load_results(run, *keys):
+    """results.json of RUN with finite table cells and finite numbers under the given keys."""
+    r = json.load(open(os.path.join(run, "results.json")))
+    table_cells(r)
+    for key in keys:
+        node = r
+        for k in key.split("."):
+            node = node[k]
+        bad = non_finite(node, key)
+        if bad:
+            fail("non-finite values: %s" % bad[:5])
+    return r
+
+
+def arrays(folder, names=None):
+    """{stem: array} of the .npy files in folder (or of `names` there)."""
+    return {i: np.load(os.path.join(folder, i + ".npy")) for i in (stems(folder) if names is None else names)}
+
+
+def check_scores(name, got, ref, preds, window, hop):
+    """NMSE and local CCA of a system on a part, as the mean over its recordings, against the
+    results; the NMSE within a plausible band (a still prediction scores 1)."""
+    close(name + " NMSE", got["nmse"], float(np.mean([nmse(ref[i], preds[i]) for i in ref])), 1e-5)
+    ccas = [c for c in (local_cca(ref[i], preds[i], window, hop) for i in ref) if c is not None]
+    if ccas:
+        close(name + " local CCA", got["local_cca"], float(np.mean(ccas)), 1e-4)
+    if not 0 < got["nmse"] < 20:
+        fail("%s NMSE %r outside (0, 20)" % (name, got["nmse"]))
+
+
+def check_twv(name, tw):
+    """TWV's own arithmetic (thesis eq. 3.8, β = 9.9) from the counts it reports."""
+    if tw["n_true"] > 0:
+        close(name + " P_miss = 1 - N_correct/N_true", tw["p_miss"], 1 - tw["n_correct"] / tw["n_true"], 1e-9)
+    close(name + " TWV = 1 - P_miss - 9.9 P_FA", tw["twv"], 1 - tw["p_miss"] - 9.9 * tw["p_fa"], 1e-9)
+
+
+def config(run):
+    """The run's resolved configuration (RUN/config.yaml, written by the recipe)."""
+    return yaml.safe_load(open(os.path.join(run, "config.yaml")))
+
+
+def reference(run, subject):
+    """{part: {recording: motion}} of a chapter-3 subject (predictions/<subject>/reference/)."""
+    return {p: arrays(os.path.join(run, "predictions", subject, "reference", p)) for p in ("train", "valid", "test")}
+
+
+def standardised(ref, part):
+    """{recording: motion} of `part` standardised on the subject's training frames, as the
+    recipe's motion normaliser does."""
+    names = list(ref[part])
+    return dict(zip(names, standardise(list(ref["train"].values()), [ref[part][i] for i in names])))
+
+
+def ch3(run):
+    r = load_results(run, "results", "analysis", "embedding")
+    cfg = config(run)
+    window, hop = cfg["eval"]["cca_window"], cfg["eval"]["cca_hop"]
+    width = cfg["cccae"]["width"]
+    for s, systems in r["results"].items():
+        pdir = os.path.join(run, "predictions", s)
+        ref = reference(run, s)
+        if not ref["test"] or not ref["train"]:
+            fail("subject %s: no saved reference motion" % s)
+        # A still prediction (the reference's own mean) scores NMSE 1 under this definition.
+        for i, y in ref["test"].items():
+            assert abs(nmse(y, np.tile(y.mean(0), (len(y), 1))) - 1) < 1e-9
+        # Table 3.3: NMSE and local CCA of every system, regressor output (filter "none") and
+        # after the post-filter, from the saved predictions.
+        for sysname, by_filter in systems.items():
+            for part in ("train", "test"):
+                check_scores("%s %s %s (table 3.3)" % (s, sysname, part), by_filter["none"][part], ref[part],
+                             arrays(os.path.join(pdir, sysname), ref[part]), window, hop)
+            check_scores("%s %s test after the post-filter" % (s, sysname), by_filter["postfilter"]["test"],
+                         ref["test"], arrays(os.path.join(pdir, sysname, "postfiltered"), ref["test"]), window, hop)
+            # Table 3.5: TWV from its counts.
+            check_twv("%s %s" % (s, sysname), by_filter["postfilter"]["test"]["twv"])
+        # Table 3.1: local CCA (covariance ridge 1e-6) of the CCCAE bottleneck with head motion
+        # standardised on the subject's training frames.
+        for name, parts in r["embedding"][s]["table"].items():
+            for part, cell in parts.items():
+                embs = arrays(os.path.join(run, "embeddings", s, name), ref[part])
+                z = standardised(ref, part)
+                ccas = [local_cca(embs[i], z[i], window, hop, reg=1e-6) for i in ref[part]]
+                ccas = [c for c in ccas if c is not None]
+                if ccas:
+                    close("%s %s %s bottleneck local CCA (table 3.1)" % (s, name, part), cell["cca"],
+                          float(np.mean(ccas)), 1e-6)
+    subjects = sorted(r["results"])
+    if len(subjects) > 1:
+        # Table 3.4: chance level = local CCA of subject i's first test recording against the
+        # last test recording of the next subject (unsynchronised), cut to the shorter.
+        for k, s in enumerate(subjects):
+            t = subjects[(k + 1) % len(subjects)]
+            a = standardised(reference(run, s), "test")
+            b = standardised(reference(run, t), "test")
+            a, b = a[sorted(a)[0]], b[sorted(b)[-1]]
+            n = min(len(a), len(b))
+            want = local_cca(a[:n], b[:n], window, hop, reg=1e-6)
+            close("%s chance local CCA (table 3.4)" % s, r["analysis"]["chance"][s], want, 1e-6)
+            if not abs(want) < 0.5:
+                fail("%s: unsynchronised local CCA %r is not near chance" % (s, want))
+        # Table 3.2, the embedding rows: symmetric KL between the subjects' training frames of
+        # the width-`width` AE and CCCAE bottlenecks, each standardised on its subject's frames.
+        cells = {row[0]: row[1] for row in r["tables"]["table_3_2"]["rows"]}
+        for label, name in (("Wav_AE", "ae%d" % width), ("Wav_CCCAE", "cccae%d" % width)):
+            sets = []
+            for s in subjects:
+                train = list(arrays(os.path.join(run, "embeddings", s, name),
+                                    stems(os.path.join(run, "predictions", s, "reference", "train"))).values())
+                sets.append(np.concatenate(standardise(train, train)))
+            kls = [symmetric_kl(sets[i], sets[j]) for i in range(len(sets)) for j in range(i + 1, len(sets))]
+            close("%s symmetric KL (table 3.2, 3 decimals)" % label, float(cells[label]), float(np.mean(kls)),
+                  6e-4)
+
+
+def ch4(run):
+    r = load_results(run, "evaluation")
+    cfg = config(run)
+    window, hop = cfg["eval"]["cca_window"], cfg["eval"]["cca_hop"]
+    for corpus, subjects in r["evaluation"].items():
+        for s, ev in subjects.items():
+            pdir = os.path.join(run, corpus, "predictions", s)
+            for part in ("train", "test"):
+                ref = arrays(os.path.join(pdir, "reference", part))
+                if not ref:
+                    fail("%s %s: no saved %s reference motion" % (corpus, s, part))
+                for sysname, parts in ev["systems"].items():
+                    name = "%s %s %s %s" % (corpus, s, sysname, part)
+                    check_scores(name, parts[part], ref, arrays(os.path.join(pdir, sysname), ref), window, hop)
+                    check_twv(name, parts[part]["twv"])
+            # The anchor is natural but unsynchronised motion: its local CCA is near chance.
+            a = ev["anchor"]["test"]
+            if a["local_cca"] is not None and not abs(a["local_cca"]) < 0.5:
+                fail("%s %s: anchor local CCA %r is not near chance" % (corpus, s, a["local_cca"]))
+
+
+def ch5(run):
+    r = load_results(run, "results")
+    pdir = os.path.join(run, "predictions")
+    for part in ("train", "valid"):
+        ref = arrays(os.path.join(pdir, "reference", part))
+        if not ref:
+            fail("no saved %s reference motion" % part)
+        for sysname, by_filter in r["results"].items():
+            preds = arrays(os.path.join(pdir, sysname, part), ref)
+            # Table 5.3's MSE: standardised motion, mean over the sequences of the part.
+            got = by_filter["none"][part]["mse"]
+            close("%s %s MSE (table 5.3)" % (sysname, part), got,
+                  float(np.mean([((preds[i].astype(np.float64) - ref[i]) ** 2).mean() for i in ref])), 1e-5)
+            # A still prediction of standardised motion (zeros) has MSE ≈ 1 on training data;
+            # a system scored far beyond that has diverged.
+            if part == "train":
+                still = float(np.mean([(ref[i].astype(np.float64) ** 2).mean() for i in ref]))
+                if not 0.5 < still < 1.5:
+                    fail("standardised training motion has mean square %r, not about 1" % still)
+            if not 0 <= got < 20:
+                fail("%s %s MSE %r outside [0, 20)" % (sysname, part, got))
+    # Table 5.2, the stacked-feature rows: linear CCA of the stacked waveform or MFCC frames
+    # with body motion fitted on the training frames, local CCA per part.
+    cfg = config(run)
+    an, ev = cfg["analysis"], cfg["eval"]
+    ref = {p: arrays(os.path.join(pdir, "reference", p)) for p in ("train", "valid")}
+    for kind in ("wave", "mfcc"):
+        feats = {p: arrays(os.path.join(run, "features", kind, p), ref[p]) for p in ref}
+        for w in an["widths"]:
+            x = {p: {i: stack_frames(f, (w - 1) // 2) for i, f in feats[p].items()} for p in ref}
+            want = fitted_local_cca([x["train"][i] for i in ref["train"]], [ref["train"][i] for i in ref["train"]],
+                                    {p: [(x[p][i], ref[p][i]) for i in ref[p]] for p in ref},
+                                    ev["cca_window"], ev["cca_hop"], an["reg"], an.get("fit_frames", 20000))
+            for p in ref:
+                close("%s x%d %s local CCA (table 5.2)" % (kind, w, p), r["stacking"][kind][str(w)][p], want[p], 1e-4)
+
+
+if __name__ == "__main__":
+    kind, run = sys.argv[1], sys.argv[2]
+    {"ch3": ch3, "ch4": ch4, "ch5": ch5}[kind](run)
+    print("%s numbers recomputed from the saved predictions: ok" % kind)
