@@ -6,6 +6,9 @@
 //                              many seconds); counter rtf = compute time / audio duration,
 //                              s_per_hour_cpu = CPU time scaled to one hour of audio. 3600 s =
 //                              one hour of audio. cpu_per_wall = cores the run kept busy.
+// Variants 0-2 (thesis M, MR, demo M) are float; 3-5 the same pipelines with the regressor's
+// dense layers int8 (docs/export.md "int8 models").
+//   BM_SynthHour/<variant>:    one hour of audio through synthesize (10 s blocks), as BM_Synth.
 //   BM_StreamChunk/<ms>/<variant>: one live chunk (after a warm-up of one latency of audio);
 //                              counters p50/p90/p99/max ms and share of the chunk's duration.
 //   BM_Load:                   start-up: torch::jit::load of the file and meta.json.
@@ -93,13 +96,25 @@ ex::PipelineSpec thesis_spec(int variant) {
   return s;
 }
 
+torch::Tensor speech_like(int64_t n);
+
+// variants 3, 4, 5: variants 0, 1, 2 with the regressor's dense layers int8 (quantize_int8,
+// calibrated on 20 s of speech_like audio).
 const std::string& model_path(int variant) {
-  static std::string paths[3];
-  static const char* names[3] = {"motion_bench_m.pt", "motion_bench_mr.pt", "motion_bench_m_demo.pt"};
+  static std::string paths[6];
+  static const char* names[6] = {"motion_bench_m.pt",    "motion_bench_mr.pt",    "motion_bench_m_demo.pt",
+                                 "motion_bench_m_i8.pt", "motion_bench_mr_i8.pt", "motion_bench_m_demo_i8.pt"};
   std::string& p = paths[variant];
   if (p.empty()) {
     p = (std::filesystem::temp_directory_path() / names[variant]).string();
-    ex::export_model(thesis_spec(variant), p);
+    ex::PipelineSpec spec = thesis_spec(variant % 3);
+    if (variant >= 3) {
+      torch::manual_seed(2);
+      ex::Int8Options o;
+      o.calibration = speech_like(20 * 4000);
+      spec = ex::quantize_int8(spec, o);
+    }
+    ex::export_model(spec, p);
   }
   return p;
 }
@@ -150,19 +165,27 @@ void BM_Synth(benchmark::State& state) {
   const ex::Model model = ex::Model::load(model_path(static_cast<int>(state.range(1))));
   time_synthesis(state, model, static_cast<double>(state.range(0)), static_cast<double>(state.range(2)));
 }
-// One hour: the recipe's demo-size M (variant 2); the thesis-size M and MR over one minute
-// (one hour of those takes ~35 / ~5 MFLOP per frame x 360 000 frames; run
-// --benchmark_filter=BM_Synth/3600/0 for it). 10 s blocks are synthesize()'s default; the thesis
-// M also with 60 s and 2 s blocks.
+// One minute of the thesis-size M and MR; 10 s blocks are synthesize()'s default; the thesis M
+// also with 60 s and 2 s blocks. One hour of audio: BM_SynthHour.
 BENCHMARK(BM_Synth)
     ->Args({60, 0, 60})
     ->Args({60, 0, 10})
     ->Args({60, 0, 2})
     ->Args({60, 1, 10})
-    ->Args({3600, 2, 10})
+    ->Args({60, 3, 10})
+    ->Args({60, 4, 10})
     ->Iterations(1)
     ->Unit(benchmark::kSecond)
     ->UseRealTime();
+
+// BM_SynthHour/<variant>: one hour of audio in 10 s blocks; variants 0-2 fp32 (thesis M, MR,
+// demo M), 3-5 the same int8. bench/export_bench.sh runs each in turn with its Python twin.
+void BM_SynthHour(benchmark::State& state) {
+  motion::core::ThreadConfig::from_env().apply();
+  const ex::Model model = ex::Model::load(model_path(static_cast<int>(state.range(0))));
+  time_synthesis(state, model, 3600, 10);
+}
+BENCHMARK(BM_SynthHour)->DenseRange(0, 5)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 
 // Live chunks of chunk_ms through a Streamer of `model`, each timed (BM_StreamChunk,
 // BM_StreamChunkBody).
@@ -207,7 +230,7 @@ void BM_StreamChunk(benchmark::State& state) {
   stream_chunks(state, model, static_cast<double>(state.range(0)));
 }
 BENCHMARK(BM_StreamChunk)
-    ->ArgsProduct({{10, 40, 100}, {0, 1, 2}})
+    ->ArgsProduct({{10, 40, 100}, {0, 1, 2, 3, 4, 5}})
     ->Iterations(1000)
     ->Unit(benchmark::kMillisecond);
 

@@ -2,23 +2,61 @@
 """Python counterpart of bench_export: the same exported files in PyTorch (torch.jit.load).
 
 usage: export_bench.py MODEL.pt [MODEL.pt ...]  (written by bench_export into the temp folder)
+       export_bench.py --hour MODEL.pt
 Per file: load time, batch forward over 60 s of audio (wall and CPU real-time factor), and
-the process's peak resident memory. Single-threaded.
+the process's peak resident memory. Single-threaded. --hour: one hour of audio in 10 s blocks
+(the blocks BM_SynthHour's synthesize() runs; the model's forward on each block), CPU and wall
+seconds, peak memory: the Python twin of BM_SynthHour. int8 files (format_version 2) are
+loaded with the quantized engine their meta.json names selected.
 """
+import json
 import resource
 import sys
 import time
+import zipfile
 
 import numpy as np
 import torch
 
 torch.set_num_threads(1)  # and OPENBLAS_NUM_THREADS=1 from export_bench.sh
-n = 60 * 4000
-t = np.arange(n) / 4000.0
-x = torch.from_numpy((0.3 * np.sin(2 * np.pi * 180 * t) * (0.6 + 0.4 * np.sin(2 * np.pi * 3 * t))).astype(np.float32))
+
+
+def load(path):
+    with zipfile.ZipFile(path) as z:
+        meta = json.loads(z.read([n for n in z.namelist() if n.endswith("/extra/meta.json")][0]))
+    engine = meta.get("quantization", {}).get("engine")
+    if engine:
+        torch.backends.quantized.engine = engine
+    return torch.jit.load(path), meta
+
+
+def signal(seconds):
+    t = np.arange(int(seconds * 4000)) / 4000.0
+    return torch.from_numpy((0.3 * np.sin(2 * np.pi * 180 * t) * (0.6 + 0.4 * np.sin(2 * np.pi * 3 * t))).astype(np.float32))
+
+
+if sys.argv[1] == "--hour":
+    path = sys.argv[2]
+    m, meta = load(path)
+    x = signal(3600)
+    block = 10 * 4000
+    with torch.no_grad():
+        m(x[:block])
+        t0, c0 = time.perf_counter(), time.process_time()
+        frames = 0
+        for a in range(0, x.shape[0], block):
+            frames += m(x[a:a + block]).shape[0]
+        dt, dc = time.perf_counter() - t0, time.process_time() - c0
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    print("python %s (%s): one hour in 10 s blocks: %.1f s wall, %.1f s CPU per audio hour, %d frames; peak RSS %.0f MB"
+          % (path.split("/")[-1], "int8 " + meta["quantization"]["engine"] if "quantization" in meta else "fp32",
+             dt, dc, frames, peak))
+    sys.exit(0)
+
+x = signal(60)
 for path in sys.argv[1:]:
     t0 = time.perf_counter()
-    m = torch.jit.load(path, _extra_files={"meta.json": ""})
+    m, _ = load(path)
     load_ms = (time.perf_counter() - t0) * 1e3
     with torch.no_grad():
         m(x[:8000])

@@ -490,14 +490,18 @@ BodySystem load_body_run(const std::string& run_dir) {
   return s;
 }
 
-nlohmann::json export_run(const std::string& run_dir, const std::string& out_path) {
-  PipelineSpec spec;
+PipelineSpec run_pipeline(const std::string& run_dir) {
   try {
-    spec = run_system(run_dir) == kBodySystem ? body_pipeline(load_body_run(run_dir))
+    return run_system(run_dir) == kBodySystem ? body_pipeline(load_body_run(run_dir))
                                               : waveform_head_pipeline(load_run(run_dir));
   } catch (const ShapeError& e) {
     throw ShapeError(join(run_dir, kRunManifest) + ": " + e.what());
   }
+}
+
+nlohmann::json export_run(const std::string& run_dir, const std::string& out_path, const Int8Options* int8) {
+  const PipelineSpec fp32 = run_pipeline(run_dir);
+  const PipelineSpec spec = int8 ? quantize_int8(fp32, *int8) : fp32;
   export_model(spec, out_path);
   // The saved file against the C++ reference evaluation on 5 s of a test signal.
   auto gen = at::detail::createCPUGenerator(0);
@@ -505,10 +509,12 @@ nlohmann::json export_run(const std::string& run_dir, const std::string& out_pat
   auto x = (torch::randn({n}, gen, torch::kFloat32) * 0.1).to(torch::kFloat32);
   auto ref = run_reference(spec, x);
   auto got = Model::load(out_path).forward(x);
-  return {{"model", out_path},
-          {"latency_s", spec.latency_seconds()},
-          {"frames_checked", ref.size(0)},
-          {"max_abs_diff_vs_reference", (got - ref).abs().max().item<double>()}};
+  nlohmann::json j{{"model", out_path},
+                   {"latency_s", spec.latency_seconds()},
+                   {"frames_checked", ref.size(0)},
+                   {"max_abs_diff_vs_reference", (got - ref).abs().max().item<double>()}};
+  if (int8) j["int8_max_abs_diff_vs_fp32"] = (got - run_reference(fp32, x)).abs().max().item<double>();
+  return j;
 }
 
 }  // namespace motion::exporting

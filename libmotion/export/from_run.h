@@ -159,10 +159,15 @@ RunManifest read_run_manifest(const std::string& run_dir);
 WaveformHeadSystem load_run(const std::string& run_dir);
 
 // load_run + waveform_head_pipeline (or load_body_run + body_pipeline for a body_ddcccae run
-// directory) + export_model(spec, out_path). The file's meta.json info
-// gets the run dir and the manifest's info. Returns {"model", "latency_s", "frames_checked",
-// "max_abs_diff_vs_reference"}: the saved file reloaded and compared with run_reference on
-// 5 s of a test signal.
-nlohmann::json export_run(const std::string& run_dir, const std::string& out_path);
+// directory); ShapeError naming export.yaml when the pieces do not chain.
+PipelineSpec run_pipeline(const std::string& run_dir);
+
+// run_pipeline (+ quantize_int8 when `int8` is given) + export_model(spec, out_path). The
+// file's meta.json info gets the run dir and the manifest's info. Returns {"model",
+// "latency_s", "frames_checked", "max_abs_diff_vs_reference"}: the saved file reloaded and
+// compared with run_reference (int8 layers emulated) on 5 s of a test signal; for int8 also
+// "int8_max_abs_diff_vs_fp32", the same file against the float pipeline.
+nlohmann::json export_run(const std::string& run_dir, const std::string& out_path,
+                          const Int8Options* int8 = nullptr);
 
 }  // namespace motion::exporting

@@ -1,9 +1,13 @@
 #include "libmotion/export/model.h"
 
+#include <ATen/core/dispatch/Dispatcher.h>
+#include <caffe2/serialize/inline_container.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <optional>
 #include <sstream>
 
 #include "libmotion/core/atomic_file.h"
@@ -30,6 +34,49 @@ std::string num(double v) {
 
 torch::Tensor f32(const torch::Tensor& t) { return t.detach().to(torch::kFloat32).contiguous().clone(); }
 
+// The quantized-op engine a name in meta.json stands for (lower-case c10::toString).
+std::string engine_name(at::QEngine e) {
+  std::string n = c10::toString(e);
+  std::transform(n.begin(), n.end(), n.begin(), [](unsigned char c) { return std::tolower(c); });
+  return n;
+}
+
+std::string supported_engine_names() {
+  std::string out;
+  for (at::QEngine e : at::globalContext().supportedQEngines())
+    if (e != at::QEngine::NoQEngine) out += (out.empty() ? "" : ", ") + engine_name(e);
+  return out.empty() ? "none" : out;
+}
+
+// Packed int8 weights are made for, and on loading re-packed by, the process's current
+// quantized engine; the scope selects one and restores the previous one.
+class EngineScope {
+ public:
+  explicit EngineScope(at::QEngine e) : prev_(at::globalContext().qEngine()) { at::globalContext().setQEngine(e); }
+  ~EngineScope() { at::globalContext().setQEngine(prev_); }
+  EngineScope(const EngineScope&) = delete;
+  EngineScope& operator=(const EngineScope&) = delete;
+
+ private:
+  at::QEngine prev_;
+};
+
+// The engine named `name` if this LibTorch has it.
+std::optional<at::QEngine> find_engine(const std::string& name) {
+  for (at::QEngine e : at::globalContext().supportedQEngines())
+    if (e != at::QEngine::NoQEngine && engine_name(e) == name) return e;
+  return std::nullopt;
+}
+
+// quantized::linear_prepack through the dispatcher (the C++ API has no wrapper for it): the
+// packed-parameters object that quantized::linear_dynamic takes.
+c10::IValue prepack_linear(const torch::Tensor& weight_q, const torch::Tensor& bias) {
+  static const c10::OperatorHandle op = c10::Dispatcher::singleton().findSchemaOrThrow("quantized::linear_prepack", "");
+  torch::jit::Stack stack{weight_q, bias.defined() ? c10::IValue(bias) : c10::IValue()};
+  op.callBoxed(&stack);
+  return stack.at(0);
+}
+
 std::string activation_call(const std::string& a, const std::string& x) {
   if (a == "identity") return x;
   if (a == "leaky_relu") return "torch.leaky_relu(" + x + ", 0.01)";
@@ -45,7 +92,24 @@ torch::jit::Module build_network(const std::vector<Layer>& layers, const std::st
   for (size_t j = 0; j < layers.size(); ++j) {
     const Layer& l = layers[j];
     const std::string p = "l" + std::to_string(j) + "_";
-    if (l.kind == Layer::Kind::kDense) {
+    if (l.kind == Layer::Kind::kDense && l.int8) {
+      // Input clamped to the layer's fixed range, one extra row [lo, hi, hi, ...] appended so
+      // that quantized::linear_dynamic, which takes its input's minimum and maximum, always
+      // quantizes with the same parameters (int8_input_quant): every row's output depends on
+      // that row alone, so streaming equals batch synthesis; the row is dropped after.
+      const auto lo = static_cast<float>(l.input_lo), hi = static_cast<float>(l.input_hi);
+      torch::Tensor range = torch::full({1, l.in_features()}, hi);
+      range[0][0] = lo;
+      m.register_buffer(p + "range", range);
+      const torch::Tensor wq = torch::quantize_per_tensor(f32(l.weight), int8_weight_scale(l.weight), 0, torch::kQInt8);
+      const c10::IValue packed = prepack_linear(wq, l.bias.defined() ? f32(l.bias) : torch::Tensor());
+      m.register_attribute(p + "packed", packed.type(), packed);
+      const std::string line = "    y = torch.ops.quantized.linear_dynamic(torch.cat([torch.clamp(x, " + num(lo) + ", " +
+                               num(hi) + "), self." + p + "range]), self." + p + "packed, True)\n    x = " +
+                               activation_call(l.activation, "y.narrow(0, 0, x.size(0))") + "\n";
+      body << line;
+      body_state << line;
+    } else if (l.kind == Layer::Kind::kDense) {
       m.register_parameter(p + "weight", f32(l.weight), false);
       const bool has_bias = l.bias.defined();
       if (has_bias) m.register_parameter(p + "bias", f32(l.bias), false);
@@ -186,6 +250,22 @@ torch::jit::Module build_stage(const PipelineSpec& spec, const Stage& s, size_t 
   throw ShapeError("unknown stage kind");
 }
 
+nlohmann::json layers_meta(const std::vector<Layer>& layers) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const Layer& l : layers) {
+    nlohmann::json j = l.kind == Layer::Kind::kDense
+                           ? nlohmann::json{{"type", "dense"}, {"in", l.in_features()}, {"out", l.out_features()}, {"activation", l.activation}}
+                           : nlohmann::json{{"type", "lstm"}, {"in", l.in_features()}, {"hidden", l.out_features()}};
+    if (l.int8) {
+      j["int8"] = true;
+      j["input_range"] = {static_cast<float>(l.input_lo), static_cast<float>(l.input_hi)};
+      j["weight_scale"] = int8_weight_scale(l.weight);
+    }
+    out.push_back(j);
+  }
+  return out;
+}
+
 nlohmann::json stage_meta(const Stage& s) {
   nlohmann::json j;
   j["kind"] = s.kind_name();
@@ -202,11 +282,7 @@ nlohmann::json stage_meta(const Stage& s) {
     case Stage::Kind::kNetwork: {
       j["stateful"] = s.stateful();
       nlohmann::json layers = nlohmann::json::array();
-      for (const Layer& l : s.layers)
-        layers.push_back(l.kind == Layer::Kind::kDense
-                             ? nlohmann::json{{"type", "dense"}, {"in", l.in_features()}, {"out", l.out_features()}, {"activation", l.activation}}
-                             : nlohmann::json{{"type", "lstm"}, {"in", l.in_features()}, {"hidden", l.out_features()}});
-      j["layers"] = layers;
+      j["layers"] = layers_meta(s.layers);
       break;
     }
     case Stage::Kind::kContext:
@@ -218,6 +294,8 @@ nlohmann::json stage_meta(const Stage& s) {
       j["window"] = s.window;
       j["hop"] = s.hop;
       j["pad"] = "edge";
+      if (std::any_of(s.layers.begin(), s.layers.end(), [](const Layer& l) { return l.int8; }))
+        j["layers"] = layers_meta(s.layers);
       break;
     case Stage::Kind::kBlockOverlap:
       j["before"] = s.left;
@@ -236,6 +314,14 @@ nlohmann::json stage_meta(const Stage& s) {
 
 torch::jit::Module build_module(const PipelineSpec& spec) {
   spec.validate();
+  std::optional<EngineScope> engine;
+  if (has_int8(spec)) {
+    const auto e = find_engine(kInt8Engine);
+    if (!e)
+      throw UsageError(std::string("int8: this LibTorch has no '") + kInt8Engine + "' quantized engine (it has: " +
+                       supported_engine_names() + ")");
+    engine.emplace(*e);
+  }
   torch::jit::Module root(class_name("MotionPipeline"));
   std::ostringstream src;
   src << "def forward(self, waveform: Tensor) -> Tensor:\n    x = waveform\n";
@@ -254,7 +340,8 @@ nlohmann::json make_meta(const PipelineSpec& spec) {
   spec.validate();
   nlohmann::json j;
   j["format"] = kFormatName;
-  j["format_version"] = kFormatVersion;
+  const bool int8 = has_int8(spec);
+  j["format_version"] = int8 ? kFormatVersionInt8 : kFormatVersion;
   j["libmotion"] = motion::kVersion;
   j["torch"] = TORCH_VERSION;
   j["sample_rate"] = spec.sample_rate;
@@ -274,6 +361,12 @@ nlohmann::json make_meta(const PipelineSpec& spec) {
   for (const Stage& s : spec.stages) stages.push_back(stage_meta(s));
   j["stages"] = stages;
   j["info"] = spec.info;
+  if (int8)
+    j["quantization"] = {{"scheme", "int8"},
+                         {"engine", kInt8Engine},
+                         {"op", "quantized::linear_dynamic"},
+                         {"weights", "int8, symmetric, per tensor"},
+                         {"activations", "uint8 in 0..127 (reduce_range), one fixed range per layer"}};
   return j;
 }
 
@@ -289,7 +382,8 @@ void export_model(const PipelineSpec& spec, const std::string& path) {
   const torch::Tensor expect = run_reference(spec, probe);
   const torch::Tensor got = module.forward({probe}).toTensor();
   if (!got.sizes().equals(expect.sizes()) || !torch::allclose(got, expect, 1e-4, 1e-5))
-    throw ShapeError("export: the TorchScript module does not reproduce the C++ pipeline (max difference " +
+    throw ShapeError(std::string("export: the TorchScript module does not reproduce the C++ pipeline") +
+                     (has_int8(spec) ? " (int8 layers emulated)" : "") + " (max difference " +
                      std::to_string((got - expect).abs().max().item<double>()) + ")");
   core::AtomicOutput out(path);
   torch::jit::ExtraFilesMap extra{{"meta.json", meta.dump(2)}};
@@ -304,15 +398,20 @@ Model Model::load(const std::string& path) {
     std::ifstream probe(path, std::ios::binary);
     if (!probe) throw IoError(path, "cannot open the model file");
   }
-  torch::jit::ExtraFilesMap extra{{"meta.json", ""}};
+  // meta.json first: an int8 model's weights are re-packed while the file loads, by the
+  // engine its meta.json names, which must therefore be selected before.
+  std::string text;
   try {
-    m.module_ = torch::jit::load(path, torch::kCPU, extra);
+    caffe2::serialize::PyTorchStreamReader reader(path);
+    if (reader.hasRecord("extra/meta.json")) {
+      auto [data, size] = reader.getRecord("extra/meta.json");
+      text.assign(static_cast<const char*>(data.get()), size);
+    }
   } catch (const c10::Error& e) {
     std::string what = e.what_without_backtrace();
     if (auto nl = what.find('\n'); nl != std::string::npos) what = what.substr(0, nl);
     throw IoError(path, "not a TorchScript model file (" + what + ")");
   }
-  const std::string& text = extra["meta.json"];
   if (text.empty()) throw IoError(path, "no meta.json in the model: not a libmotion model");
   try {
     m.meta_ = nlohmann::json::parse(text);
@@ -325,9 +424,10 @@ Model Model::load(const std::string& path) {
   if (!j.contains("format_version") || !j["format_version"].is_number_integer())
     throw IoError(path, "meta.json: format_version is missing");
   const int version = j["format_version"].get<int>();
-  if (version != kFormatVersion)
+  if (version != kFormatVersion && version != kFormatVersionInt8)
     throw IoError(path, "meta.json: unknown format_version " + std::to_string(version) + " (libmotion " +
-                            motion::kVersion + " reads version " + std::to_string(kFormatVersion) + ")");
+                            motion::kVersion + " reads versions " + std::to_string(kFormatVersion) + " and " +
+                            std::to_string(kFormatVersionInt8) + ")");
   for (const char* key : {"sample_rate", "fps", "output_dim", "latency_frames"})
     if (!j.contains(key) || !j[key].is_number()) throw IoError(path, std::string("meta.json: '") + key + "' is missing or not a number");
   for (const char* key : {"channels", "stages"})
@@ -337,6 +437,33 @@ Model Model::load(const std::string& path) {
   if (!(m.sample_rate() > 0) || !(m.fps() > 0)) throw IoError(path, "meta.json: sample_rate and fps must be positive");
   if (static_cast<int64_t>(j["channels"].size()) != m.output_dim())
     throw IoError(path, "meta.json: channels do not match output_dim");
+  std::optional<EngineScope> engine;
+  if (version == kFormatVersionInt8) {
+    if (!j.contains("quantization") || !j["quantization"].is_object() || !j["quantization"].contains("engine") ||
+        !j["quantization"]["engine"].is_string())
+      throw IoError(path, "meta.json: format_version 2 (int8) without 'quantization.engine'");
+    const std::string name = j["quantization"]["engine"].get<std::string>();
+    const auto e = find_engine(name);
+    if (!e)
+      throw IoError(path, "meta.json: the model is quantized for the '" + name +
+                              "' engine, which this LibTorch lacks (it has: " + supported_engine_names() +
+                              "); export the fp32 model with --quantize int8 again on this machine");
+    if (name != kInt8Engine)
+      throw IoError(path, "meta.json: the model is quantized for the '" + name + "' engine; libmotion " +
+                              motion::kVersion + " makes and runs int8 models for '" + kInt8Engine +
+                              "' (its weight and activation ranges are chosen for it)");
+    engine.emplace(*e);
+  } else if (j.contains("quantization")) {
+    throw IoError(path, "meta.json: 'quantization' in a format_version 1 (float) model");
+  }
+  torch::jit::ExtraFilesMap extra;
+  try {
+    m.module_ = torch::jit::load(path, torch::kCPU, extra);
+  } catch (const c10::Error& e) {
+    std::string what = e.what_without_backtrace();
+    if (auto nl = what.find('\n'); nl != std::string::npos) what = what.substr(0, nl);
+    throw IoError(path, "not a TorchScript model file (" + what + ")");
+  }
   m.module_.eval();
   return m;
 }

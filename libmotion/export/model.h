@@ -22,6 +22,13 @@ namespace motion::exporting {
 
 // The model format this version writes and the versions it reads.
 inline constexpr int kFormatVersion = 1;
+// Files with int8 layers (pipeline.h Layer::int8) are version 2: meta.json has `quantization`
+// {scheme, engine, ...}, and a reader must select that quantized engine before loading the
+// module (readers of version 1 only refuse them instead of running them on another engine).
+inline constexpr int kFormatVersionInt8 = 2;
+// The quantized engine int8 files are made for: LibTorch 1.13 on Debian ships onednn and
+// qnnpack (no fbgemm); qnnpack ran the thesis-size regressor 8x slower than fp32 here.
+inline constexpr const char* kInt8Engine = "onednn";
 inline constexpr const char* kFormatName = "libmotion-motion-model";
 
 // Builds the TorchScript module (CPU, float32, eval mode) of a validated spec.
@@ -39,7 +46,10 @@ void export_model(const PipelineSpec& spec, const std::string& path);
 class Model {
  public:
   // IoError naming `path` when the file is not a TorchScript archive, has no meta.json, or its
-  // meta.json is malformed, of another format, or of an unknown format_version.
+  // meta.json is malformed, of another format, or of an unknown format_version; for an int8
+  // file (version 2) also when its quantized engine is not kInt8Engine or this LibTorch lacks
+  // it (the error names the engine). Loads an int8 file with its engine selected (and the
+  // process's previous engine restored after).
   static Model load(const std::string& path);
 
   // waveform [n] at sample_rate() Hz (float32) -> [T, output_dim()] in the dataset's units.

@@ -39,7 +39,10 @@ int64_t chain_layers(const std::vector<Layer>& layers, int64_t in, const std::st
         throw ShapeError(lw + ": LSTM weights must be w_ih [4H, in], w_hh [4H, H]");
       check_vector(l.b_ih, l.w_hh.size(0), lw + " b_ih");
       check_vector(l.b_hh, l.w_hh.size(0), lw + " b_hh");
+      if (l.int8) throw ShapeError(lw + ": only dense layers can be int8");
     }
+    if (l.int8 && !(std::isfinite(l.input_lo) && std::isfinite(l.input_hi) && l.input_lo <= l.input_hi))
+      throw ShapeError(lw + ": an int8 layer needs a finite input range lo <= hi");
     if (l.in_features() != in)
       throw ShapeError(lw + ": takes " + std::to_string(l.in_features()) + " inputs, gets " + std::to_string(in));
     in = l.out_features();
@@ -47,13 +50,33 @@ int64_t chain_layers(const std::vector<Layer>& layers, int64_t in, const std::st
   return in;
 }
 
+// An int8 dense layer emulated in double precision: the input clamped to the layer's range and
+// rounded to the 7-bit grid as quantized::linear_dynamic rounds it (x / scale to nearest, plus
+// the zero point), the weight rounded to the int8 grid; the dequantized product plus the bias.
+torch::Tensor int8_dense(const Layer& l, const torch::Tensor& x) {
+  const float lo = static_cast<float>(l.input_lo), hi = static_cast<float>(l.input_hi);
+  const Int8Quant q = int8_input_quant(lo, hi);
+  const float inv = 1.0f / static_cast<float>(q.scale);
+  const torch::Tensor xq = torch::clamp(torch::round(x.clamp(lo, hi) * inv + static_cast<float>(q.zero_point)), 0, 127);
+  const torch::Tensor xd = (xq.to(torch::kFloat64) - static_cast<double>(q.zero_point)) * static_cast<double>(static_cast<float>(q.scale));
+  const auto ws = static_cast<float>(int8_weight_scale(l.weight));
+  const torch::Tensor wq = torch::clamp(torch::round(l.weight.to(torch::kFloat32) * (1.0f / ws)), -128, 127);
+  torch::Tensor y = xd.matmul(wq.to(torch::kFloat64).t() * static_cast<double>(ws));
+  if (l.bias.defined()) y = y + l.bias.to(torch::kFloat64);
+  return y.to(torch::kFloat32);
+}
+
 // Dense layers as matmuls, LSTM layers as an explicit cell loop (an implementation
 // independent of aten::lstm, which the TorchScript module uses).
 torch::Tensor run_layers(const std::vector<Layer>& layers, torch::Tensor x) {
   for (const Layer& l : layers) {
     if (l.kind == Layer::Kind::kDense) {
-      x = x.matmul(l.weight.t());
-      if (l.bias.defined()) x = x + l.bias;
+      if (l.int8) {
+        x = int8_dense(l, x);
+      } else {
+        x = x.matmul(l.weight.t());
+        if (l.bias.defined()) x = x + l.bias;
+      }
       x = apply_activation(x, l.activation);
     } else {
       const int64_t h = l.w_hh.size(1), t_len = x.size(0);
@@ -77,6 +100,31 @@ torch::Tensor run_layers(const std::vector<Layer>& layers, torch::Tensor x) {
 }
 
 }  // namespace
+
+Int8Quant int8_input_quant(double lo, double hi) {
+  // ChooseQuantizationParams (aten/src/ATen/native/quantized/cpu/QuantUtils.h) with qmin 0,
+  // qmax 255 halved by reduce_range; min and max are floats there.
+  const int64_t qmin = 0, qmax = 127;
+  const double mn = std::min(static_cast<double>(static_cast<float>(lo)), 0.0);
+  const double mx = std::max(static_cast<double>(static_cast<float>(hi)), 0.0);
+  double scale = (mx - mn) / static_cast<double>(qmax - qmin);
+  if (static_cast<float>(scale) == 0.0f || std::isinf(1.0f / static_cast<float>(scale))) scale = 0.1;
+  if (scale < 6.1e-5) scale = 6.1e-5;  // its SMALL_SCALE_THRESHOLD; the range is widened around 0 then
+  const double zp_from_min = static_cast<double>(qmin) - mn / scale;
+  const double zp_from_max = static_cast<double>(qmax) - mx / scale;
+  const double err_min = std::abs(static_cast<double>(qmin)) - std::abs(mn / scale);
+  const double err_max = std::abs(static_cast<double>(qmax)) - std::abs(mx / scale);
+  const double zp = err_min < err_max ? zp_from_min : zp_from_max;
+  Int8Quant q;
+  q.scale = static_cast<float>(scale);
+  q.zero_point = zp < static_cast<double>(qmin) ? qmin : zp > static_cast<double>(qmax) ? qmax : static_cast<int64_t>(std::nearbyint(zp));
+  return q;
+}
+
+double int8_weight_scale(const torch::Tensor& weight) {
+  const double m = weight.abs().max().item<double>();
+  return m > 0 ? static_cast<double>(static_cast<float>(m / 127.0)) : 1.0;
+}
 
 const std::vector<std::string>& supported_activations() {
   static const std::vector<std::string> acts = {"identity", "relu", "tanh", "sigmoid", "elu", "leaky_relu"};
@@ -314,13 +362,16 @@ double PipelineSpec::latency_seconds() const {
          static_cast<double>(std::max(f.window - f.window / 2, f.hop)) / sample_rate;
 }
 
-torch::Tensor run_reference(const PipelineSpec& spec, const torch::Tensor& waveform) {
+torch::Tensor run_reference(const PipelineSpec& spec, const torch::Tensor& waveform,
+                            std::vector<torch::Tensor>* stage_inputs) {
   spec.validate();
   if (!waveform.defined() || waveform.dim() != 1)
     throw ShapeError("pipeline: the waveform must be 1-D (mono samples)");
   torch::NoGradGuard no_grad;
   torch::Tensor x = waveform.to(torch::kFloat32).contiguous();
+  if (stage_inputs) stage_inputs->clear();
   for (const Stage& s : spec.stages) {
+    if (stage_inputs) stage_inputs->push_back(x);
     switch (s.kind) {
       case Stage::Kind::kFraming: {
         const int64_t n = x.size(0);
@@ -410,6 +461,80 @@ torch::Tensor run_reference(const PipelineSpec& spec, const torch::Tensor& wavef
     }
   }
   return x;
+}
+
+bool has_int8(const PipelineSpec& spec) {
+  for (const Stage& s : spec.stages)
+    for (const Layer& l : s.layers)
+      if (l.int8) return true;
+  return false;
+}
+
+PipelineSpec quantize_int8(const PipelineSpec& spec, const Int8Options& options) {
+  spec.validate();
+  PipelineSpec out = spec;
+  std::vector<size_t> chosen;
+  for (const std::string& name : options.stages) {
+    size_t found = spec.stages.size();
+    for (size_t i = 0; i < spec.stages.size(); ++i)
+      if (spec.stages[i].name == name) found = i;
+    if (found == spec.stages.size()) {
+      std::string names;
+      for (const Stage& s : spec.stages) names += (names.empty() ? "" : ", ") + s.name;
+      throw UsageError("int8: no stage named '" + name + "' (the stages: " + names + ")");
+    }
+    const Stage& s = spec.stages[found];
+    if (s.kind != Stage::Kind::kNetwork && s.kind != Stage::Kind::kWindowFilter)
+      throw UsageError("int8: " + stage_label(found, s) + " has no network to quantize");
+    chosen.push_back(found);
+  }
+  std::vector<torch::Tensor> inputs;  // each stage's input on the calibration signal
+  if (options.calibration.defined()) {
+    if (options.calibration.dim() != 1 || options.calibration.size(0) == 0)
+      throw UsageError("int8: the calibration waveform must be 1-D and non-empty");
+    run_reference(spec, options.calibration, &inputs);
+  }
+  torch::NoGradGuard no_grad;
+  for (const size_t i : chosen) {
+    const Stage& s = spec.stages[i];
+    std::vector<Layer>& layers = out.stages[i].layers;
+    // The network's input on the calibration signal: the stage input, or for a post-filter
+    // its windows of N frames (the values of the stage input, flattened frame-major).
+    torch::Tensor x;
+    if (!inputs.empty()) {
+      x = inputs[i];
+      if (s.kind == Stage::Kind::kWindowFilter) {
+        const int64_t t = x.size(0), d = x.size(1);
+        const int64_t k = 1 + (std::max<int64_t>(0, t - s.window) + s.hop - 1) / s.hop;
+        const int64_t total = (k - 1) * s.hop + s.window;
+        const torch::Tensor xp = torch::cat({x, x.slice(0, t - 1).expand({total - t, d})});
+        x = xp.unfold(0, s.window, s.hop).transpose(1, 2).reshape({k, s.window * d});
+      }
+    }
+    for (size_t j = 0; j + 1 < layers.size(); ++j) {
+      Layer& l = layers[j];
+      if (l.kind != Layer::Kind::kDense) {
+        if (x.defined()) x = run_layers({l}, x);
+        continue;
+      }
+      const Layer* prev = j > 0 ? &layers[j - 1] : nullptr;
+      if (prev && (prev->kind == Layer::Kind::kLstm || prev->activation == "tanh")) {
+        l.input_lo = -1, l.input_hi = 1;  // tanh and the LSTM's o * tanh(c)
+      } else if (prev && prev->activation == "sigmoid") {
+        l.input_lo = 0, l.input_hi = 1;
+      } else {
+        if (!x.defined())
+          throw UsageError("int8: " + stage_label(i, s) + " layer " + std::to_string(j) +
+                           " takes an unbounded input; its range needs a calibration waveform (--calibration AUDIO)");
+        l.input_lo = x.min().item<float>();
+        l.input_hi = x.max().item<float>();
+      }
+      if (x.defined()) x = run_layers({l}, x);  // the float layer: the next layer's input
+      l.int8 = true;
+    }
+  }
+  out.validate();
+  return out;
 }
 
 }  // namespace motion::exporting

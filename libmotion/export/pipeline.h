@@ -48,12 +48,34 @@ struct Layer {
   std::string activation = "identity";  // identity, relu, tanh, sigmoid, elu, leaky_relu
   // LSTM (one unidirectional layer, hidden size H): w_ih [4H, in], w_hh [4H, H], b_ih, b_hh [4H].
   torch::Tensor w_ih, w_hh, b_ih, b_hh;
+  // Dense only, int8 (docs/export.md "int8 models"): the input is clamped to [input_lo,
+  // input_hi], a range fixed at export, and quantized to 7-bit unsigned integers with the
+  // parameters of int8_input_quant(); the weight to int8_weight_scale() (symmetric, per
+  // tensor); products summed in integers, scaled back to float, plus the float bias.
+  bool int8 = false;
+  double input_lo = 0, input_hi = 0;
 
   static Layer dense(torch::Tensor weight, torch::Tensor bias, std::string activation);
   static Layer lstm(torch::Tensor w_ih, torch::Tensor w_hh, torch::Tensor b_ih, torch::Tensor b_hh);
   int64_t in_features() const;
   int64_t out_features() const;
 };
+
+// The input quantization of an int8 layer with range [lo, hi]: PyTorch's choice of affine
+// parameters (ChooseQuantizationParams with reduce_range: the range widened to hold 0, integers
+// 0 .. 127, scale = (hi - lo) / 127, the zero point rounded from the end with the smaller
+// error), which quantized::linear_dynamic computes from its input's minimum and maximum.
+// 7 bits, not 8: without AVX512-VNNI the u8 x s8 products are summed pairwise in saturating
+// 16-bit integers (vpmaddubsw), and 2 x 255 x 127 overflows them.
+struct Int8Quant {
+  double scale = 1;
+  int64_t zero_point = 0;
+};
+Int8Quant int8_input_quant(double lo, double hi);
+// Symmetric per-tensor weight scale max|W| / 127 (1 for an all-zero weight). Per tensor: the
+// per-channel form of quantized::linear_dynamic on the onednn engine of LibTorch 1.13 gave
+// wrong products here (docs/export.md).
+double int8_weight_scale(const torch::Tensor& weight);
 
 // The activations a dense layer may use.
 const std::vector<std::string>& supported_activations();
@@ -119,8 +141,28 @@ struct PipelineSpec {
 };
 
 // Runs the pipeline in plain C++ (libtorch tensor ops, explicit loops; no TorchScript):
-// waveform [n] float32 at spec.sample_rate -> [T, D] float32. ShapeError for audio shorter than
-// one frame or a waveform that is not 1-D.
-torch::Tensor run_reference(const PipelineSpec& spec, const torch::Tensor& waveform);
+// waveform [n] float32 at spec.sample_rate -> [T, D] float32. int8 layers are emulated in
+// double precision (clamp, round to the integer grid, dequantize, product). ShapeError for audio
+// shorter than one frame or a waveform that is not 1-D. `stage_inputs`, when given, receives
+// the input of every stage.
+torch::Tensor run_reference(const PipelineSpec& spec, const torch::Tensor& waveform,
+                            std::vector<torch::Tensor>* stage_inputs = nullptr);
+
+// int8 quantization of a pipeline (`motion export --quantize int8`, docs/export.md).
+struct Int8Options {
+  // Names of the network / window_filter stages whose dense layers become int8 (the output
+  // layer of each stays float: a handful of weights whose rounding would reach the output).
+  std::vector<std::string> stages{"regressor"};
+  // Speech at the spec's sample rate that fixes the input range of every int8 layer not fed
+  // by a tanh / sigmoid / LSTM output (those are [-1, 1] / [0, 1]): the minimum and maximum
+  // of its input over this signal.
+  torch::Tensor calibration;
+};
+// The spec with those layers marked int8 and their input ranges set. UsageError naming the
+// stage when a listed stage does not exist or is not a network, or when a range needs
+// calibration and none is given.
+PipelineSpec quantize_int8(const PipelineSpec& spec, const Int8Options& options);
+// Whether any layer of the spec is int8.
+bool has_int8(const PipelineSpec& spec);
 
 }  // namespace motion::exporting

@@ -43,6 +43,15 @@ np.save('w4k.npy', (0.3 * np.sin(2 * np.pi * 150 * t) * np.sin(2 * np.pi * 2 * t
 "$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/export/check_torchscript.py" a.pt w4k.npy w4k_motion.npy \
   || [ $? -eq 3 ] || fail "python check"
 
+# int8 (docs/export.md "int8 models"): the held-out recording's NMSE, local CCA and TWV with
+# the int8 file within 0.01 of the fp32 file's; the int8 file runs in Python like in C++.
+bash "$MOTION_SOURCE_DIR/bench/int8_accuracy.sh" run int8 0.01 > int8.txt 2> int8.err \
+  || { cat int8.txt int8.err >&2; fail "int8 accuracy"; }
+cat int8.txt
+"$MOTION" synth --model int8/int8.pt --audio w4k.npy --out w4k_int8.npy > /dev/null
+"$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/export/check_torchscript.py" int8/int8.pt w4k.npy w4k_int8.npy \
+  || [ $? -eq 3 ] || fail "python check (int8)"
+
 # Incomplete run directories: one error line naming what is missing, non-zero exit, no file.
 set +e
 "$MOTION" export --run run/models/B --out b.pt 2> err.txt; rc=$?
@@ -56,5 +65,9 @@ rm run/models/A/normalizers/motion_mean.npy
 [ $rc -ne 0 ] && grep -q "motion_mean.npy" err.txt || fail "no motion normaliser: rc $rc $(cat err.txt)"
 "$MOTION" export --run run/models/A --pipeline x.yaml --out b.pt 2> err.txt; rc=$?
 [ $rc -eq 2 ] || fail "--run with --pipeline: rc $rc"
+"$MOTION" export --run run/models/A --out b.pt --quantize int8 2> err.txt; rc=$?
+[ $rc -ne 0 ] && grep -q "calibration" err.txt || fail "int8 without calibration: rc $rc $(cat err.txt)"
+"$MOTION" export --run run/models/A --out b.pt --quantize int4 --calibration w4k.npy 2> err.txt; rc=$?
+[ $rc -ne 0 ] && grep -q "int4" err.txt || fail "unknown scheme: rc $rc $(cat err.txt)"
 [ ! -e b.pt ] || fail "a model was written for an incomplete run directory"
 echo "export --run: ok"

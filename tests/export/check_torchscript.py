@@ -8,6 +8,7 @@ torch is not importable (the check is then skipped by the caller).
 """
 import json
 import sys
+import zipfile
 
 try:
     import numpy as np
@@ -20,9 +21,15 @@ except ImportError as e:  # pragma: no cover - depends on the machine
 def main():
     model_path, wave_path, expect_path = sys.argv[1:4]
     tol = float(sys.argv[4]) if len(sys.argv) > 4 else 1e-5
-    extra = {"meta.json": ""}
-    m = torch.jit.load(model_path, _extra_files=extra)
-    meta = json.loads(extra["meta.json"])
+    # meta.json before the module: an int8 file (format_version 2) is loaded with the quantized
+    # engine it names selected, since its weights are re-packed for the current engine on load.
+    with zipfile.ZipFile(model_path) as z:
+        name = [n for n in z.namelist() if n.endswith("/extra/meta.json")][0]
+        meta = json.loads(z.read(name))
+    engine = meta.get("quantization", {}).get("engine")
+    if engine is not None:
+        torch.backends.quantized.engine = engine
+    m = torch.jit.load(model_path)
     for key in ("sample_rate", "fps", "channels", "representation", "libmotion", "format_version"):
         assert key in meta, "meta.json lacks %s" % key
     wave = torch.from_numpy(np.load(wave_path).astype(np.float32))
@@ -32,7 +39,8 @@ def main():
     assert got.shape == expect.shape, "shape %s, expected %s" % (got.shape, expect.shape)
     assert got.shape[1] == len(meta["channels"]), "channels do not match the output"
     diff = float(np.abs(got.astype(np.float64) - expect).max())
-    print("torch %s: %s, output %s, max |python - C++| = %.3g" % (torch.__version__, model_path, got.shape, diff))
+    print("torch %s: %s, engine %s, output %s, max |python - C++| = %.3g"
+          % (torch.__version__, model_path, torch.backends.quantized.engine if engine else "-", got.shape, diff))
     if not diff <= tol:
         print("FAIL: difference above %g" % tol)
         return 1

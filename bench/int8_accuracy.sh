@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# int8 against fp32 on the held-out recordings of a chapter-3 recipe run (docs/export.md,
+# "int8 models"): exports the run's first subject (RUN/models/<S>/export.yaml) as fp32 and as
+# int8 (calibrated on that subject's first training recording, channel 0), synthesises every
+# held-out recording with both, and evaluates both against the recording's head motion with
+# `motion eval` (NMSE, local CCA, TWV). Prints per recording the three metrics for fp32 and
+# int8, their differences and the largest per-frame difference between the two outputs.
+# usage: bash bench/int8_accuracy.sh RUN_DIR WORK_DIR [MAX_DELTA]
+#   (exit 1 when a metric differs by more than MAX_DELTA, default 0.01)
+set -euo pipefail
+run=$1 work=$2 bound=${3:-0.01}
+root=$(cd "$(dirname "$0")/.." && pwd)
+motion=${MOTION:-$root/build/bin/motion}
+python=${MOTION_PYTHON:-/usr/bin/python3}
+mkdir -p "$work"
+subject=$(cd "$run/models" && for s in *; do [ -f "$s/export.yaml" ] && { echo "$s"; break; }; done)
+[ -n "$subject" ] || { echo "no RUN/models/<subject>/export.yaml in $run" >&2; exit 1; }
+tests=$(ls "$run/predictions/$subject/M_CCCAE/postfiltered/" | sed 's/\.npy$//')
+calib=""
+for w in "$run/corpus/$subject/"*.wav; do
+  id=$(basename "$w" .wav)
+  if ! grep -qx "$id" <<< "$tests"; then calib=$w; break; fi
+done
+[ -n "$calib" ] || { echo "no training recording of $subject to calibrate on" >&2; exit 1; }
+"$motion" export --run "$run/models/$subject" --out "$work/fp32.pt" > "$work/export_fp32.json"
+"$motion" export --run "$run/models/$subject" --out "$work/int8.pt" --quantize int8 \
+  --calibration "$calib" --calibration-channel 0 > "$work/export_int8.json"
+for id in $tests; do
+  for v in fp32 int8; do
+    "$motion" synth --model "$work/$v.pt" --audio "$run/corpus/$subject/$id.wav" --channel 0 \
+      --out "$work/${id}_$v.csv" > /dev/null
+    "$motion" eval --ref "$run/corpus/$subject/${id}_head.csv" --pred "$work/${id}_$v.csv" --trim \
+      > "$work/${id}_$v.json"
+  done
+done
+"$python" - "$work" "$bound" "$subject" "$calib" $tests <<'PY'
+import json, sys
+import numpy as np
+work, bound, subject, calib, ids = sys.argv[1], float(sys.argv[2]), sys.argv[3], sys.argv[4], sys.argv[5:]
+e8 = json.load(open(work + "/export_int8.json"))
+print("subject %s, calibration %s; int8 file vs its emulation %.2e, vs fp32 (5 s test signal) %.2e"
+      % (subject, calib.split("/")[-1], e8["max_abs_diff_vs_reference"], e8["int8_max_abs_diff_vs_fp32"]))
+print("| recording | frames | NMSE fp32 / int8 / diff | local CCA fp32 / int8 / diff | TWV fp32 / int8 / diff | max per-frame diff (rad) |")
+print("|---|---|---|---|---|---|")
+worst = 0.0
+for i in ids:
+    r = {v: json.load(open("%s/%s_%s.json" % (work, i, v))) for v in ("fp32", "int8")}
+    y = {v: np.loadtxt("%s/%s_%s.csv" % (work, i, v), delimiter=",", skiprows=1)[:, 1:] for v in ("fp32", "int8")}
+    frame = float(np.abs(y["fp32"] - y["int8"]).max())
+    cells = []
+    for key, get in (("nmse", lambda j: j["nmse"]), ("local_cca", lambda j: j["local_cca"]), ("twv", lambda j: j["twv"]["twv"])):
+        a, b = get(r["fp32"]), get(r["int8"])
+        if a is None or b is None:
+            cells.append("n/a")
+            continue
+        worst = max(worst, abs(a - b))
+        cells.append("%.4f / %.4f / %+.4f" % (a, b, b - a))
+    print("| %s | %d | %s | %.2e |" % (i, len(y["int8"]), " | ".join(cells), frame))
+print("largest metric difference %.4f (bound %g)" % (worst, bound))
+sys.exit(0 if worst <= bound else 1)
+PY
