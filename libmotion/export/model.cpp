@@ -2,6 +2,7 @@
 
 #include <ATen/core/dispatch/Dispatcher.h>
 #include <caffe2/serialize/inline_container.h>
+#include <torch/csrc/jit/frontend/resolver.h>
 #include <torch/torch.h>
 
 #include <algorithm>
@@ -68,6 +69,18 @@ std::optional<at::QEngine> find_engine(const std::string& name) {
   return std::nullopt;
 }
 
+// Names in define()'d source: `torch.X` (aten::X, as the native resolver) and `quantized.X`
+// (quantized::X: the C++ compiler has no `torch.ops`; the saved code reads
+// `ops.quantized.X`, which torch.jit.load resolves in C++ and Python alike).
+struct QuantizedResolver : torch::jit::Resolver {
+  std::shared_ptr<torch::jit::SugaredValue> resolveValue(const std::string& name, torch::jit::GraphFunction&,
+                                                         const torch::jit::SourceRange&) override {
+    if (name == "torch") return std::make_shared<torch::jit::BuiltinModule>("aten");
+    if (name == "quantized") return std::make_shared<torch::jit::BuiltinModule>("quantized");
+    return nullptr;
+  }
+};
+
 // quantized::linear_prepack through the dispatcher (the C++ API has no wrapper for it): the
 // packed-parameters object that quantized::linear_dynamic takes.
 c10::IValue prepack_linear(const torch::Tensor& weight_q, const torch::Tensor& bias) {
@@ -104,7 +117,7 @@ torch::jit::Module build_network(const std::vector<Layer>& layers, const std::st
       const torch::Tensor wq = torch::quantize_per_tensor(f32(l.weight), int8_weight_scale(l.weight), 0, torch::kQInt8);
       const c10::IValue packed = prepack_linear(wq, l.bias.defined() ? f32(l.bias) : torch::Tensor());
       m.register_attribute(p + "packed", packed.type(), packed);
-      const std::string line = "    y = torch.ops.quantized.linear_dynamic(torch.cat([torch.clamp(x, " + num(lo) + ", " +
+      const std::string line = "    y = quantized.linear_dynamic(torch.cat([torch.clamp(x, " + num(lo) + ", " +
                                num(hi) + "), self." + p + "range]), self." + p + "packed, True)\n    x = " +
                                activation_call(l.activation, "y.narrow(0, 0, x.size(0))") + "\n";
       body << line;
@@ -144,7 +157,7 @@ torch::jit::Module build_network(const std::vector<Layer>& layers, const std::st
         << "    assert len(state) == " << n_state << ", \"libmotion model: forward_state needs " << n_state << " state tensors\"\n"
         << "    new_state: List[Tensor] = []\n" << body_state.str() << "    return x, new_state\n";
   }
-  m.define(src.str());
+  m.define(src.str(), std::make_shared<QuantizedResolver>());
   return m;
 }
 
@@ -381,7 +394,10 @@ void export_model(const PipelineSpec& spec, const std::string& path) {
   torch::NoGradGuard no_grad;
   const torch::Tensor expect = run_reference(spec, probe);
   const torch::Tensor got = module.forward({probe}).toTensor();
-  if (!got.sizes().equals(expect.sizes()) || !torch::allclose(got, expect, 1e-4, 1e-5))
+  // int8: the op may round an input within an ulp of a grid tie the other way than the
+  // emulation, one grid step on one input; saturated or wrong products are far above this.
+  const double atol = has_int8(spec) ? 1e-4 + 1e-3 * expect.abs().max().item<double>() : 1e-5;
+  if (!got.sizes().equals(expect.sizes()) || !torch::allclose(got, expect, 1e-4, atol))
     throw ShapeError(std::string("export: the TorchScript module does not reproduce the C++ pipeline") +
                      (has_int8(spec) ? " (int8 layers emulated)" : "") + " (max difference " +
                      std::to_string((got - expect).abs().max().item<double>()) + ")");
