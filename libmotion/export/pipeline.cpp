@@ -102,7 +102,7 @@ torch::Tensor run_layers(const std::vector<Layer>& layers, torch::Tensor x) {
 }  // namespace
 
 Int8Quant int8_input_quant(double lo, double hi) {
-  // ChooseQuantizationParams (aten/src/ATen/native/quantized/cpu/QuantUtils.h) with qmin 0,
+  // PyTorch's ChooseQuantizationParams (quantized CPU kernels, LibTorch 1.13) with qmin 0,
   // qmax 255 halved by reduce_range; min and max are floats there.
   const int64_t qmin = 0, qmax = 127;
   const double mn = std::min(static_cast<double>(static_cast<float>(lo)), 0.0);
