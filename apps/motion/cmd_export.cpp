@@ -9,7 +9,7 @@
 #include "libmotion/export/from_run.h"
 #include "libmotion/export/model.h"
 #include "libmotion/export/spec_io.h"
-#include "libmotion/export/synth.h"
+#include "libmotion/export/synthesis.h"
 
 namespace {
 
