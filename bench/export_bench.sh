@@ -19,7 +19,7 @@ if [ "${MOTION_BENCH_HOUR:-1}" != 0 ]; then
   echo "== one hour of audio, interleaved C++ / Python (torch $(/usr/bin/python3 -c 'import torch; print(torch.__version__)')); variants: 0 thesis M, 1 thesis MR, 2 demo M; 3-5 the same int8"
   for v in 0 3 1 4 2 5; do
     echo "-- $(uptime)"
-    bench --benchmark_filter="^BM_SynthHour/$v\$"
+    bench --benchmark_filter="^BM_SynthHour/$v/"
     /usr/bin/python3 "$root/bench/export_bench.py" --hour "$tmp/${names[$v]}.pt"
   done
 fi

@@ -2,10 +2,12 @@
 
 #include <c10/core/Allocator.h>
 #include <c10/core/CPUAllocator.h>
+#include <c10/core/impl/alloc_cpu.h>
 
 #include <cstdlib>
 #include <map>
 #include <mutex>
+#include <unordered_map>
 #include <vector>
 
 #include "libmotion/core/error.h"
@@ -20,11 +22,6 @@ size_t size_class(size_t n) {
   const size_t step = n <= 16 * kMb ? 64 * kKb : 2 * kMb;
   return (n + step - 1) / step * step;
 }
-
-struct Block {
-  void* ptr;
-  size_t bytes;  // its size class
-};
 
 class CachingAllocator final : public c10::Allocator {
  public:
@@ -64,26 +61,42 @@ class CachingAllocator final : public c10::Allocator {
         throw std::bad_alloc();
       }
     }
-    auto* block = new Block{ptr, bytes};
-    return {ptr, block, &CachingAllocator::release, c10::Device(c10::DeviceType::CPU)};
-  }
-
-  static void release(void* ctx) {
-    auto* block = static_cast<Block*>(ctx);
-    instance()->give_back(block->ptr, block->bytes);
-    delete block;
-  }
-
-  void give_back(void* ptr, size_t bytes) {
-    bool keep = false;
     {
       std::lock_guard<std::mutex> lock(mu_);
-      live_ -= bytes;
-      if (cached_ + bytes <= max_cached_) {
-        free_[bytes].push_back(ptr);
-        cached_ += bytes;
-        keep = true;
+      sizes_[ptr] = bytes;
+    }
+    // The context is the pointer itself, as c10::Allocator::raw_allocate requires (oneDNN's
+    // quantized kernels allocate their buffers through it); the size class is in sizes_.
+    return {ptr, ptr, &CachingAllocator::release, c10::Device(c10::DeviceType::CPU)};
+  }
+
+  // Also the raw deleter: raw_deallocate hands it blocks of the fallback allocator too (those
+  // under min_block_), which are not in sizes_ and go back to the fallback.
+  c10::DeleterFnPtr raw_deleter() const override { return &CachingAllocator::release; }
+
+  static void release(void* ptr) { instance()->give_back(ptr); }
+
+  void give_back(void* ptr) {
+    bool keep = false;
+    size_t bytes = 0;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      const auto it = sizes_.find(ptr);
+      if (it != sizes_.end()) {
+        bytes = it->second;
+        sizes_.erase(it);
+        live_ -= bytes;
+        if (cached_ + bytes <= max_cached_) {
+          free_[bytes].push_back(ptr);
+          cached_ += bytes;
+          keep = true;
+        }
       }
+    }
+    if (bytes == 0) {  // a block of the fallback allocator
+      if (const c10::DeleterFnPtr d = fallback_->raw_deleter()) d(ptr);
+      else c10::free_cpu(ptr);
+      return;
     }
     if (!keep) std::free(ptr);
   }
@@ -127,6 +140,7 @@ class CachingAllocator final : public c10::Allocator {
   c10::Allocator* fallback_;
   mutable std::mutex mu_;
   mutable std::map<size_t, std::vector<void*>> free_;
+  mutable std::unordered_map<void*, size_t> sizes_;  // blocks in use: their size class
   mutable size_t cached_ = 0, live_ = 0;
   mutable AllocatorStats stats_;
   size_t max_cached_ = 1024 * kMb, min_block_ = 256 * kKb;

@@ -112,3 +112,27 @@ TEST_CASE("allocator: environment settings", "[core][allocator]") {
   CHECK(core::AllocatorConfig::from_env().caching);
   CHECK_THROWS_AS(core::install_caching_allocator({true, -1, 256}), UsageError);
 }
+
+TEST_CASE("allocator: raw_allocate and raw_deallocate, as oneDNN's kernels call them", "[core][allocator]") {
+  core::install_caching_allocator({true, 64, 256});
+  c10::Allocator* a = c10::GetAllocator(c10::DeviceType::CPU);
+  const auto s0 = core::allocator_stats();
+  // One block the cache serves (1 MB) and one it passes to LibTorch's allocator (1 KB).
+  for (size_t bytes : {size_t{1} << 20, size_t{1} << 10}) {
+    INFO("bytes " << bytes);
+    void* p = a->raw_allocate(bytes);
+    REQUIRE(p != nullptr);
+    REQUIRE(reinterpret_cast<uintptr_t>(p) % 64 == 0);
+    std::memset(p, 7, bytes);
+    REQUIRE(static_cast<unsigned char*>(p)[bytes - 1] == 7);
+    a->raw_deallocate(p);
+  }
+  const auto s1 = core::allocator_stats();
+  CHECK(s1.allocations - s0.allocations == 1);
+  CHECK(s1.live_bytes == s0.live_bytes);
+  // The freed 1 MB block is handed out again.
+  void* q = a->raw_allocate(size_t{1} << 20);
+  CHECK(core::allocator_stats().reused - s1.reused == 1);
+  a->raw_deallocate(q);
+  core::install_caching_allocator({false, 0, 256});
+}
