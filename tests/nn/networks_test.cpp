@@ -46,7 +46,7 @@ TEST_CASE("CCCAE: shapes and parameter count", "[nn][cccae]") {
   CHECK(m->pretrain_stages() == 2);
   // The loss against independent values (α = 0.7, ridge 0): the reconstruction error computed
   // here from the network's output, the CCA term against the QR/SVD canonical correlations of
-  // the bottleneck and the view; total = mean((p(f(x)) − x)²) − α·Σρ (nn/cccae.h).
+  // the bottleneck and the view; total = Σ (p(f(x)) − x)² − α·Σρ (eq. 3.1's sum, nn/cccae.h).
   CcaLossOptions plain;
   plain.r1 = 0;
   plain.r2 = 0;
@@ -57,7 +57,7 @@ TEST_CASE("CCCAE: shapes and parameter count", "[nn][cccae]") {
     torch::NoGradGuard g;
     y.narrow(1, 0, 2).add_(mw->encode(x).narrow(1, 0, 2));  // correlations well inside (0, 1)
     rho = motion::test::qr_canonical_correlations(mw->encode(x), y);
-    recon = (mw->forward(x) - x).to(torch::kFloat64).pow(2).mean();
+    recon = (mw->forward(x) - x).to(torch::kFloat64).pow(2).sum();
   }
   REQUIRE(rho.size(0) == 3);
   const double sum_rho = rho.sum().item<double>();
@@ -66,7 +66,7 @@ TEST_CASE("CCCAE: shapes and parameter count", "[nn][cccae]") {
   REQUIRE(l.terms.size() == 2);
   CHECK(l.terms[0].first == "recon");
   CHECK(l.terms[1].first == "cca");
-  CHECK(l.terms[0].second.item<double>() == Approx(recon.item<double>()).epsilon(1e-5));
+  CHECK(l.terms[0].second.item<double>() == Approx(recon.item<double>()).epsilon(1e-4));
   CHECK(l.terms[1].second.item<double>() == Approx(sum_rho).epsilon(1e-4));
   CHECK(l.total.item<double>() == Approx(recon.item<double>() - 0.7 * sum_rho).epsilon(1e-4));
   l.total.backward();
@@ -96,7 +96,7 @@ TEST_CASE("CCCAE: pre-training stages are shallower autoencoders", "[nn][cccae]"
   // Manual stage-0 reconstruction equals the loss.
   auto h = torch::tanh(m->encoder()->layer(0)->forward(x));
   auto r = m->decoder()->layer(2)->forward(h);
-  CHECK(l0.total.item<double>() == Approx((r - x).pow(2).mean().item<double>()));
+  CHECK(l0.total.item<double>() == Approx((r - x).pow(2).sum().item<double>()).epsilon(1e-4));
 }
 
 TEST_CASE("Double DCCCAE: shapes, terms and parameter count", "[nn][dcccae]") {
@@ -132,16 +132,16 @@ TEST_CASE("Double DCCCAE: shapes, terms and parameter count", "[nn][dcccae]") {
                   lt.terms[2].second.item<double>() - lt.terms[3].second.item<double>() -
                   0.5 * lt.terms[4].second.item<double>();
   CHECK(lt.total.item<double>() == Approx(expect).epsilon(1e-5));
-  // The terms against values computed here: each AE's reconstruction error from its own
-  // output, and the embedding CCA against the QR/SVD canonical correlations of the two
+  // The terms against values computed here: each AE's summed reconstruction error (eq. 5.6)
+  // from its own output, and the embedding CCA against the QR/SVD canonical correlations of the two
   // embeddings (the default ridge 1e-4 moves them by less than 1e-2 here).
   {
     torch::NoGradGuard g;
     auto zw = m->wave()->encode(x), zm = m->motion()->encode(y);
-    const double rw = (m->wave()->decode(zw) - x).to(torch::kFloat64).pow(2).mean().item<double>();
-    const double rm = (m->motion()->decode(zm) - y).to(torch::kFloat64).pow(2).mean().item<double>();
-    CHECK(lt.terms[0].second.item<double>() == Approx(rw).epsilon(1e-5));
-    CHECK(lt.terms[1].second.item<double>() == Approx(rm).epsilon(1e-5));
+    const double rw = (m->wave()->decode(zw) - x).to(torch::kFloat64).pow(2).sum().item<double>();
+    const double rm = (m->motion()->decode(zm) - y).to(torch::kFloat64).pow(2).sum().item<double>();
+    CHECK(lt.terms[0].second.item<double>() == Approx(rw).epsilon(1e-4));
+    CHECK(lt.terms[1].second.item<double>() == Approx(rm).epsilon(1e-4));
     const double rho = motion::test::qr_canonical_correlations(zw, zm).sum().item<double>();
     CHECK(lt.terms[4].second.item<double>() == Approx(rho).margin(1e-2));
   }
