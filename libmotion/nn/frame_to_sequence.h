@@ -2,7 +2,7 @@
 // The frame-to-sequence regressor of thesis ch. 5: an FNN maps one wave embedding (from the
 // double DCCCAE's wave encoder, 256 dims) to one motion embedding (90 dims); the motion AE's
 // decoder turns it into a block of motion_frames × 45 dims (7 by default, the "7to7" reading of
-// Table 5.3; 30 in §5.4.2.2's reading: dcccae.h). The decoder is fine-tuned jointly
+// Table 5.3; 30 in §5.4.2.2's reading: double_dcccae.h). The decoder is fine-tuned jointly
 // (`train_decoder`), seeded from a trained double DCCCAE with `load_decoder`.
 // Hidden sizes of the FNN (ours): 256 → 512 → 512 → 90.
 #include <torch/types.h>

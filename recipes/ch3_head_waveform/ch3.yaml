@@ -6,12 +6,6 @@ corpus:
   root: ""                  # a UoE-style corpus; empty: generate the synthetic one below
   synthetic: {subjects: 6, recordings: 10, minutes: 5.0, seed: 1}
 split: {mode: per_subject, train: 6, valid: 2, test: 2}   # thesis: 6 / 2 / 2 recordings
-iemocap:                    # §3.6.2: IEMOCAP analysed beside it (Table 3.4's column, Fig. 3.5); delete to skip
-  corpus:
-    layout: iemocap
-    root: ""                # an IEMOCAP root (Session1..5); empty: synthetic (one session)
-    synthetic: {subjects: 1, recordings: 28, minutes: 4.0, seed: 2}
-  split: {mode: per_subject, train: 10, valid: 2, test: 2, subjects: [Ses01F]}  # (ours) one speaker
 fps: 100                    # head motion frames per second (Optitrack, 100 Hz)
 protocol:                   # choices the thesis leaves open (docs/fidelity.md)
   head_reference: recording_mean   # first_frame | recording_mean | subject_neutral

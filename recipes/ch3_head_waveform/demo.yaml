@@ -6,9 +6,6 @@ corpus:
   root: ""
   synthetic: {subjects: 2, recordings: 4, minutes: 1.0, seed: 1}
 split: {mode: per_subject, train: 2, valid: 1, test: 1}
-iemocap:                    # an IEMOCAP-layout corpus analysed beside it (§3.6.2: Table 3.4, Fig. 3.5)
-  corpus: {layout: iemocap, root: "", synthetic: {subjects: 1, recordings: 6, minutes: 0.5, seed: 4}}
-  split: {mode: per_subject, train: 2, valid: 1, test: 1, subjects: [Ses01F]}
 fps: 100
 protocol:                   # choices the thesis leaves open (docs/fidelity.md)
   head_reference: recording_mean   # first_frame | recording_mean | subject_neutral

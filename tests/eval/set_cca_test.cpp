@@ -77,7 +77,7 @@ TEST_CASE("CCA chance level: time-shuffled pairs of the same sizes", "[cca]") {
   CHECK(std::abs(c.mean) < 0.1);
   // The permutation keeps the frames of Y (same sizes, same values), only their order changes.
   auto s = time_shuffled(valid, 7);
-  CHECK(torch::allclose(std::get<1>(s[0]).sort(0).values, std::get<1>(valid[0]).sort(0).values));
+  CHECK(torch::allclose(std::get<0>(std::get<1>(s[0]).sort(0)), std::get<0>(std::get<1>(valid[0]).sort(0))));
   CHECK_FALSE(torch::equal(std::get<1>(s[0]), std::get<1>(valid[0])));
   CHECK(torch::equal(std::get<0>(s[0]), std::get<0>(valid[0])));
   // ... but with wide views and few frames independent data already correlate strongly.
@@ -86,4 +86,28 @@ TEST_CASE("CCA chance level: time-shuffled pairs of the same sizes", "[cca]") {
   auto w = set_local_cca_chance(wide, {}, opts(CcaFit::kEvaluatedSet), {2, 1});
   CHECK(w.mean > 0.4);
   CHECK_THROWS_AS(set_local_cca_chance(valid, {}, opts(CcaFit::kEvaluatedSet), {0, 1}), motion::UsageError);
+}
+
+TEST_CASE("set local CCA, training-set fit: an exact linear map scores 1 on every set", "[cca]") {
+  // Motion that is an exact linear map of the features: the projections fitted on the
+  // training pairs correlate it perfectly in every window of the other sets too.
+  torch::manual_seed(11);
+  const auto m = torch::randn({4, 3}, torch::kFloat64);
+  ViewPairs train, valid;
+  for (int i = 0; i < 3; ++i) {
+    auto x = torch::randn({120, 4}, torch::kFloat64);
+    (i < 2 ? train : valid).emplace_back(x, x.mm(m));
+  }
+  auto o = opts(CcaFit::kTrainingSet);
+  o.local.window = 40;
+  o.local.hop = 20;
+  o.reg = 1e-9;
+  CHECK(set_local_cca(train, train, o).score == Approx(1.0).margin(1e-6));
+  CHECK(set_local_cca(valid, train, o).score == Approx(1.0).margin(1e-6));
+  // Fewer training frames than dimensions: no fit, a note saying so.
+  const ViewPairs few{{std::get<0>(train[0]).slice(0, 0, 3), std::get<1>(train[0]).slice(0, 0, 3)}};
+  const auto r = set_local_cca(valid, few, o);
+  CHECK(std::isnan(r.score));
+  CHECK(r.note.find("fewer frames") != std::string::npos);
+  CHECK(std::isnan(set_local_cca(valid, {}, o).score));
 }
