@@ -126,8 +126,8 @@ TEST_CASE("TWV counting reproduces Table 3.5, subject A, M_MFCC, from the Fig. 3
   for (int64_t i = 0; i < 5; ++i) pred.push_back(ref[i] + 8);
   for (int64_t i = 0; i < 31; ++i)
     for (int64_t off : {100, 250, 400, 550, 700}) pred.push_back(ref[i] + off);
-  pred.push_back(29100);
-  pred.push_back(29250);
+  pred.push_back(ref[0] + 850);  // 100 frames before the next reference
+  pred.push_back(ref[1] + 850);
   REQUIRE(pred.size() == 172);
   const int64_t t_speech = 29700 + 31;
   auto r = twv(ref, pred, t_speech);
