@@ -104,6 +104,10 @@ std::string prediction_path(const StageRunner& runner, const std::string& system
 
 json regression(const Context& c, BodyData& data, const StageRunner& runner) {
   json j;
+  // The standardised reference motion of table 5.3's MSE, beside the predictions (the tests
+  // recompute the table from these files).
+  for (const auto& p : parts())
+    for (const auto& q : data.parts.at(p)["wave"]) core::write_npy(prediction_path(runner, "reference", p, q), q.y);
   // M_MFCC and M_DCCCAE: the FNN regressor from a context of features to the t ± output_context
   // motion frames (Table 5.3's "7to7": 3), overlap-added into one stream.
   const int64_t oc = c.output_context, dim = data.motion_dims();
