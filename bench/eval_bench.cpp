@@ -1,7 +1,10 @@
 // Evaluation benchmarks: AMPD peaks of 30 000-sample signals (five kinds, below) with each
 // counting kernel (auto = the CPU's widest; avx2; baseline = SSE2 on int16 ranks; float64 =
 // SSE2 on the samples), TWV matching of the smooth signal's peaks, and kinematics + histograms
-// of a 30 000 × 45 body stream (reference + prediction).
+// of a 30 000 × 45 body stream (reference + prediction), and FGD of a 10-minute take
+// (12 000 frames × 45 at 20 fps, reference + prediction) in the learned space of
+// models/fgd_ae.yaml's autoencoder (features, Gaussians, Fréchet distance, diversity) and on raw
+// 30-frame chunks.
 // Threads: MOTION_INTRA_OP_THREADS (default 1). Run with bench/eval_bench.sh, which also runs
 // the numpy counterpart bench/eval_bench.py.
 #include <benchmark/benchmark.h>
@@ -11,9 +14,11 @@
 #include <string>
 
 #include "libmotion/core/threads.h"
+#include "libmotion/eval/fgd.h"
 #include "libmotion/eval/kinematics.h"
 #include "libmotion/eval/peaks.h"
 #include "libmotion/eval/twv.h"
+#include "libmotion/nn/postfilter.h"
 
 namespace {
 
@@ -113,6 +118,43 @@ void BM_Kinematics(benchmark::State& state) {
   state.SetLabel(std::string("30000x45, 15 joints, ref+pred hellinger_speed=") + buf);
 }
 BENCHMARK(BM_Kinematics)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// A 10-minute take at 20 fps, 45 dims (GENEA's 15 upper-body joints), and a prediction.
+std::pair<torch::Tensor, torch::Tensor> ten_minute_take() {
+  torch::manual_seed(2);
+  auto ref = torch::randn({12000, 45}, torch::kFloat64).cumsum(0) * 0.1;
+  auto pred = torch::randn({12000, 45}, torch::kFloat64).cumsum(0) * 0.1;
+  return {ref, pred};
+}
+
+// The extractor of models/fgd_ae.yaml (window 30, 1350 → 256 → 32), weights as initialised:
+// its cost does not depend on the trained values.
+void BM_Fgd(benchmark::State& state) {
+  const auto [ref, pred] = ten_minute_take();
+  torch::manual_seed(3);
+  auto net = std::make_shared<motion::nn::PostFilterAeImpl>(
+      motion::nn::PostFilterOptions().window(30).hop(15).dim(45).hidden({256}).bottleneck(32));
+  const motion::eval::FgdExtractor fx(net, motion::core::Normalizer(ref.mean(0), ref.std(0)));
+  motion::eval::FgdResult r;
+  for (auto _ : state) r = motion::eval::compare_features(fx.features(ref, 15), fx.features(pred, 15));
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "12000x45 ref+pred, %lld chunks of 30, 32 features, fgd=%.6g",
+                static_cast<long long>(r.ref_chunks), r.fgd);
+  state.SetLabel(buf);
+}
+BENCHMARK(BM_Fgd)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_FgdRaw(benchmark::State& state) {
+  const auto [ref, pred] = ten_minute_take();
+  motion::eval::FgdResult r;
+  for (auto _ : state)
+    r = motion::eval::compare_features(motion::eval::motion_chunks(ref, 30, 15), motion::eval::motion_chunks(pred, 30, 15));
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "12000x45 ref+pred, %lld chunks of 30 (1350 dims), fgd=%.6g",
+                static_cast<long long>(r.ref_chunks), r.fgd);
+  state.SetLabel(buf);
+}
+BENCHMARK(BM_FgdRaw)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
 }  // namespace
 

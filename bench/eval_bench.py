@@ -10,6 +10,10 @@ without ranks or bounds. Its peaks are checked equal to libmotion's through `mot
 tests/cli/eval_test.sh. Kinematics: np.diff 1, 2, 3 times, per-joint norms, their means and
 maxima, pooled histograms with shared edges and the Hellinger distance, and the speed
 histograms and Hellinger distance per joint (what compare_kinematics computes).
+FGD: the same 10-minute take (12 000 × 45, torch's generator, seed 2) and an autoencoder of the
+same sizes as models/fgd_ae.yaml in PyTorch (float32, as libmotion's), features of 30-frame
+chunks at hop 15, then numpy/scipy: np.cov, scipy.linalg.sqrtm (the FID/FGD reference code),
+scipy.spatial.distance.pdist for diversity; raw FGD on the flattened chunks likewise.
 Times: wall and CPU (process) time per call, medians of 3 runs.
 """
 import statistics
@@ -152,3 +156,44 @@ r2 = torch.randn(N, 45, dtype=torch.float64).cumsum(0).numpy()
 k = kinematics(r1, r2)
 timeit("kinematics", lambda: kinematics(r1, r2),
        "30000x45, 15 joints, ref+pred hellinger_speed=%.6f" % k["speed"])
+
+
+def frechet(a, b):
+    from scipy import linalg
+    m1, m2 = a.mean(0), b.mean(0)
+    s1, s2 = np.cov(a, rowvar=False), np.cov(b, rowvar=False)
+    covmean = np.real(linalg.sqrtm(s1.dot(s2)))
+    return float(((m1 - m2) ** 2).sum() + np.trace(s1) + np.trace(s2) - 2 * np.trace(covmean))
+
+
+def fgd_compare(fa, fb):
+    from scipy.spatial.distance import pdist
+    return frechet(fa, fb), pdist(fa).mean(), pdist(fb).mean()
+
+
+def chunks(x, length=30, hop=15):
+    n = (len(x) - length) // hop + 1
+    return np.lib.stride_tricks.sliding_window_view(x, (length, x.shape[1]))[::hop, 0][:n].reshape(n, -1)
+
+
+torch.manual_seed(2)
+t1 = (torch.randn(12000, 45, dtype=torch.float64).cumsum(0) * 0.1).numpy()
+t2 = (torch.randn(12000, 45, dtype=torch.float64).cumsum(0) * 0.1).numpy()
+torch.manual_seed(3)
+enc = torch.nn.Sequential(torch.nn.Linear(1350, 256), torch.nn.Tanh(), torch.nn.Linear(256, 32), torch.nn.Tanh())
+mu, sd = t1.mean(0), t1.std(0, ddof=1)
+
+
+def features(x):
+    with torch.no_grad():
+        return enc(torch.from_numpy(chunks((x - mu) / sd)).float()).double().numpy()
+
+
+fg = fgd_compare(features(t1), features(t2))
+timeit("fgd", lambda: fgd_compare(features(t1), features(t2)),
+       "12000x45 ref+pred, %d chunks of 30, 32 features, fgd=%.6g" % (len(chunks(t1)), fg[0]))
+wall = time.perf_counter()
+fr = fgd_compare(chunks(t1), chunks(t2))
+print("%-22s %10.2f ms wall (one run)   12000x45 ref+pred, %d chunks of 30 (1350 dims), fgd=%.6g" % (
+    "fgd_raw", (time.perf_counter() - wall) * 1e3, len(chunks(t1)), fr[0]))
+

@@ -1,13 +1,16 @@
 // `motion eval --ref REF --pred PRED [--fps F] [--speaking MASK.csv] [--trim] [--out DIR]`
 // (CSV, NPY or BVH inputs):
 // every metric of docs/metrics.md for one predicted stream against its reference, printed as JSON;
-// with --out also a report (results.json, results.md, SVG figures) in DIR.
+// with --out also a report (results.json, results.md, SVG figures) in DIR. Optionally FGD
+// (--fgd-model, --fgd-raw), beat alignment (--audio) and GENEA's kinematics (--genea).
 #include <torch/torch.h>
 
 #include <cmath>
 #include <sstream>
 
 #include "command.h"
+#include "libmotion/audio/io.h"
+#include "libmotion/audio/onsets.h"
 #include "libmotion/core/error.h"
 #include "libmotion/eval/evaluate.h"
 #include "libmotion/eval/report.h"
@@ -21,6 +24,11 @@ struct Options {
   double fps = 0;
   bool trim = false, positions = false, bvh_rotations = false;
   int64_t window = 300, hop = 150, bins = 50, joint_dims = 0;
+  // Beyond the thesis (docs/metrics.md).
+  std::string fgd_model, audio, beat_direction = "motion";
+  bool fgd_raw = false, genea = false;
+  int64_t fgd_chunk = 30, fgd_hop = 0;
+  double beat_sigma = 0.1, beat_smooth = 0, genea_bin_width = 0.05, genea_range = 1.0;
 };
 
 motion::app::Registrar reg(
@@ -44,6 +52,20 @@ motion::app::Registrar reg(
                      "BVH input: comma-separated joints, or 'upper-body' (GENEA's 15); default all");
       sub.add_flag("--bvh-rotations", o->bvh_rotations, "BVH input: local rotation vectors instead of global positions");
       sub.add_option("--out", o->out, "Run directory for results.json, results.md and figures");
+      sub.add_option("--fgd-model", o->fgd_model,
+                     "FGD in a learned space: a `motion train` run of models/fgd_ae.yaml (chunk autoencoder)");
+      sub.add_flag("--fgd-raw", o->fgd_raw, "FGD and diversity on raw flattened chunks");
+      sub.add_option("--fgd-chunk", o->fgd_chunk, "Frames per raw FGD chunk (GENEA: 30, 60, 90)");
+      sub.add_option("--fgd-hop", o->fgd_hop, "Frames between FGD chunks (default: half a chunk)");
+      sub.add_option("--audio", o->audio, "Speech of the take (WAV): beat alignment of onsets and kinematic beats");
+      sub.add_option("--beat-sigma", o->beat_sigma, "Beat alignment tolerance sigma, seconds");
+      sub.add_option("--beat-smooth", o->beat_smooth, "Gaussian smoothing of the joint speed before its minima, seconds");
+      sub.add_option("--beat-direction", o->beat_direction,
+                     "Average over kinematic beats ('motion', Li et al. 2021) or over onsets ('onset')")
+          ->check(CLI::IsMember({"motion", "onset"}));
+      sub.add_flag("--genea", o->genea, "Also GENEA 2020's kinematic conventions (positions in their units)");
+      sub.add_option("--genea-bin-width", o->genea_bin_width, "GENEA speed histogram bin width, units per frame");
+      sub.add_option("--genea-range", o->genea_range, "GENEA speed histogram range, units per frame");
       return [o] {
         motion::eval::StreamReadOptions ro;
         ro.bvh_rotations = o->bvh_rotations;
@@ -78,6 +100,26 @@ motion::app::Registrar reg(
         eo.peaks = o->peaks == "angle"     ? motion::eval::PeakSignal::kAngle
                    : o->peaks == "columns" ? motion::eval::PeakSignal::kColumns
                                            : motion::eval::PeakSignal::kAuto;
+        if (!o->fgd_model.empty())
+          eo.fgd_extractor = std::make_shared<const motion::eval::FgdExtractor>(motion::eval::FgdExtractor::load(o->fgd_model));
+        eo.fgd_raw = o->fgd_raw;
+        eo.fgd_chunk = o->fgd_chunk;
+        eo.fgd_hop = o->fgd_hop;
+        eo.beat.sigma = o->beat_sigma;
+        eo.beat.smooth_seconds = o->beat_smooth;
+        eo.beat.direction = o->beat_direction == "onset" ? motion::eval::BeatDirection::kPerOnset
+                                                         : motion::eval::BeatDirection::kPerMotionBeat;
+        if (!o->audio.empty()) {
+          const auto a = motion::audio::read_audio(o->audio);
+          eo.onsets = motion::audio::spectral_flux_onsets(motion::audio::mix_down(a), a.sample_rate).times;
+        }
+        if (o->genea) {
+          motion::eval::GeneaKinematicsOptions go;
+          go.bin_width = o->genea_bin_width;
+          go.range = o->genea_range;
+          go.joint_dims = o->joint_dims > 0 ? o->joint_dims : 3;
+          eo.genea = go;
+        }
         torch::Tensor mask;
         if (!o->speaking.empty()) mask = motion::eval::read_speaking_mask(o->speaking, ref.data.size(0), eo.fps);
         auto e = motion::eval::evaluate(ref.data, pred.data, ref.columns, mask, eo);
@@ -85,6 +127,7 @@ motion::app::Registrar reg(
         j["ref"] = o->ref;
         j["pred"] = o->pred;
         j["fps_source"] = fps_source;
+        if (!o->audio.empty()) j["audio"] = o->audio;
         if (!o->out.empty()) {
           motion::eval::Report report("Evaluation of " + o->pred + " against " + o->ref);
           motion::eval::add_evaluation(report, e, ref.data, pred.data, mask, ref.columns);

@@ -17,7 +17,24 @@ void EvalOptions::validate() const {
   twv.validate();
   if (joint_dims < 0) throw UsageError("eval: joint_dims must be >= 0");
   if (histogram_bins < 1) throw UsageError("eval: histogram_bins must be >= 1");
+  if (fgd_chunk < 1) throw UsageError("eval: fgd_chunk must be >= 1");
+  if (fgd_hop < 0) throw UsageError("eval: fgd_hop must be >= 0");
+  beat.validate();
+  if (genea) genea->validate();
 }
+
+namespace {
+
+int64_t hop_for(int64_t hop, int64_t chunk) { return hop > 0 ? hop : std::max<int64_t>(1, chunk / 2); }
+
+void check_chunks(const torch::Tensor& f, int64_t frames, int64_t chunk, int64_t hop, const char* what) {
+  if (f.size(0) < 2)
+    throw ShapeError(std::string("eval: ") + what + " needs at least 2 chunks; " + std::to_string(frames) +
+                     " frames give " + std::to_string(f.size(0)) + " of " + std::to_string(chunk) +
+                     " frames at hop " + std::to_string(hop));
+}
+
+}  // namespace
 
 std::vector<int64_t> rotation_columns(const std::vector<std::string>& columns, int64_t dims) {
   std::vector<int64_t> idx;
@@ -113,6 +130,35 @@ Evaluation evaluate(const torch::Tensor& ref_in, const torch::Tensor& pred_in,
   ko.joint_dims = options.joint_dims > 0 ? options.joint_dims : (e.dims % 3 == 0 ? 3 : 1);
   e.kinematics = compare_kinematics(ref, pred, ko);
   if (options.positions) e.position_error = position_error(ref, pred, ko.joint_dims);
+
+  if (options.fgd_extractor) {
+    const auto& fx = *options.fgd_extractor;
+    e.fgd_chunk = fx.chunk_length();
+    e.fgd_hop = hop_for(options.fgd_hop, e.fgd_chunk);
+    const auto fr = fx.features(ref, e.fgd_hop), fp = fx.features(pred, e.fgd_hop);
+    check_chunks(fr, e.frames, e.fgd_chunk, e.fgd_hop, "FGD");
+    e.fgd = compare_features(fr, fp);
+  }
+  if (options.fgd_raw) {
+    e.fgd_raw_chunk = options.fgd_chunk;
+    e.fgd_raw_hop = hop_for(options.fgd_hop, e.fgd_raw_chunk);
+    const auto cr = motion_chunks(ref, e.fgd_raw_chunk, e.fgd_raw_hop);
+    const auto cp = motion_chunks(pred, e.fgd_raw_chunk, e.fgd_raw_hop);
+    check_chunks(cr, e.frames, e.fgd_raw_chunk, e.fgd_raw_hop, "raw FGD");
+    e.fgd_raw = compare_features(cr, cp);
+  }
+  if (options.onsets) {
+    auto bo = options.beat;
+    bo.joint_dims = ko.joint_dims;
+    e.beat_sigma = bo.sigma;
+    e.beat_ref = beat_alignment(kinematic_beats(ref, options.fps, bo), *options.onsets, bo);
+    e.beat_pred = beat_alignment(kinematic_beats(pred, options.fps, bo), *options.onsets, bo);
+  }
+  if (options.genea) {
+    auto go = *options.genea;
+    go.fps = options.fps;
+    e.genea = genea_kinematics(ref, pred, go);
+  }
   return e;
 }
 
@@ -163,6 +209,42 @@ nlohmann::json Evaluation::to_json() const {
   kin["hellinger_speed_per_joint"] = kinematics.hellinger_speed_per_joint;
   kin["joint_dims"] = kinematics.ref.velocity.magnitude.size(1) > 0 ? dims / kinematics.ref.velocity.magnitude.size(1) : 0;
   j["kinematics"] = kin;
+  auto fgd_json = [](const FgdResult& r, int64_t chunk, int64_t hop) {
+    return nlohmann::json{{"fgd", r.fgd},
+                          {"chunk_frames", chunk},
+                          {"hop", hop},
+                          {"ref_chunks", r.ref_chunks},
+                          {"pred_chunks", r.pred_chunks},
+                          {"feature_dims", r.feature_dims},
+                          {"diversity_ref", r.diversity_ref},
+                          {"diversity_pred", r.diversity_pred}};
+  };
+  if (fgd) j["fgd"] = fgd_json(*fgd, fgd_chunk, fgd_hop);
+  if (fgd_raw) j["fgd_raw"] = fgd_json(*fgd_raw, fgd_raw_chunk, fgd_raw_hop);
+  if (beat_ref) {
+    auto score = [](const BeatAlignment& b) { return b.score ? nlohmann::json(*b.score) : nlohmann::json(nullptr); };
+    j["beat_alignment"] = {{"ref", score(*beat_ref)},
+                           {"pred", score(*beat_pred)},
+                           {"motion_beats_ref", beat_ref->motion_beats},
+                           {"motion_beats_pred", beat_pred->motion_beats},
+                           {"onsets", beat_ref->onsets},
+                           {"sigma", beat_sigma}};
+  }
+  if (genea)
+    j["genea"] = {{"acceleration_ref", genea->mean_acceleration_ref},
+                  {"acceleration_pred", genea->mean_acceleration_pred},
+                  {"jerk_ref", genea->mean_jerk_ref},
+                  {"jerk_pred", genea->mean_jerk_pred},
+                  {"acceleration_per_joint_ref", genea->acceleration_ref},
+                  {"acceleration_per_joint_pred", genea->acceleration_pred},
+                  {"jerk_per_joint_ref", genea->jerk_ref},
+                  {"jerk_per_joint_pred", genea->jerk_pred},
+                  {"speed_bin_edges", genea->edges},
+                  {"speed_counts_ref", genea->speed_counts_ref},
+                  {"speed_counts_pred", genea->speed_counts_pred},
+                  {"speed_beyond_ref", genea->speed_beyond_ref},
+                  {"speed_beyond_pred", genea->speed_beyond_pred},
+                  {"hellinger_speed", genea->hellinger_speed}};
   if (position_error)
     j["position_error"] = {{"mae", position_error->mae},
                            {"mean_distance", position_error->mean_distance},

@@ -12,12 +12,15 @@
 #include <nlohmann/json.hpp>
 #include <torch/types.h>
 
+#include <memory>
 #include <optional>
 #include <utility>
 #include <string>
 #include <vector>
 
+#include "libmotion/eval/beat.h"
 #include "libmotion/eval/cca.h"
+#include "libmotion/eval/fgd.h"
 #include "libmotion/eval/kinematics.h"
 #include "libmotion/eval/metrics.h"
 #include "libmotion/eval/peaks.h"
@@ -36,6 +39,17 @@ struct EvalOptions {
   int64_t joint_dims = 0;                  // columns per joint for kinematics; 0 = 3 if D % 3 == 0 else 1
   bool positions = false;                  // streams are joint positions: also report MAE
   int64_t histogram_bins = 50;
+  // Beyond the thesis (docs/metrics.md): FGD in a learned space (when an extractor is given;
+  // chunks of its window) and on raw chunks of `fgd_chunk` frames (fgd_raw), with diversity in
+  // each space; beat alignment against audio onsets (seconds) when given; GENEA 2020's
+  // kinematic conventions when set (their fps is this fps).
+  std::shared_ptr<const FgdExtractor> fgd_extractor;
+  bool fgd_raw = false;
+  int64_t fgd_chunk = 30;   // frames per raw chunk (GENEA: 30, 60 or 90)
+  int64_t fgd_hop = 0;      // frames between chunks; 0 = half a chunk (ours)
+  std::optional<std::vector<double>> onsets;
+  BeatOptions beat;         // joint_dims follows the kinematics' joint_dims
+  std::optional<GeneaKinematicsOptions> genea;
   void validate() const;
 };
 
@@ -53,6 +67,11 @@ struct Evaluation {
   KinematicsComparison kinematics;
   std::optional<PositionErrorResult> position_error;
   int64_t speaking_frames = 0;
+  std::optional<FgdResult> fgd, fgd_raw;
+  int64_t fgd_chunk = 0, fgd_raw_chunk = 0, fgd_hop = 0, fgd_raw_hop = 0;
+  std::optional<BeatAlignment> beat_ref, beat_pred;
+  double beat_sigma = 0;
+  std::optional<GeneaKinematics> genea;
 
   nlohmann::json to_json() const;  // nmse, local_cca, twv{...}, kinematics{...}, ...
 };

@@ -204,4 +204,84 @@ KinematicsComparison compare_kinematics(const torch::Tensor& ref_in, const torch
   return c;
 }
 
+void GeneaKinematicsOptions::validate() const {
+  if (!(fps > 0) || !std::isfinite(fps)) throw UsageError("genea kinematics: fps must be > 0");
+  if (joint_dims < 1) throw UsageError("genea kinematics: joint_dims must be >= 1");
+  if (!(bin_width > 0) || !std::isfinite(bin_width)) throw UsageError("genea kinematics: bin_width must be > 0");
+  if (!(range > 0) || !std::isfinite(range)) throw UsageError("genea kinematics: range must be > 0");
+  if (range / bin_width > 1e7) throw UsageError("genea kinematics: more than 10^7 bins (range / bin_width)");
+}
+
+std::vector<double> numpy_arange(double start, double stop, double step) {
+  if (!(step > 0)) throw UsageError("arange: step must be > 0");
+  const double n = std::ceil((stop - start) / step);
+  std::vector<double> v;
+  for (int64_t i = 0; i < static_cast<int64_t>(std::max(0.0, n)); ++i) v.push_back(start + static_cast<double>(i) * step);
+  return v;
+}
+
+GeneaKinematics genea_kinematics(const torch::Tensor& ref_in, const torch::Tensor& pred_in,
+                                 const GeneaKinematicsOptions& o) {
+  o.validate();
+  auto ref = as_frames(ref_in, "genea kinematics"), pred = as_frames(pred_in, "genea kinematics");
+  if (ref.size(1) != pred.size(1))
+    throw ShapeError("genea kinematics: reference has " + std::to_string(ref.size(1)) + " columns, prediction " +
+                     std::to_string(pred.size(1)));
+  KinematicsOptions ko;
+  ko.fps = o.fps;
+  ko.joint_dims = o.joint_dims;
+  const auto kr = kinematics(ref, ko), kp = kinematics(pred, ko);  // ShapeError for T < 4, bad D
+  GeneaKinematics g;
+  auto mean = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) s += x;
+    return s / static_cast<double>(v.size());
+  };
+  g.acceleration_ref = kr.acceleration.per_joint;
+  g.acceleration_pred = kp.acceleration.per_joint;
+  g.jerk_ref = kr.jerk.per_joint;
+  g.jerk_pred = kp.jerk.per_joint;
+  g.mean_acceleration_ref = mean(g.acceleration_ref);
+  g.mean_acceleration_pred = mean(g.acceleration_pred);
+  g.mean_jerk_ref = mean(g.jerk_ref);
+  g.mean_jerk_pred = mean(g.jerk_pred);
+  g.edges = numpy_arange(0.0, o.range + o.bin_width, o.bin_width);
+  if (g.edges.size() < 2) throw UsageError("genea kinematics: fewer than 2 bin edges");
+  const int64_t bins = static_cast<int64_t>(g.edges.size()) - 1;
+  // Speeds in units per frame, ‖x_{t+1,j} − x_{t,j}‖ as the scripts compute them (not scaled).
+  // numpy.histogram on explicit edges: bin i holds edges[i] <= v < edges[i+1], the last bin
+  // also v == edges.back().
+  auto count = [&](const torch::Tensor& x, std::vector<int64_t>& counts, int64_t& beyond) {
+    counts.assign(static_cast<size_t>(bins), 0);
+    const int64_t T = x.size(0), J = x.size(1) / o.joint_dims;
+    const auto speed = (x.slice(0, 1) - x.slice(0, 0, T - 1)).reshape({T - 1, J, o.joint_dims})
+                           .pow(2).sum(2).sqrt().contiguous();
+    const double* p = speed.data_ptr<double>();
+    int64_t total = 0;
+    for (int64_t i = 0; i < speed.numel(); ++i) {
+      const double x = p[i];
+      if (!(x >= g.edges.front() && x <= g.edges.back())) {
+        ++beyond;
+        continue;
+      }
+      int64_t b = static_cast<int64_t>(std::upper_bound(g.edges.begin(), g.edges.end(), x) - g.edges.begin()) - 1;
+      counts[static_cast<size_t>(std::min(b, bins - 1))] += 1;
+      ++total;
+    }
+    return total;
+  };
+  const int64_t nr = count(ref, g.speed_counts_ref, g.speed_beyond_ref);
+  const int64_t np_ = count(pred, g.speed_counts_pred, g.speed_beyond_pred);
+  if (nr == 0 || np_ == 0)
+    throw ShapeError("genea kinematics: every speed of the " + std::string(nr == 0 ? "reference" : "prediction") +
+                     " is beyond the histogram range " + std::to_string(o.range) + " (units per frame)");
+  std::vector<double> p(static_cast<size_t>(bins)), q(static_cast<size_t>(bins));
+  for (int64_t b = 0; b < bins; ++b) {
+    p[b] = static_cast<double>(g.speed_counts_ref[b]) / static_cast<double>(nr);
+    q[b] = static_cast<double>(g.speed_counts_pred[b]) / static_cast<double>(np_);
+  }
+  g.hellinger_speed = hellinger(p, q);
+  return g;
+}
+
 }  // namespace motion::eval

@@ -71,4 +71,39 @@ struct KinematicsComparison {
 KinematicsComparison compare_kinematics(const torch::Tensor& ref, const torch::Tensor& pred,
                                         const KinematicsOptions& options);
 
+// GENEA 2020's numerical evaluations (the scripts of genea_numerical_evaluations,
+// calk_jerk_or_acceleration.py and hellinger_distance.py), on joint positions in their units
+// (cm for the Trinity BVH) with `joint_dims` (3) columns per joint:
+//   average acceleration / jerk of joint j: mean over frames of ‖np.diff(x, n)_tj‖ · fps^n
+//     (n = 2, 3); AA and AJ are the means over joints;
+//   speed histogram: the per-frame displacement ‖x_{t+1,j} − x_{t,j}‖ (units per frame, not
+//     scaled by fps) of every joint pooled, counted in the bins of
+//     numpy.arange(0, range + bin_width, bin_width) (defaults 0.05 and 1: 1 cm/s bins up to
+//     20 cm/s at 20 fps); values beyond the last edge are not counted (numpy.histogram); each
+//     histogram is normalised by its own count and H(P, Q) = sqrt(1 − Σ_b sqrt(P_b Q_b)).
+struct GeneaKinematicsOptions {
+  double fps = 20;          // GENEA 2020 evaluates at 20 fps
+  int64_t joint_dims = 3;
+  double bin_width = 0.05;  // speed bin, units per frame
+  double range = 1.0;       // stop of the bin edges, units per frame
+  void validate() const;    // UsageError naming the field
+};
+
+struct GeneaKinematics {
+  std::vector<double> acceleration_ref, acceleration_pred, jerk_ref, jerk_pred;  // per joint
+  double mean_acceleration_ref = 0, mean_acceleration_pred = 0, mean_jerk_ref = 0, mean_jerk_pred = 0;
+  std::vector<double> edges;                                // speed bin edges
+  std::vector<int64_t> speed_counts_ref, speed_counts_pred;  // per bin
+  int64_t speed_beyond_ref = 0, speed_beyond_pred = 0;        // speeds past the last edge
+  double hellinger_speed = 0;
+};
+
+// numpy.arange(start, stop, step) for step > 0: ceil((stop − start)/step) values start + i·step.
+std::vector<double> numpy_arange(double start, double stop, double step);
+
+// ref and pred [T, D] positions (same D; T may differ, ≥ 4 each). ShapeError otherwise, and
+// when either histogram counts nothing (every speed beyond the range).
+GeneaKinematics genea_kinematics(const torch::Tensor& ref, const torch::Tensor& pred,
+                                 const GeneaKinematicsOptions& options);
+
 }  // namespace motion::eval

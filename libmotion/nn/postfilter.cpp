@@ -143,6 +143,13 @@ torch::Tensor PostFilterAeImpl::forward(const torch::Tensor& x) {
   return mlp_->forward(x);
 }
 
+torch::Tensor PostFilterAeImpl::encode(const torch::Tensor& x) {
+  if (x.dim() != 2 || x.size(1) != options_.values())
+    throw ShapeError("postfilter: input must be [B, " + std::to_string(options_.values()) +
+                     "], got " + c10::str(x.sizes()));
+  return mlp_->forward_range(x, 0, static_cast<int64_t>(options_.hidden().size()) + 1);
+}
+
 LossTerms PostFilterAeImpl::loss(const torch::Tensor& input, const torch::Tensor& target) {
   auto in = input;
   if (options_.input_noise() > 0 && is_training())

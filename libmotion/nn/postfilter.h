@@ -80,6 +80,9 @@ class PostFilterAeImpl : public NetworkImpl {
   DataLayout layout() const override;
   LossTerms loss(const torch::Tensor& input, const torch::Tensor& target) override;
   torch::Tensor predict(const torch::Tensor& input) override { return forward(input); }
+  // The bottleneck code of flattened windows: [B, window·dim] → [B, bottleneck] (the first
+  // half of forward, its activations included; the feature space of FGD, eval/fgd.h).
+  torch::Tensor encode(const torch::Tensor& x);
   void set_target_variance(const torch::Tensor& variance) override;
   // Filters a whole stream [T, dim] by overlap-add of the AE over windows (no gradient).
   torch::Tensor filter(const torch::Tensor& x);
