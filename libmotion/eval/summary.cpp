@@ -17,7 +17,7 @@ Summary summarise(const std::vector<Evaluation>& evals, const std::vector<double
   if (!mse.empty() && mse.size() != evals.size())
     throw UsageError("summarise: " + std::to_string(mse.size()) + " MSE values for " +
                      std::to_string(evals.size()) + " evaluations");
-  std::vector<double> nmse, cca, speed, acc, jerk, r_speed, r_acc, r_jerk, h_speed, h_acc, h_jerk, mae;
+  std::vector<double> nmse, cca, speed, acc, jerk, r_speed, r_acc, r_jerk, h_speed, h_acc, h_jerk, mae, beat, r_beat;
   std::vector<TwvResult> twvs;
   for (const auto& e : evals) {
     nmse.push_back(e.nmse.nmse);
@@ -33,6 +33,8 @@ Summary summarise(const std::vector<Evaluation>& evals, const std::vector<double
     h_acc.push_back(e.kinematics.hellinger_acceleration);
     h_jerk.push_back(e.kinematics.hellinger_jerk);
     if (e.position_error) mae.push_back(e.position_error->mae);
+    if (e.beat_pred && e.beat_pred->score) beat.push_back(*e.beat_pred->score);
+    if (e.beat_ref && e.beat_ref->score) r_beat.push_back(*e.beat_ref->score);
   }
   Summary s;
   s.sequences = static_cast<int64_t>(evals.size());
@@ -50,6 +52,8 @@ Summary summarise(const std::vector<Evaluation>& evals, const std::vector<double
   s.hellinger_acceleration = mean_of(h_acc);
   s.hellinger_jerk = mean_of(h_jerk);
   s.mae = mean_of(mae);
+  s.beat_alignment = mean_of(beat);
+  s.beat_alignment_ref = mean_of(r_beat);
   return s;
 }
 
@@ -69,7 +73,9 @@ nlohmann::json Summary::to_json() const {
           {"hellinger_speed", hellinger_speed},
           {"hellinger_acceleration", hellinger_acceleration},
           {"hellinger_jerk", hellinger_jerk},
-          {"mae", mae}};
+          {"mae", mae},
+          {"beat_alignment", beat_alignment},
+          {"beat_alignment_ref", beat_alignment_ref}};
 }
 
 }  // namespace motion::eval

@@ -1,7 +1,7 @@
 #pragma once
 // One summary of a system's evaluations over several recordings (or segments): the mean of each
 // per-recording metric of eval::evaluate (NMSE, local CCA — thesis eq. 3.7 —, kinematics and
-// their histogram distances, position error) and the TWV of the peaks pooled over recordings
+// their histogram distances, position error, beat alignment) and the TWV of the peaks pooled over recordings
 // (thesis Table 3.5: counts summed, then P_miss, P_FA and TWV), plus the mean of an optional
 // extra per-recording MSE (thesis Table 5.3: MSE of standardised motion). What the chapter
 // recipes put into results.json for every system, part and filter.
@@ -25,10 +25,14 @@ struct Summary {
   double speed_ref = 0, acceleration_ref = 0, jerk_ref = 0;
   double hellinger_speed = 0, hellinger_acceleration = 0, hellinger_jerk = 0;
   double mae = 0;  // mean absolute position error (NaN unless the streams were positions)
+  // Beat alignment of the prediction's and the reference's kinematic beats with the speech
+  // onsets (docs/metrics.md), means over the evaluations that have a score (NaN for none).
+  double beat_alignment = 0, beat_alignment_ref = 0;
 
   // {sequences, nmse, local_cca, mse, twv: {p_miss, p_fa, twv, n_true, n_correct, n_spurious},
   //  speed, acceleration, jerk, speed_ref, acceleration_ref, jerk_ref, hellinger_speed,
-  //  hellinger_acceleration, hellinger_jerk, mae}; NaN is written as null.
+  //  hellinger_acceleration, hellinger_jerk, mae, beat_alignment, beat_alignment_ref}; NaN is
+  //  written as null.
   nlohmann::json to_json() const;
 };
 

@@ -34,12 +34,14 @@ const std::vector<std::string>& kinds();  // feature kinds: wave, mfcc
 // The configuration, and where the models go.
 struct Context {
   std::string out;
-  ConfigNode cfg, dc, dd, rg, fs_, pf, an, ev, sy;
+  ConfigNode cfg, dc, dd, rg, fs_, pf, fg, an, ev, sy;
   std::string data_key;
   eval::LocalCcaOptions cca;  // window, hop and reg of the stacked-feature analysis
   int64_t fit_frames = 20000;
   std::vector<int64_t> stack_widths, dc_widths;
   double beta_variant = 0;
+  int64_t fgd_hop = 15;     // frames between FGD chunks (section fgd)
+  double beat_sigma = 0.1;  // s, beat-alignment tolerance (section fgd)
   int64_t mfcc_context = 0;
   std::string synth_rep;
   std::vector<std::string> extra_audio;
@@ -72,6 +74,10 @@ std::map<std::string, std::vector<data::Sequence>> with_features(
     const BodyData& d, const std::map<std::string, std::vector<torch::Tensor>>& emb, core::Normalizer& norm);
 ConfigNode postfilter_model(const Context& c, const BodyData& d);
 std::string postfilter_dir(const Context& c, const BodyData& d);
+// FGD's feature extractor (docs/metrics.md): a chunk autoencoder (section fgd, models/fgd_ae.yaml)
+// of the standardised modelled motion, trained on the training segments.
+std::shared_ptr<nn::NetworkImpl> train_fgd_extractor(const Context& c, BodyData& d);
+int64_t fgd_chunk_length(const Context& c);  // the extractor's window, frames
 
 // x [T, D] -> [T, (2c+1)·D]: frames t−c .. t+c, frame-major, clamped at the ends.
 torch::Tensor stack_frames(const torch::Tensor& x, int64_t c);
@@ -101,8 +107,9 @@ const std::vector<std::string>& systems();  // table 5.3's systems
 std::string prediction_path(const StageRunner& runner, const std::string& system, const std::string& part,
                             const data::Sequence& q);
 json regression(const Context& c, BodyData& data, const StageRunner& runner);
-// Stage evaluation: the body post-filter, then MSE, NMSE, local CCA and kinematics (table 5.3).
-json evaluation(const Context& c, BodyData& data, const StageRunner& runner);
+// Stage evaluation: the body post-filter, then MSE, NMSE, local CCA and kinematics (table 5.3);
+// beyond the thesis, FGD (learned and raw), diversity and beat alignment (docs/metrics.md).
+json evaluation(const Context& c, BodyData& data, const std::string& corpus_root, const StageRunner& runner);
 
 struct ReportInputs {
   std::string corpus_root;

@@ -42,6 +42,12 @@ postfilter:
   model: postfilter_body.yaml   # 30 x 45 = 1350 values
   set: {}
   train: {epochs: 500, batch_size: 4096, learning_rate: 2.0e-4, patience: 20}
+fgd:                        # FGD's feature extractor (docs/metrics.md): chunk autoencoder of the motion
+  model: fgd_ae.yaml        # 30-frame chunks (GENEA: 30/60/90 via set: {window: ...}); dim follows the data
+  set: {}
+  hop: 15                   # (ours) frames between chunks
+  beat_sigma: 0.1           # (ours) beat-alignment tolerance, s
+  train: {epochs: 500, batch_size: 4096, learning_rate: 2.0e-4, patience: 20}
 synthesis:
   representation: rotvec    # BVH output needs joint rotations
   audio: []                 # extra audio files to synthesise (besides split.test and audio-only takes)

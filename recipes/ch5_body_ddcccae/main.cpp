@@ -4,7 +4,9 @@
 //   dcccae     single CCCAEs over 1 and 7 stacked waveform frames (table 5.2 DCCCAE rows)
 //   ddcccae    the double DCCCAE, without and with the cross-embedding CCA term (table 5.2)
 //   regression M_MFCC, M_DCCCAE, M_D-DCCCAE "7to7" (and the cross-embedding variant)
-//   evaluation the body post-filter; MSE, local CCA, kinematics per system (table 5.3)
+//   evaluation the body post-filter; MSE, local CCA, kinematics per system (table 5.3); FGD
+//              (a chunk autoencoder trained here), raw FGD, diversity, beat alignment
+//              (docs/metrics.md)
 //   synthesis  held-out audio to BVH in the corpus skeleton (rotation-vector systems)
 //   report     results.json / results.md / figures, a viewer per synthesised file
 // The stages' work is in systems.cpp, stages.cpp, report.cpp and synthesis.cpp.
@@ -35,7 +37,7 @@ const mr::RecipeInfo kRecipe{
     "Trinity corpus root (overrides corpus.root; empty: synthetic)",
     false,
     {"corpus", "split", "data", "analysis", "dcccae", "ddcccae", "regressor", "frame_to_sequence",
-     "postfilter", "synthesis", "eval", "threads"}};
+     "postfilter", "fgd", "synthesis", "eval", "threads"}};
 
 int run(mr::Recipe& r) {
   const std::string& out = r.out;
@@ -100,9 +102,9 @@ int run(mr::Recipe& r) {
   runner.run("regression", reg_key, [&] { return ch5::regression(c, data, runner); });
 
   // Stage evaluation: the body post-filter, then MSE (standardised motion), NMSE, local CCA and
-  // kinematics of every system with and without it (table 5.3).
-  rep.results = runner.run("evaluation", mr::stage_key({"evaluation", reg_key, c.pf.dump(), c.ev.dump()}),
-                           [&] { return ch5::evaluation(c, data, runner); });
+  // kinematics of every system with and without it (table 5.3); FGD, diversity, beat alignment.
+  rep.results = runner.run("evaluation", mr::stage_key({"evaluation", reg_key, c.pf.dump(), c.fg.dump(), c.ev.dump()}),
+                           [&] { return ch5::evaluation(c, data, root, runner); });
 
   // Stage synthesis: held-out audio to BVH through the rotation-vector D-DCCCAE system; before the
   // report, which links a viewer per synthesised file.

@@ -72,18 +72,26 @@ json write_report(const Context& c, BodyData& data, const ReportInputs& in, cons
     eval::MarkdownTable kt;
     kt.caption = "Kinematics (validation, GENEA-style): mean speed, acceleration and jerk over joints "
                  "(units/s, /s², /s³), Hellinger distances of their histograms to the ground truth, NMSE" +
-                 std::string(eo.positions ? ", mean absolute position error" : "");
-    kt.header = {"System", "Filter", "Speed", "Accel.", "Jerk", "H speed", "H accel.", "H jerk", "NMSE", "MAE"};
+                 std::string(eo.positions ? ", mean absolute position error" : "") +
+                 "; FGD in the learned space of a chunk autoencoder and on raw chunks (standardised modelled "
+                 "motion, " + std::to_string(fgd_chunk_length(c)) + "-frame chunks), diversity (mean pairwise "
+                 "distance of the learned features), beat alignment of speech onsets and kinematic beats (σ = " +
+                 eval::format_value(eo.beat.sigma) + " s); docs/metrics.md";
+    kt.header = {"System", "Filter", "Speed", "Accel.", "Jerk", "H speed", "H accel.", "H jerk", "NMSE", "MAE",
+                 "FGD", "FGD raw", "Diversity", "Beat align."};
     const auto& g = results[systems().front()]["none"]["valid"];
     kt.rows.push_back({"Ground truth", "–", eval::format_value(opt(g["speed_ref"])), eval::format_value(opt(g["acceleration_ref"])),
-                       eval::format_value(opt(g["jerk_ref"])), "0", "0", "0", "0", "0"});
+                       eval::format_value(opt(g["jerk_ref"])), "0", "0", "0", "0", "0", "0", "0",
+                       eval::format_value(opt(g["diversity_ref"])), eval::format_value(opt(g["beat_alignment_ref"]))});
     for (const auto& sys : systems())
       for (const std::string f : {"none", "postfilter"}) {
         const auto& m = results[sys][f]["valid"];
         kt.rows.push_back({sys, f, eval::format_value(opt(m["speed"])), eval::format_value(opt(m["acceleration"])),
                            eval::format_value(opt(m["jerk"])), eval::format_value(opt(m["hellinger_speed"])),
                            eval::format_value(opt(m["hellinger_acceleration"])), eval::format_value(opt(m["hellinger_jerk"])),
-                           eval::format_value(opt(m["nmse"])), eval::format_value(opt(m["mae"]))});
+                           eval::format_value(opt(m["nmse"])), eval::format_value(opt(m["mae"])),
+                           eval::format_value(opt(m["fgd"])), eval::format_value(opt(m["fgd_raw"])),
+                           eval::format_value(opt(m["diversity"])), eval::format_value(opt(m["beat_alignment"]))});
       }
     r.add_table("kinematics", kt);
   }

@@ -2,9 +2,13 @@
 
 #include <filesystem>
 
+#include "libmotion/audio/io.h"
+#include "libmotion/audio/onsets.h"
 #include "libmotion/core/error.h"
 #include "libmotion/core/tensor_io.h"
+#include "libmotion/data/corpus.h"
 #include "libmotion/data/splits.h"
+#include "libmotion/eval/fgd.h"
 #include "libmotion/eval/summary.h"
 #include "libmotion/nn/postfilter.h"
 #include "libmotion/nn/run_sequence.h"
@@ -28,6 +32,12 @@ Context Context::from_config(const ConfigNode& cfg, const std::string& out) {
   c.fs_.check_keys({"model", "set", "train"});
   c.pf = cfg.child("postfilter");
   c.pf.check_keys({"model", "set", "train"});
+  c.fg = cfg.child("fgd");
+  c.fg.check_keys({"model", "set", "hop", "beat_sigma", "train"});
+  c.fgd_hop = c.fg.required<int64_t>("hop");
+  if (c.fgd_hop < 1) c.fg.fail("hop", "must be >= 1 frame");
+  c.beat_sigma = c.fg.required<double>("beat_sigma");
+  if (!(c.beat_sigma > 0)) c.fg.fail("beat_sigma", "must be > 0 s");
   c.an = cfg.child("analysis");
   c.an.check_keys({"widths", "fit_frames", "reg"});
   c.ev = cfg.child("eval");
@@ -71,6 +81,7 @@ eval::EvalOptions Context::eval_options(const std::string& representation) const
   eo.local_cca.hop = cca.hop;
   eo.joint_dims = 3;
   eo.positions = representation == "position";
+  eo.beat.sigma = beat_sigma;
   return eo;
 }
 
@@ -127,17 +138,88 @@ json regression(const Context& c, BodyData& data, const StageRunner& runner) {
   return j;
 }
 
-json evaluation(const Context& c, BodyData& data, const StageRunner& runner) {
+namespace {
+
+// FGD and diversity of the chunks of every sequence of a part pooled (docs/metrics.md), in the
+// learned space and raw; null (with a note) when the part gives fewer than 2 chunks.
+void add_fgd(json& j, const std::vector<torch::Tensor>& ref, const std::vector<torch::Tensor>& pred,
+             const eval::FgdExtractor& fx, int64_t hop) {
+  for (const bool raw : {false, true}) {
+    std::vector<torch::Tensor> fr, fp;
+    for (size_t i = 0; i < ref.size(); ++i) {
+      fr.push_back(raw ? eval::motion_chunks(ref[i], fx.chunk_length(), hop) : fx.features(ref[i], hop));
+      fp.push_back(raw ? eval::motion_chunks(pred[i], fx.chunk_length(), hop) : fx.features(pred[i], hop));
+    }
+    const auto a = torch::cat(fr, 0), b = torch::cat(fp, 0);
+    const std::string key = raw ? "fgd_raw" : "fgd";
+    if (a.size(0) < 2) {
+      j[key] = nullptr;
+      j[key + "_note"] = std::to_string(a.size(0)) + " chunk(s) of " + std::to_string(fx.chunk_length()) + " frames";
+      continue;
+    }
+    const auto r = eval::compare_features(a, b);
+    j[key] = r.fgd;
+    j[key + "_chunks"] = r.ref_chunks;
+    j[raw ? "diversity_raw" : "diversity"] = r.diversity_pred;
+    j[raw ? "diversity_raw_ref" : "diversity_ref"] = r.diversity_ref;
+  }
+}
+
+// The audio file of each segment's take: data::prepare_body_corpus names a segment
+// <take id>_<part><first frame>.
+std::map<std::string, std::vector<std::string>> segment_audio(const BodyData& data, const std::string& root) {
+  data::ScanOptions so;
+  so.skip_incomplete = true;
+  std::map<std::string, std::string> audio_of;  // take id -> audio file
+  for (const auto& f : data::scan_corpus(data::Layout::kTrinity, root, so).recordings) audio_of[f.id] = f.audio;
+  std::map<std::string, std::vector<std::string>> out;
+  for (const auto& p : parts())
+    for (const auto& q : data.parts.at(p).at("wave")) {
+      const std::string suffix = "_" + p + std::to_string(q.begin);
+      const bool named = q.id.size() > suffix.size() && q.id.compare(q.id.size() - suffix.size(), suffix.size(), suffix) == 0;
+      const auto f = named ? audio_of.find(q.id.substr(0, q.id.size() - suffix.size())) : audio_of.end();
+      if (f == audio_of.end()) throw IoError(root, "segment " + q.id + ": no take of the corpus has its name");
+      out[p].push_back(f->second);
+    }
+  return out;
+}
+
+}  // namespace
+
+json evaluation(const Context& c, BodyData& data, const std::string& corpus_root, const StageRunner& runner) {
   const auto eo = c.eval_options(data.representation);
   auto pf_net = train_postfilter(c, data);
   nn::AutoencoderFilter filter(std::dynamic_pointer_cast<nn::PostFilterAeImpl>(pf_net));
+  // FGD's feature extractor: a chunk autoencoder of the standardised modelled motion.
+  const eval::FgdExtractor fx(std::dynamic_pointer_cast<nn::PostFilterAeImpl>(train_fgd_extractor(c, data)), {});
+  // Onsets of each take's speech (once per file), then those inside each segment, from its start.
+  const auto audio = segment_audio(data, corpus_root);
+  std::map<std::string, std::vector<double>> take_onsets;
+  auto onsets_of = [&](const std::string& p, size_t i) {
+    const auto& file = audio.at(p).at(i);
+    if (!take_onsets.count(file)) {
+      const auto a = audio::read_audio(file);
+      take_onsets[file] = audio::spectral_flux_onsets(audio::mix_down(a), a.sample_rate).times;
+    }
+    const auto& q = data.parts.at(p).at("wave").at(i);
+    const double t0 = static_cast<double>(q.begin) / c.fps, t1 = t0 + static_cast<double>(q.y.size(0)) / c.fps;
+    std::vector<double> v;
+    for (double t : take_onsets[file])
+      if (t >= t0 && t < t1) v.push_back(t - t0);
+    return v;
+  };
   json j;
   for (const auto& sys : systems())
     for (const auto& p : parts()) {
       std::map<std::string, std::vector<eval::Evaluation>> evals;
       std::map<std::string, std::vector<double>> mse;
+      std::map<std::string, std::vector<torch::Tensor>> fgd_pred;
+      std::vector<torch::Tensor> fgd_ref;
       for (size_t i = 0; i < data.parts.at(p)["wave"].size(); ++i) {
         const auto& q = data.parts.at(p)["wave"][i];
+        auto eos = eo;
+        eos.onsets = onsets_of(p, i);
+        fgd_ref.push_back(q.y);
         const auto pred = core::read_npy(prediction_path(runner, sys, p, q));
         torch::Tensor filtered;
         {
@@ -147,10 +229,14 @@ json evaluation(const Context& c, BodyData& data, const StageRunner& runner) {
         const auto& ref = data.full_motion[p][i];
         for (const auto& [fname, z] : std::vector<std::pair<std::string, torch::Tensor>>{{"none", pred}, {"postfilter", filtered}}) {
           mse[fname].push_back((z.to(torch::kFloat64) - q.y.to(torch::kFloat64)).pow(2).mean().item<double>());
-          evals[fname].push_back(eval::evaluate(ref, data.to_full(z), data.all_channels, {}, eo));
+          evals[fname].push_back(eval::evaluate(ref, data.to_full(z), data.all_channels, {}, eos));
+          fgd_pred[fname].push_back(z);
         }
       }
-      for (const auto& [fname, v] : evals) j[sys][fname][p] = eval::summarise(v, mse[fname]).to_json();
+      for (const auto& [fname, v] : evals) {
+        j[sys][fname][p] = eval::summarise(v, mse[fname]).to_json();
+        add_fgd(j[sys][fname][p], fgd_ref, fgd_pred[fname], fx, c.fgd_hop);
+      }
     }
   return j;
 }

@@ -183,4 +183,15 @@ std::shared_ptr<nn::NetworkImpl> train_postfilter(const Context& c, BodyData& d)
                            d.parts["valid"]["wave"], postfilter_dir(c, d), d.representation + "/postfilter");
 }
 
+ConfigNode fgd_model(const Context& c, const BodyData& d) {
+  return model_node(c.fg, {{"dim", std::to_string(d.motion_dims())}});
+}
+int64_t fgd_chunk_length(const Context& c) { return model_node(c.fg).required<int64_t>("window"); }
+
+std::shared_ptr<nn::NetworkImpl> train_fgd_extractor(const Context& c, BodyData& d) {
+  return train::train_or_reuse(fgd_model(c, d), c.fg.child("train"), d.parts["train"]["wave"],
+                               d.parts["valid"]["wave"], model_dir(c, d, "fgd_ae", c.fg.dump()),
+                               d.representation + "/fgd_ae");
+}
+
 }  // namespace motion::recipes::ch5

@@ -38,6 +38,12 @@ postfilter:
   model: postfilter_body.yaml
   set: {window: 10, hop: 5, hidden: [64], bottleneck: 16}
   train: {epochs: 3, batch_size: 64, learning_rate: 1.0e-3, deterministic: true}
+fgd:
+  model: fgd_ae.yaml
+  set: {window: 10, hop: 5, hidden: [32], bottleneck: 8}
+  hop: 5
+  beat_sigma: 0.1
+  train: {epochs: 3, batch_size: 64, learning_rate: 1.0e-3, deterministic: true}
 synthesis: {representation: rotvec, audio: []}
 eval: {cca_window: 60, cca_hop: 30}
 threads: {intra_op: 1, inter_op: 1}

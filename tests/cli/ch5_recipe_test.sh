@@ -60,6 +60,15 @@ for sys_, by_filter in res.items():
     for f, parts in by_filter.items():
         for p, m in parts.items():
             assert -1 <= m["local_cca"] <= 1 and m["mse"] >= 0 and m["hellinger_speed"] >= 0, (sys_, f, p, m)
+            # docs/metrics.md: FGD (learned and raw), diversity, beat alignment.
+            assert m["fgd"] >= 0 and m["fgd_raw"] >= 0 and m["diversity"] >= 0, (sys_, f, p, m)
+            assert 0 <= m["beat_alignment"] <= 1 and 0 <= m["beat_alignment_ref"] <= 1, (sys_, f, p, m)
+kt = table("kinematics")
+assert kt["header"][-4:] == ["FGD", "FGD raw", "Diversity", "Beat align."], kt["header"]
+for row in kt["rows"]:
+    assert all(c != "–" for c in row[-2:]), row
+    if row[0] != "Ground truth":
+        assert float(row[-4]) >= 0 and float(row[-3]) >= 0 and 0 <= float(row[-1]) <= 1, row
 PY
 
 # The synthesised BVH: 20 fps, one frame per 50 ms of audio, the corpus skeleton.

@@ -56,6 +56,7 @@ TEST_CASE("summarise: means of the per-recording metrics, pooled TWV", "[summary
   REQUIRE(n_true > 0);
   CHECK(s.twv.p_miss == Approx(1.0 - static_cast<double>(n_correct) / static_cast<double>(n_true)));
   CHECK(std::isnan(s.mae));  // rotations, not positions
+  CHECK(std::isnan(s.beat_alignment));  // no onsets given
   const auto j = s.to_json();
   CHECK(j["nmse"].get<double>() == s.nmse);
   CHECK(j["twv"]["n_true"].get<int64_t>() == n_true);
@@ -68,6 +69,25 @@ TEST_CASE("summarise: means of the per-recording metrics, pooled TWV", "[summary
   CHECK(std::isnan(none.nmse));
   CHECK(none.twv.n_true == 0);
   CHECK_THROWS_AS(summarise(evals, {1.0}), UsageError);
+}
+
+TEST_CASE("summarise: beat alignment, mean over the evaluations that have a score", "[summary]") {
+  EvalOptions o;
+  o.beat.joint_dims = 3;
+  std::vector<Evaluation> evals;
+  for (uint64_t seed : {4, 5, 6}) {
+    auto [ref, pred] = streams(200, seed);
+    if (seed != 6) o.onsets = std::vector<double>{0.5, 1.0 * static_cast<double>(seed)};
+    else o.onsets.reset();  // the third has no onsets: left out of the means
+    evals.push_back(evaluate(ref, pred, {"rx", "ry", "rz"}, {}, o));
+  }
+  REQUIRE(evals[0].beat_pred->score);
+  REQUIRE(evals[1].beat_ref->score);
+  REQUIRE_FALSE(evals[2].beat_pred);
+  const auto s = summarise(evals);
+  CHECK(s.beat_alignment == Approx((*evals[0].beat_pred->score + *evals[1].beat_pred->score) / 2));
+  CHECK(s.beat_alignment_ref == Approx((*evals[0].beat_ref->score + *evals[1].beat_ref->score) / 2));
+  CHECK(s.to_json()["beat_alignment"].get<double>() == s.beat_alignment);
 }
 
 TEST_CASE("mean_of: mean, NaN for none", "[summary]") {
