@@ -11,7 +11,7 @@
 #include "libmotion/eval/metrics.h"
 #include "libmotion/nn/factory.h"
 #include "libmotion/nn/postfilter.h"
-#include "libmotion/train/trainer.h"
+#include "libmotion/nn/weights.h"
 
 namespace fs = std::filesystem;
 
@@ -95,7 +95,7 @@ FgdExtractor FgdExtractor::load(const std::string& dir) {
   auto net = std::dynamic_pointer_cast<nn::PostFilterAeImpl>(base);
   if (!net) model.fail("type", "an FGD feature extractor is a postfilter (chunk autoencoder) run, got '" +
                                    base->kind() + "'");
-  train::load_weights(*net, weights);
+  nn::load_weights(*net, weights);
   core::Normalizer norm;
   if (fs::exists(norm_file)) norm = core::Normalizer::load(norm_file);
   FgdExtractor e(net, norm);

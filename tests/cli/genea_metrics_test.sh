@@ -9,7 +9,8 @@ set -euo pipefail
 rm -rf "$MOTION_SCRATCH"
 mkdir -p "$MOTION_SCRATCH"
 cd "$MOTION_SCRATCH"
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+need scipy "$MOTION_PYTHON" -c "import numpy, scipy.linalg, scipy.signal, scipy.ndimage"
 
 cat > ref_fd.py <<'PY'
 import numpy as np
@@ -151,7 +152,7 @@ with wave.open("clicks.wav", "wb") as w:
 fps, T = 20, 120
 steps = np.ones(T - 1)
 for f in (12, 29, 46, 62, 81, 104):  # slow-downs near the bursts (not exactly on them)
-    steps[f] = 0.2
+    steps[f] = 0.25  # exact in float64: no rounding-size minima
 pos = np.concatenate([[0], np.cumsum(steps)])
 ref = np.zeros((T, 6)); ref[:, 0] = pos; ref[:, 4] = 0.5 * pos
 pred = np.zeros((T, 6)); pred[:, 1] = np.cumsum(np.concatenate([[0], 1 + 0.3 * np.sin(np.arange(T - 1) * 0.9)]))
@@ -271,4 +272,4 @@ expect_error "nosuch.wav" "$MOTION" eval --ref bref.csv --pred bpred.csv --audio
 expect_error "beyond the histogram range" "$MOTION" eval --ref bref.csv --pred bref.csv \
   --genea --genea-range 0.01 --genea-bin-width 0.005
 expect_error "bin_width" "$MOTION" eval --ref ref.csv --pred pred.csv --genea --genea-bin-width 0 --joint-dims 1
-echo OK
+finish "OK"

@@ -13,8 +13,9 @@ using namespace motion::eval;
 
 namespace {
 // One joint moving along x by 1 unit per frame, except by `slow` at the given frame steps;
-// a second joint that never moves.
-torch::Tensor slowing_motion(int64_t T, const std::vector<int64_t>& slow_steps, double slow = 0.2) {
+// a second joint that never moves. Steps of 1 and 0.25 keep every position and difference exact
+// in float64 (with 0.2, 11.2 − 10.2 < 1 would be a strict minimum of rounding size).
+torch::Tensor slowing_motion(int64_t T, const std::vector<int64_t>& slow_steps, double slow = 0.25) {
   auto x = torch::zeros({T, 6}, torch::kFloat64);
   double pos = 0;
   for (int64_t t = 1; t < T; ++t) {
@@ -33,7 +34,7 @@ TEST_CASE("Kinematic beats are the strict minima of the mean joint speed", "[bea
   const auto s = mean_joint_speed(x, fps, o);
   REQUIRE(s.size(0) == 79);
   CHECK(s[0].item<double>() == Approx(0.5 * fps));   // mean of 1 unit/frame and 0
-  CHECK(s[10].item<double>() == Approx(0.1 * fps));
+  CHECK(s[10].item<double>() == Approx(0.125 * fps));
   const auto b = kinematic_beats(x, fps, o);
   REQUIRE(b.size() == 3);
   CHECK(b[0] == Approx(10.5 / fps));
