@@ -70,6 +70,57 @@ for row in kt["rows"]:
     if row[0] != "Ground truth":
         assert float(row[-4]) >= 0 and float(row[-3]) >= 0 and 0 <= float(row[-1]) <= 1, row
 PY
+# Raw FGD and its diversity (docs/metrics.md) recomputed from the saved predictions with
+# numpy/scipy: the chunks of every segment of a part pooled, the Fréchet distance by
+# scipy.linalg.sqrtm and, as the chunks may be fewer than their dimensions (singular
+# covariances, where sqrtm loses digits), by the eigenvalues of Σ1Σ2 (numpy.linalg.eigvals).
+need scipy "$MOTION_PYTHON" -c "import scipy.linalg"
+"$MOTION_PYTHON" - run1 "$cfg" <<'PY'
+import glob, json, os, sys
+import numpy as np
+from scipy import linalg
+from scipy.spatial.distance import pdist
+run = sys.argv[1]
+fg = {}
+section = False
+for line in open(sys.argv[2]):  # the fgd section of tiny.yaml: set.window and hop
+    if line.startswith("fgd:"):
+        section = True
+    elif section and not line.startswith(" "):
+        break
+    elif section and line.strip().startswith("set:"):
+        fg["window"] = int(line.split("window:")[1].split(",")[0])
+    elif section and line.strip().startswith("hop:"):
+        fg["hop"] = int(line.split(":")[1])
+L, h = fg["window"], fg["hop"]
+def chunks(x):
+    n = (len(x) - L) // h + 1
+    return np.stack([x[i * h:i * h + L].reshape(-1) for i in range(max(n, 0))]) if n > 0 else np.zeros((0, L * x.shape[1]))
+def stats(a):
+    return a.mean(0), np.cov(a, rowvar=False)
+res = json.load(open(os.path.join(run, "results.json")))["results"]
+checked = 0
+for part in ("train", "valid"):
+    files = sorted(glob.glob(os.path.join(run, "predictions", "reference", part, "*.npy")))
+    ref = np.concatenate([chunks(np.load(f).astype(np.float64)) for f in files])
+    for sysname in res:
+        pred = np.concatenate([chunks(np.load(os.path.join(run, "predictions", sysname, part, os.path.basename(f))).astype(np.float64))
+                               for f in files])
+        (m1, s1), (m2, s2) = stats(ref), stats(pred)
+        base = ((m1 - m2) ** 2).sum() + np.trace(s1) + np.trace(s2)
+        by_sqrtm = base - 2 * np.trace(np.real(linalg.sqrtm(s1 @ s2)))
+        by_eig = base - 2 * np.sqrt(np.clip(np.real(np.linalg.eigvals(s1 @ s2)), 0, None)).sum()
+        m = res[sysname]["none"][part]
+        assert m["fgd_raw_chunks"] == len(ref), (m["fgd_raw_chunks"], len(ref))
+        assert abs(m["fgd_raw"] - by_eig) <= 1e-6 * abs(by_eig), (sysname, part, m["fgd_raw"], by_eig)
+        # sqrtm of a singular product: agreement to its own accuracy, sqrt of rounding size.
+        assert abs(m["fgd_raw"] - by_sqrtm) <= 1e-3 * abs(by_sqrtm), (sysname, part, m["fgd_raw"], by_sqrtm)
+        for key, x in (("diversity_raw", pred), ("diversity_raw_ref", ref)):
+            want = pdist(x).mean()
+            assert abs(m[key] - want) <= 1e-9 * want, (sysname, part, key, m[key], want)
+        checked += 1
+print("raw FGD of %d system/part pairs equals numpy/scipy (%d-frame chunks, hop %d, %d dims)" % (checked, L, h, ref.shape[1]))
+PY
 
 # The synthesised BVH: 20 fps, one frame per 50 ms of audio, the corpus skeleton.
 bvh=$(sed -n 's/^motion: *//p' out1.txt | head -1)
