@@ -7,3 +7,10 @@ set_target_properties(motion_cli PROPERTIES OUTPUT_NAME motion RUNTIME_OUTPUT_DI
 target_link_libraries(motion_cli PRIVATE motion CLI11::CLI11)
 target_compile_options(motion_cli PRIVATE ${MOTION_WARNINGS})
 motion_use_pch(motion_cli)
+
+# The C++ client of `motion serve` shown in docs/serve.md.
+add_executable(serve_client serve_client/main.cpp)
+set_target_properties(serve_client PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+target_link_libraries(serve_client PRIVATE motion)
+target_compile_options(serve_client PRIVATE ${MOTION_WARNINGS})
+motion_use_pch(serve_client)

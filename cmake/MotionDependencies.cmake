@@ -9,3 +9,5 @@ pkg_check_modules(soxr REQUIRED IMPORTED_TARGET soxr)
 pkg_check_modules(sleef REQUIRED IMPORTED_TARGET sleef)
 pkg_check_modules(xxhash REQUIRED IMPORTED_TARGET libxxhash)
 find_package(Threads REQUIRED)
+# Boost.Beast / Asio (header-only) for `motion serve` (libmotion/serve).
+find_package(Boost 1.74 REQUIRED)

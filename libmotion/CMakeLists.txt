@@ -58,3 +58,7 @@ target_sources(motion PRIVATE ${MOTION_VIEWER_ASSETS})
 # Plain text, no LibTorch: no precompiled header; the literals exceed ISO's 64 KiB minimum.
 set_source_files_properties(${MOTION_VIEWER_ASSETS} PROPERTIES SKIP_PRECOMPILE_HEADERS ON
   COMPILE_OPTIONS "-Wno-overlength-strings")
+
+# Boost.Beast is header-only and stays out of the public headers (libmotion/serve/*.h), so
+# consumers of the installed library do not need Boost.
+target_include_directories(motion SYSTEM PRIVATE ${Boost_INCLUDE_DIRS})

@@ -10,13 +10,13 @@ build_pkgs=(
   libtorch-dev libopenblas0-pthread
   libsndfile1-dev libsoxr-dev libyaml-cpp-dev libspdlog-dev libfmt-dev
   catch2 libcli11-dev nlohmann-json3-dev libxxhash-dev libbenchmark-dev libsleef-dev
-  libjs-three
+  libjs-three libboost-dev
 )
 # Reference tools and data the tests compare against.
 test_pkgs=(
   python3 python3-numpy python3-scipy python3-sklearn python3-torch python3-yaml
   sptk espeak-ng alsa-utils sox xxhash
-  chromium chromium-driver python3-pil
+  chromium chromium-driver python3-pil python3-websockets
 )
 # Blender, for the BVH import checks: large, so MOTION_SETUP_OPTIONAL=0 leaves it out; the
 # tests then fail unless they run with MOTION_ALLOW_SKIP=1 (shown as skipped).

@@ -3,7 +3,9 @@
 #include <soxr.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "libmotion/core/error.h"
 
@@ -37,6 +39,79 @@ torch::Tensor resample(const torch::Tensor& x, double from, double to) {
     // soxr may deliver one sample fewer than the rounded length; the rest stays zero.
   }
   return x.dim() == 1 ? out[0] : out;
+}
+
+}  // namespace motion::audio
+
+namespace motion::audio {
+
+StreamResampler::StreamResampler(double from, double to) : from_(from), to_(to) {
+  if (!(from > 0) || !(to > 0) || !std::isfinite(from) || !std::isfinite(to))
+    throw ShapeError("StreamResampler: sample rates must be positive, got " + std::to_string(from) +
+                     " -> " + std::to_string(to));
+  if (from == to) return;
+  const soxr_io_spec_t io = soxr_io_spec(SOXR_FLOAT32_I, SOXR_FLOAT32_I);
+  const soxr_quality_spec_t quality = soxr_quality_spec(SOXR_HQ, 0);  // as resample()
+  soxr_error_t err = nullptr;
+  soxr_ = soxr_create(from, to, 1, &err, &io, &quality, nullptr);
+  if (err || !soxr_) throw Error(std::string("StreamResampler: libsoxr failed: ") + (err ? err : "no resampler"));
+}
+
+StreamResampler::~StreamResampler() {
+  if (soxr_) soxr_delete(soxr_);
+}
+
+double StreamResampler::delay_seconds() const { return soxr_ ? soxr_delay(soxr_) / to_ : 0.0; }
+
+namespace {
+
+// Runs `n` samples (or, with in == nullptr, the end of input) through `s`; appends the output.
+void drain(soxr_t s, const float* in, size_t n, double ratio, std::vector<float>& out) {
+  size_t pos = 0;
+  for (;;) {
+    const size_t room = static_cast<size_t>(std::ceil((n - pos) * ratio)) + 1024;
+    const size_t base = out.size();
+    out.resize(base + room);
+    size_t idone = 0, odone = 0;
+    soxr_error_t err = soxr_process(s, in ? in + pos : nullptr, in ? n - pos : 0, &idone,
+                                    out.data() + base, room, &odone);
+    if (err) throw Error(std::string("StreamResampler: libsoxr failed: ") + err);
+    out.resize(base + odone);
+    pos += idone;
+    // Done when the input is consumed and the output buffer was not the limit.
+    if ((!in || pos == n) && odone < room) return;
+  }
+}
+
+}  // namespace
+
+torch::Tensor StreamResampler::push(const torch::Tensor& x) {
+  if (finished_) throw UsageError("StreamResampler: push() after finish()");
+  if (!x.defined() || x.dim() != 1 || !x.is_floating_point())
+    throw ShapeError("StreamResampler: input must be 1-D floating point");
+  torch::Tensor in = x.to(torch::kFloat32).contiguous();
+  in_ += in.size(0);
+  if (!soxr_) {
+    out_ += in.size(0);
+    return in.clone();
+  }
+  std::vector<float> out;
+  if (in.size(0) > 0) drain(soxr_, in.data_ptr<float>(), static_cast<size_t>(in.size(0)), to_ / from_, out);
+  out_ += static_cast<int64_t>(out.size());
+  return torch::from_blob(out.data(), {static_cast<int64_t>(out.size())}, torch::kFloat32).clone();
+}
+
+torch::Tensor StreamResampler::finish() {
+  if (finished_) throw UsageError("StreamResampler: finish() called twice");
+  finished_ = true;
+  if (!soxr_) return torch::zeros({0}, torch::kFloat32);
+  std::vector<float> out;
+  drain(soxr_, nullptr, 0, to_ / from_, out);
+  // resample()'s length: at most round(n * to / from) samples, a missing last one is zero.
+  const int64_t want = resampled_length(in_, from_, to_) - out_;
+  out.resize(static_cast<size_t>(std::max<int64_t>(0, want)), 0.0f);
+  out_ += static_cast<int64_t>(out.size());
+  return torch::from_blob(out.data(), {static_cast<int64_t>(out.size())}, torch::kFloat32).clone();
 }
 
 }  // namespace motion::audio

@@ -4,6 +4,10 @@
 // 120 dB). E.g. 44.1 / 48 / 22.05 / 16 kHz -> 4 kHz for the thesis's waveform features.
 #include <torch/types.h>
 
+#include <cstdint>
+
+struct soxr;
+
 namespace motion::audio {
 
 // x: [n] or [channels, n] floating point; returns float32 of the same rank with
@@ -14,5 +18,31 @@ torch::Tensor resample(const torch::Tensor& x, double from, double to);
 
 // The output length resample() produces for n input samples.
 int64_t resampled_length(int64_t n, double from, double to);
+
+// The same conversion of one mono signal that arrives in chunks (live input): push() takes the
+// next samples and returns those of the output that are ready, finish() the rest. The output
+// is resample() of the whole signal: the same filter (libsoxr HQ), round(n * to / from)
+// samples in all, the filter delay compensated, so the first output samples wait for
+// delay_seconds() of input. from == to passes the samples through.
+class StreamResampler {
+ public:
+  StreamResampler(double from, double to);  // ShapeError on non-positive rates
+  ~StreamResampler();
+  StreamResampler(const StreamResampler&) = delete;
+  StreamResampler& operator=(const StreamResampler&) = delete;
+
+  // x: [n] floating point (n may be 0); returns [k] float32, k >= 0. UsageError after finish().
+  torch::Tensor push(const torch::Tensor& x);
+  // Ends the input; returns the remaining output samples.
+  torch::Tensor finish();
+  // The filter's delay in seconds of output (0 when from == to).
+  double delay_seconds() const;
+
+ private:
+  double from_, to_;
+  soxr* soxr_ = nullptr;
+  int64_t in_ = 0, out_ = 0;
+  bool finished_ = false;
+};
 
 }  // namespace motion::audio

@@ -4,6 +4,7 @@
 #include <torch/torch.h>
 
 #include "libmotion/export/pipeline.h"
+#include "libmotion/export/spec_io.h"
 
 namespace motion::test {
 
@@ -40,6 +41,30 @@ inline exporting::PipelineSpec small_spec(bool lstm, int64_t context = 25, int64
   spec.stages.push_back(Stage::window_filter(50, 25, {random_dense(150, 20, "relu"), random_dense(20, 150, "identity")}));
   spec.stages.push_back(Stage::denormalize(torch::randn({3}) * 0.05, torch::rand({3}) * 0.2 + 0.05, "motion"));
   spec.channels = {"rx", "ry", "rz"};
+  spec.representation = "rotvec";
+  return spec;
+}
+
+// A small random body pipeline of the chapter-5 system's shape (export/from_run.h
+// body_pipeline): 2 kHz, 20 fps (hop 100), window 50, context +-3, a network to blocks of 6
+// frames of 5 values, block overlap (2 before, 3 after), a 10/5 sine^2 post-filter, de-normaliser,
+// and the 5 modelled columns filled into 9 channels (3 joints).
+inline exporting::PipelineSpec small_body_spec() {
+  using exporting::Stage;
+  exporting::PipelineSpec spec;
+  spec.sample_rate = 2000;
+  spec.fps = 20;
+  spec.stages.push_back(Stage::framing(50, 100));
+  spec.stages.push_back(Stage::normalize(torch::randn({50}) * 0.01, torch::rand({50}) * 0.2 + 0.05, "wave"));
+  spec.stages.push_back(Stage::context(3, 3));
+  spec.stages.push_back(Stage::network({random_dense(350, 16, "tanh"), random_dense(16, 30, "identity")}, "regressor"));
+  spec.stages.push_back(Stage::block_overlap(2, 3));
+  spec.stages.push_back(Stage::window_filter(10, 5, {random_dense(50, 16, "tanh"), random_dense(16, 50, "identity")},
+                                             exporting::sine2_weights(10)));
+  spec.stages.push_back(Stage::denormalize(torch::randn({5}) * 0.05, torch::rand({5}) * 0.2 + 0.05, "motion"));
+  spec.stages.push_back(Stage::fill_columns(torch::tensor({0, 2, 4, 5, 7}, torch::kInt64), torch::randn({9})));
+  for (const char* j : {"Hips", "Spine", "Head"})
+    for (const char* a : {"_rx", "_ry", "_rz"}) spec.channels.push_back(std::string(j) + a);
   spec.representation = "rotvec";
   return spec;
 }

@@ -1,0 +1,57 @@
+// audio::StreamResampler: a signal resampled in chunks equals audio::resample of the whole.
+#include <catch2/catch.hpp>
+#include <torch/torch.h>
+
+#include "libmotion/audio/resample.h"
+#include "libmotion/core/error.h"
+
+namespace au = motion::audio;
+
+namespace {
+
+torch::Tensor tone(int64_t n, double rate) {
+  torch::Tensor t = torch::arange(n, torch::kFloat64) / rate;
+  return (0.5 * torch::sin(2 * M_PI * 440 * t) + 0.2 * torch::sin(2 * M_PI * 1234 * t) + 0.05 * torch::randn({n}, torch::kFloat64))
+      .to(torch::kFloat32);
+}
+
+torch::Tensor chunked(const torch::Tensor& x, double from, double to, int64_t chunk) {
+  au::StreamResampler r(from, to);
+  std::vector<torch::Tensor> parts;
+  for (int64_t pos = 0; pos < x.size(0); pos += chunk) parts.push_back(r.push(x.slice(0, pos, std::min(pos + chunk, x.size(0)))));
+  parts.push_back(r.finish());
+  return torch::cat(parts);
+}
+
+}  // namespace
+
+TEST_CASE("a signal resampled in chunks equals resample() of the whole signal", "[resample][stream]") {
+  torch::manual_seed(3);
+  for (auto [from, to] : std::vector<std::pair<double, double>>{{16000, 4000}, {44100, 4000}, {8000, 4000}, {4000, 16000}}) {
+    const torch::Tensor x = tone(static_cast<int64_t>(from * 1.37), from);
+    const torch::Tensor whole = au::resample(x, from, to);
+    for (int64_t chunk : {1, 37, 640, 100000}) {
+      CAPTURE(from, to, chunk);
+      const torch::Tensor y = chunked(x, from, to, chunk);
+      REQUIRE(y.size(0) == au::resampled_length(x.size(0), from, to));
+      REQUIRE(y.size(0) == whole.size(0));
+      CHECK((y - whole).abs().max().item<double>() <= 1e-6);
+    }
+  }
+}
+
+TEST_CASE("the stream resampler passes equal rates through and reports its delay", "[resample][stream]") {
+  const torch::Tensor x = tone(1000, 4000);
+  au::StreamResampler same(4000, 4000);
+  CHECK(same.delay_seconds() == 0);
+  CHECK(torch::equal(same.push(x), x));
+  CHECK(same.finish().size(0) == 0);
+  au::StreamResampler down(16000, 4000);
+  CHECK(down.delay_seconds() > 0);
+  CHECK(down.delay_seconds() < 0.05);
+  // Nothing comes out before the filter has seen its delay of input.
+  CHECK(down.push(tone(16, 16000)).size(0) == 0);
+  down.finish();
+  CHECK_THROWS_AS(down.push(x), motion::UsageError);
+  CHECK_THROWS_AS(au::StreamResampler(0, 4000), motion::ShapeError);
+}

@@ -1,0 +1,339 @@
+// serve::Server on loopback: what a client receives equals `motion synth --stream` of the same
+// audio and chunking; faults (vanishing, garbage, oversize, not reading, floods) leave the
+// server up and the other sessions exact; stop() drains. Every wait is bounded by a timeout.
+#include <catch2/catch.hpp>
+#include <torch/torch.h>
+
+#include <boost/asio/connect.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/read.hpp>
+#include <boost/asio/write.hpp>
+
+#include <cerrno>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+#include <unistd.h>
+
+#include "export/test_specs.h"
+#include "libmotion/audio/io.h"
+#include "libmotion/core/tensor_io.h"
+#include "libmotion/serve/client.h"
+#include "libmotion/serve/server.h"
+
+namespace fs = std::filesystem;
+namespace ex = motion::exporting;
+namespace sv = motion::serve;
+namespace net = boost::asio;
+using tcp = net::ip::tcp;
+
+namespace {
+
+fs::path scratch() {
+  static const fs::path dir = [] {
+    auto d = fs::temp_directory_path() / ("motion_server_test." + std::to_string(::getpid()));
+    fs::remove_all(d);
+    fs::create_directories(d);
+    return d;
+  }();
+  return dir;
+}
+
+// head.pt (4 kHz, 100 fps, 3 channels) and body.pt (2 kHz, 20 fps, 9 channels).
+const std::vector<sv::ModelEntry>& models() {
+  static const std::vector<sv::ModelEntry> m = [] {
+    torch::manual_seed(11);
+    ex::export_model(motion::test::small_spec(true), (scratch() / "head.pt").string());
+    ex::export_model(motion::test::small_body_spec(), (scratch() / "body.pt").string());
+    return sv::load_models({(scratch() / "head.pt").string(), (scratch() / "body.pt").string()});
+  }();
+  return m;
+}
+
+// `motion synth --stream` of `audio` (a file) in chunks of chunk_ms.
+torch::Tensor synth_stream(const std::string& model, const std::string& audio, double chunk_ms) {
+  const std::string out = (scratch() / (fs::path(model).stem().string() + "_" + fs::path(audio).stem().string() + "_ref.npy")).string();
+  const std::string cmd = std::string(MOTION_CLI) + " -q synth --model " + (scratch() / model).string() + " --audio " + audio +
+                          " --out " + out + " --stream --chunk-ms " + std::to_string(chunk_ms) + " > /dev/null";
+  REQUIRE(std::system(cmd.c_str()) == 0);
+  return motion::core::read_npy(out).to(torch::kFloat32);
+}
+
+torch::Tensor as_tensor(const sv::Frames& f) {
+  return torch::from_blob(const_cast<float*>(f.values.data()), {static_cast<int64_t>(f.size()), f.dim}, torch::kFloat32).clone();
+}
+
+// Streams float32 samples in chunks of `chunk` and returns every frame received.
+sv::Frames stream_float(sv::Client& c, const torch::Tensor& x, int64_t chunk, int64_t from = 0, int64_t to = -1) {
+  if (to < 0) to = x.size(0);
+  sv::Frames got;
+  for (int64_t pos = from; pos < to; pos += chunk) {
+    const int64_t n = std::min(chunk, to - pos);
+    got.append(c.send_float32(x.data_ptr<float>() + pos, static_cast<size_t>(n)));
+  }
+  return got;
+}
+
+void check_frames(const sv::Frames& got, const torch::Tensor& expect, double fps) {
+  REQUIRE(static_cast<int64_t>(got.size()) == expect.size(0));
+  for (size_t t = 0; t < got.size(); ++t) {
+    REQUIRE(got.index[t] == static_cast<int64_t>(t));
+    REQUIRE(got.time[t] == Approx(t / fps).margin(1e-5));
+  }
+  const double diff = (as_tensor(got) - expect).abs().max().item<double>();
+  CAPTURE(diff);
+  CHECK(diff <= 1e-6);
+}
+
+struct Running {
+  std::unique_ptr<sv::Server> server;
+  std::thread thread;
+  explicit Running(sv::ServerOptions o) {
+    o.host = "127.0.0.1";
+    o.port = 0;
+    server = std::make_unique<sv::Server>(models(), o);
+    thread = std::thread([this] { server->run(); });
+  }
+  ~Running() {
+    if (thread.joinable()) {
+      server->stop();
+      thread.join();
+    }
+  }
+  uint16_t port() const { return server->port(); }
+};
+
+double rss_mb() {
+  std::ifstream f("/proc/self/status");
+  std::string line;
+  while (std::getline(f, line))
+    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  return 0;
+}
+
+// A raw TCP connection that writes `bytes` and waits (bounded) for the server to close it.
+bool closed_by_server(uint16_t port, const std::string& bytes, double timeout_s = 5) {
+  net::io_context ioc;
+  tcp::socket s(ioc);
+  s.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
+  boost::system::error_code ec;
+  if (!bytes.empty()) net::write(s, net::buffer(bytes), ec);
+  struct timeval tv{static_cast<long>(timeout_s), 0};
+  setsockopt(s.native_handle(), SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  char buf[4096];
+  for (int i = 0; i < 1000; ++i) {
+    const ssize_t n = ::recv(s.native_handle(), buf, sizeof buf, 0);
+    if (n == 0) return true;                       // orderly close
+    if (n < 0) return errno == ECONNRESET;         // reset counts; a timeout does not
+  }
+  return false;
+}
+
+// Waits (at most 2 s) until the server reports `n` open sessions.
+bool wait_sessions(uint16_t port, int n) {
+  for (int i = 0; i < 100; ++i) {
+    const auto [status, body] = sv::http_get("127.0.0.1", port, "/health");
+    if (status == 200 && nlohmann::json::parse(body)["sessions"] == n) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return false;
+}
+
+}  // namespace
+
+TEST_CASE("motion received over the socket equals motion synth --stream, head and body", "[serve][server]") {
+  Running srv({});
+  for (const std::string name : {"head", "body"}) {
+    CAPTURE(name);
+    const ex::Model& model = *(name == "head" ? models()[0] : models()[1]).model;
+    const double rate = model.sample_rate();
+    const torch::Tensor wave = motion::test::test_waveform(static_cast<int64_t>(rate * 6.3), rate, 4);
+    const std::string npy = (scratch() / (name + "_wave.npy")).string();
+    motion::core::write_npy(npy, wave);
+    const torch::Tensor expect = synth_stream(name + ".pt", npy, 40);
+    for (const char* output : {"json", "binary"}) {
+      CAPTURE(output);
+      sv::Client c("127.0.0.1", srv.port(), 10);
+      const auto ready = c.start({{"model", name}, {"format", "float32"}, {"output", output}});
+      CHECK(ready["latency_s"].get<double>() == Approx(model.meta()["latency_s"].get<double>()));
+      sv::Frames got = stream_float(c, wave, std::llround(0.040 * rate));
+      nlohmann::json end;
+      got.append(c.end(&end));
+      CHECK(end["reason"] == "client");
+      check_frames(got, expect, model.fps());
+    }
+  }
+  // int16 at the file's own rate (16 kHz), resampled by the server as synth resamples the file.
+  const std::string wav = std::string(MOTION_TEST_DATA_DIR) + "/audio/speech16k.wav";
+  const torch::Tensor expect = synth_stream("head.pt", wav, 40);
+  const torch::Tensor x = motion::audio::read_audio(wav).samples[0];
+  std::vector<int16_t> pcm(static_cast<size_t>(x.size(0)));
+  for (size_t i = 0; i < pcm.size(); ++i) pcm[i] = static_cast<int16_t>(std::lround(x[static_cast<int64_t>(i)].item<float>() * 32768));
+  sv::Client c("127.0.0.1", srv.port(), 10);
+  const auto ready = c.start({{"model", "head"}, {"sample_rate", 16000}});
+  CHECK(ready["resampler_delay_s"].get<double>() > 0);
+  sv::Frames got;
+  for (size_t pos = 0; pos < pcm.size(); pos += 640) got.append(c.send_int16(pcm.data() + pos, std::min<size_t>(640, pcm.size() - pos)));
+  got.append(c.end());
+  check_frames(got, expect, 100);
+}
+
+TEST_CASE("faults on loopback leave the server up and the other sessions exact", "[serve][server][faults]") {
+  sv::ServerOptions o;
+  o.max_sessions = 6;
+  o.max_pending_http = 4;
+  o.max_message_bytes = 256 * 1024;
+  o.max_pending_bytes = 256 * 1024;
+  o.handshake_timeout_s = 2;
+  o.idle_timeout_s = 300;  // `good` waits through the faults
+  Running srv(o);
+  const uint16_t port = srv.port();
+  const ex::Model& model = *models()[0].model;
+  const torch::Tensor wave = motion::test::test_waveform(4000 * 8, 4000, 9);
+  const std::string npy = (scratch() / "faults_wave.npy").string();
+  motion::core::write_npy(npy, wave);
+  const torch::Tensor expect = synth_stream("head.pt", npy, 40);
+
+  // A session that stays open through every fault below.
+  sv::Client good("127.0.0.1", port, 10);
+  good.start({{"model", "head"}, {"format", "float32"}});
+  sv::Frames got = stream_float(good, wave, 160, 0, 4000 * 2);
+  const double rss0 = rss_mb();
+
+  for (int round = 0; round < 3; ++round) {
+    // A client vanishing mid-stream: the socket goes away without a close frame.
+    {
+      auto v = std::make_unique<sv::Client>("127.0.0.1", port, 10);
+      v->start({{"model", "body"}, {"format", "float32"}});
+      stream_float(*v, motion::test::test_waveform(2000, 2000), 80);
+      v.reset();
+    }
+    // Garbage bytes instead of HTTP: the connection closes.
+    std::string junk(3000, '\0');
+    for (size_t i = 0; i < junk.size(); ++i) junk[i] = static_cast<char>((i * 7919 + round) & 0xff);
+    CHECK(closed_by_server(port, junk));
+    // Garbage inside a session: an error message, then the close.
+    {
+      sv::Client c("127.0.0.1", port, 10);
+      c.send_text("{\"type\": \"start\", oops");
+      const sv::Message m = c.read();
+      CHECK(nlohmann::json::parse(m.payload)["type"] == "error");
+      CHECK_THROWS_WITH(c.read(), Catch::Contains("1008"));
+    }
+    {
+      sv::Client c("127.0.0.1", port, 10);
+      c.start({{"model", "head"}});
+      const char odd[3] = {1, 2, 3};
+      c.send_binary(odd, 3);
+      CHECK_THROWS_WITH(sv::parse_frames(c.read()), Catch::Contains("not whole int16 samples"));
+      CHECK_THROWS(c.read());
+    }
+    // An oversize message: closed with 1009.
+    {
+      sv::Client c("127.0.0.1", port, 10);
+      c.start({{"model", "head"}});
+      std::vector<char> big(o.max_message_bytes + 2, 0);
+      c.send_binary(big.data(), big.size());
+      CHECK_THROWS_WITH(c.read(), Catch::Contains("1009"));
+    }
+    // A client that sends and never reads: dropped once its unsent output passes the bound.
+    {
+      sv::Client c("127.0.0.1", port, 10);
+      c.start({{"model", "head"}, {"format", "float32"}});
+      const torch::Tensor big = motion::test::test_waveform(4000 * 12, 4000, 3);  // 192 KB messages
+      bool dropped = false;
+      for (int i = 0; i < 400 && !dropped; ++i) {
+        try {
+          c.send_binary(big.data_ptr<float>(), static_cast<size_t>(big.size(0)) * 4);
+        } catch (const motion::IoError& e) {
+          CHECK_THAT(e.what(), !Catch::Contains("timed out"));  // the server cut it
+          dropped = true;
+        }
+      }
+      CHECK(dropped);
+    }
+    // A flood of connections beyond the limit: the extra ones are closed at once.
+    {
+      net::io_context ioc;
+      std::vector<tcp::socket> flood;
+      for (int i = 0; i < 40; ++i) {
+        flood.emplace_back(ioc);
+        flood.back().connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
+      }
+      // Polled without blocking for at most 5 s.
+      int closed = 0;
+      std::vector<bool> done(flood.size(), false);
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+      while (closed < 40 - 9 && std::chrono::steady_clock::now() < deadline) {
+        for (size_t i = 0; i < flood.size(); ++i) {
+          char b;
+          if (!done[i] && ::recv(flood[i].native_handle(), &b, 1, MSG_DONTWAIT) == 0) {
+            done[i] = true;
+            ++closed;
+          }
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
+      // Sessions + pending HTTP = 10 slots, one held by `good`: at least 40 - 9 are refused.
+      CHECK(closed >= 40 - 9);
+      // The open session still streams meanwhile.
+      got.append(stream_float(good, wave, 160, 4000 * (2 + round), 4000 * (3 + round)));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the flood's sockets close
+    // Sessions beyond max_sessions are refused with 503 (5 more fit beside `good`).
+    REQUIRE(wait_sessions(port, 1));
+    {
+      std::vector<std::unique_ptr<sv::Client>> full;
+      for (int i = 0; i < 5; ++i) full.push_back(std::make_unique<sv::Client>("127.0.0.1", port, 10));
+      CHECK_THROWS_WITH(sv::Client("127.0.0.1", port, 10), Catch::Contains("cannot open a session"));
+    }
+  }
+  // Health and metrics answer; the faults were counted.
+  const auto [hs, hb] = sv::http_get("127.0.0.1", port, "/health");
+  CHECK(hs == 200);
+  CHECK(nlohmann::json::parse(hb)["status"] == "ok");
+  const auto [ms, mb] = sv::http_get("127.0.0.1", port, "/metrics");
+  CHECK(ms == 200);
+  const auto metrics = nlohmann::json::parse(mb);
+  CHECK(metrics["errors"].get<int>() >= 3 * 4);
+  CHECK(metrics["sessions"]["refused"].get<int>() >= 3 * 31);
+  CHECK(metrics["chunk_compute_ms"]["p99"].get<double>() > 0);
+  CHECK(sv::http_get("127.0.0.1", port, "/nothing").first == 404);
+
+  got.append(stream_float(good, wave, 160, 4000 * 5, wave.size(0)));
+  nlohmann::json end;
+  got.append(good.end(&end));
+  check_frames(got, expect, model.fps());
+  const double rss1 = rss_mb();
+  std::cerr << "serve faults: RSS " << rss0 << " MB before, " << rss1 << " MB after 3 rounds of faults\n";
+  CHECK(rss1 - rss0 < 64);
+}
+
+TEST_CASE("an idle session is closed; stop() drains an open session with its last frames", "[serve][server]") {
+  sv::ServerOptions o;
+  o.idle_timeout_s = 0.5;
+  Running srv(o);
+  {
+    sv::Client idle("127.0.0.1", srv.port(), 10);
+    idle.start({{"model", "head"}});
+    const auto t0 = std::chrono::steady_clock::now();
+    CHECK_THROWS(idle.read());
+    CHECK(std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5));
+  }
+  const ex::Model& model = *models()[1].model;
+  const torch::Tensor wave = motion::test::test_waveform(2000 * 3, 2000, 5);
+  sv::Client c("127.0.0.1", srv.port(), 10);
+  c.start({{"model", "body"}, {"format", "float32"}});
+  sv::Frames got = stream_float(c, wave, 80);
+  srv.server->stop();
+  // The rest of the frames, then the end message, then the close.
+  got.append(sv::parse_frames(c.read()));
+  const auto end = nlohmann::json::parse(c.read().payload);
+  CHECK(end["reason"] == "shutdown");
+  CHECK(end["frames"] == model.forward(wave).size(0));
+  CHECK(static_cast<int64_t>(got.size()) == model.forward(wave).size(0));
+  CHECK((as_tensor(got) - model.forward(wave)).abs().max().item<double>() < 1e-5);
+  srv.thread.join();  // run() returned
+  CHECK_THROWS_AS(sv::Client("127.0.0.1", srv.port(), 2), motion::IoError);
+}
