@@ -30,14 +30,16 @@ set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/nn/dense_kernel.cpp PROP
 
 # The browser viewer (eval/viewer.h): three.js r111 from Debian's libjs-three and the page's own
 # files under eval/viewer/ are compiled into the library, so `motion view` writes self-contained
-# pages without a share directory or the source tree.
+# pages without a share directory or the source tree; live.js is the live mode that `motion serve`
+# adds to the page (serve/live.h).
 set(MOTION_THREE_JS_DIR /usr/share/javascript/three CACHE PATH "three.js r111 (Debian package libjs-three)")
 set(MOTION_VIEWER_FILES
   three_min_js=${MOTION_THREE_JS_DIR}/three.min.js
   orbit_controls_js=${MOTION_THREE_JS_DIR}/examples/js/controls/OrbitControls.js
   viewer_html=${CMAKE_CURRENT_SOURCE_DIR}/eval/viewer/viewer.html
   viewer_css=${CMAKE_CURRENT_SOURCE_DIR}/eval/viewer/viewer.css
-  viewer_js=${CMAKE_CURRENT_SOURCE_DIR}/eval/viewer/viewer.js)
+  viewer_js=${CMAKE_CURRENT_SOURCE_DIR}/eval/viewer/viewer.js
+  live_js=${CMAKE_CURRENT_SOURCE_DIR}/eval/viewer/live.js)
 set(MOTION_VIEWER_DEPENDS)
 foreach(entry ${MOTION_VIEWER_FILES})
   string(REGEX REPLACE "^[^=]*=" "" path "${entry}")

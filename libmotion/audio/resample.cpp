@@ -45,24 +45,6 @@ torch::Tensor resample(const torch::Tensor& x, double from, double to) {
 
 namespace motion::audio {
 
-StreamResampler::StreamResampler(double from, double to) : from_(from), to_(to) {
-  if (!(from > 0) || !(to > 0) || !std::isfinite(from) || !std::isfinite(to))
-    throw ShapeError("StreamResampler: sample rates must be positive, got " + std::to_string(from) +
-                     " -> " + std::to_string(to));
-  if (from == to) return;
-  const soxr_io_spec_t io = soxr_io_spec(SOXR_FLOAT32_I, SOXR_FLOAT32_I);
-  const soxr_quality_spec_t quality = soxr_quality_spec(SOXR_HQ, 0);  // as resample()
-  soxr_error_t err = nullptr;
-  soxr_ = soxr_create(from, to, 1, &err, &io, &quality, nullptr);
-  if (err || !soxr_) throw Error(std::string("StreamResampler: libsoxr failed: ") + (err ? err : "no resampler"));
-}
-
-StreamResampler::~StreamResampler() {
-  if (soxr_) soxr_delete(soxr_);
-}
-
-double StreamResampler::delay_seconds() const { return soxr_ ? soxr_delay(soxr_) / to_ : 0.0; }
-
 namespace {
 
 // Runs `n` samples (or, with in == nullptr, the end of input) through `s`; appends the output.
@@ -84,6 +66,36 @@ void drain(soxr_t s, const float* in, size_t n, double ratio, std::vector<float>
 }
 
 }  // namespace
+
+StreamResampler::StreamResampler(double from, double to) : from_(from), to_(to) {
+  if (!(from > 0) || !(to > 0) || !std::isfinite(from) || !std::isfinite(to))
+    throw ShapeError("StreamResampler: sample rates must be positive, got " + std::to_string(from) +
+                     " -> " + std::to_string(to));
+  if (from == to) return;
+  const soxr_io_spec_t io = soxr_io_spec(SOXR_FLOAT32_I, SOXR_FLOAT32_I);
+  const soxr_quality_spec_t quality = soxr_quality_spec(SOXR_HQ, 0);  // as resample()
+  soxr_error_t err = nullptr;
+  soxr_ = soxr_create(from, to, 1, &err, &io, &quality, nullptr);
+  if (err || !soxr_) throw Error(std::string("StreamResampler: libsoxr failed: ") + (err ? err : "no resampler"));
+  soxr_t twin = soxr_create(from, to, 1, &err, &io, &quality, nullptr);
+  if (err || !twin) soxr_delete(soxr_);
+  if (err || !twin) throw Error(std::string("StreamResampler: libsoxr failed: ") + (err ? err : "no resampler"));
+  const std::vector<float> second(static_cast<size_t>(std::ceil(from)), 0.0f);
+  std::vector<float> out;
+  try {
+    drain(twin, second.data(), second.size(), to / from, out);
+  } catch (...) {
+    soxr_delete(twin);
+    soxr_delete(soxr_);
+    throw;
+  }
+  soxr_delete(twin);
+  delay_s_ = std::max(0.0, static_cast<double>(second.size()) / from - static_cast<double>(out.size()) / to);
+}
+
+StreamResampler::~StreamResampler() {
+  if (soxr_) soxr_delete(soxr_);
+}
 
 torch::Tensor StreamResampler::push(const torch::Tensor& x) {
   if (finished_) throw UsageError("StreamResampler: push() after finish()");

@@ -35,10 +35,13 @@ class StreamResampler {
   torch::Tensor push(const torch::Tensor& x);
   // Ends the input; returns the remaining output samples.
   torch::Tensor finish();
-  // The filter's delay in seconds of output (0 when from == to).
-  double delay_seconds() const;
+  // How much input, in seconds, the resampler holds back before it releases the output for it
+  // (its filter's look-ahead and block), measured once at construction by running one second of
+  // silence through a twin resampler (0 when from == to).
+  double delay_seconds() const { return delay_s_; }
 
  private:
+  double delay_s_ = 0;
   double from_, to_;
   soxr* soxr_ = nullptr;
   int64_t in_ = 0, out_ = 0;

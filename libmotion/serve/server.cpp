@@ -19,6 +19,7 @@
 #include <thread>
 
 #include "libmotion/core/version.h"
+#include "libmotion/serve/live.h"
 
 namespace motion::serve {
 
@@ -65,6 +66,7 @@ struct Server::Impl {
 
   std::vector<ModelEntry> models;
   ServerOptions opt;
+  std::string live_page = live_page_html();  // GET /live
   // Declared before the io_context: connections destroyed with it still find the registry.
   mutable std::mutex mu;  // the registry and counters
   std::map<uint64_t, std::pair<std::weak_ptr<Conn>, net::any_io_executor>> conns;
@@ -377,13 +379,15 @@ class HttpConn : public Conn, public std::enable_shared_from_this<HttpConn> {
     if (req.method() != http::verb::get) return respond(req, http::status::method_not_allowed, "{\"error\":\"GET only\"}");
     if (path == "/health") return respond(req, http::status::ok, s_.health().dump());
     if (path == "/metrics") return respond(req, http::status::ok, s_.metrics().dump());
-    respond(req, http::status::not_found, "{\"error\":\"not found (/health, /metrics, ws /stream)\"}");
+    if (path == "/live") return respond(req, http::status::ok, s_.live_page, "text/html; charset=utf-8");
+    respond(req, http::status::not_found, "{\"error\":\"not found (/health, /metrics, /live, ws /stream)\"}");
   }
 
-  void respond(const http::request<http::string_body>& req, http::status status, std::string body) {
+  void respond(const http::request<http::string_body>& req, http::status status, std::string body,
+               const char* type = "application/json") {
     auto res = std::make_shared<http::response<http::string_body>>(status, req.version());
     res->set(http::field::server, "libmotion/" MOTION_VERSION);
-    res->set(http::field::content_type, "application/json");
+    res->set(http::field::content_type, type);
     res->keep_alive(false);
     res->body() = std::move(body);
     res->prepare_payload();

@@ -5,6 +5,8 @@
 //   GET /health            {"status":"ok", "sessions", "models"}
 //   GET /metrics           sessions (active, total, rejected), chunks per second, chunk compute
 //                          percentiles, frames, errors
+//   GET /live              the viewer page in live mode: microphone -> /stream -> moving head
+//                          (serve/live.h)
 //
 // Defaults are those of a server facing untrusted clients: loopback only, a bounded number of
 // sessions and of connections not yet upgraded (further ones are refused, the others go on),

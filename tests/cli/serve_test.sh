@@ -53,6 +53,109 @@ end = [l for l in open("py.txt") if l.startswith("# {")][0]
 assert '"reason": "client"' in end or '"reason":"client"' in end, end
 PY
 
+# Faults against the server process, its memory read from /proc before and after (VmRSS,
+# VmHWM): clients vanishing mid-stream, garbage bytes, an oversize message, a client that never
+# reads, a flood of connections; then a correct session still equals synth --stream.
+"$MOTION_PYTHON" - "$port" "$wav" "$server_pid" <<'PY'
+import asyncio, json, socket, sys, wave
+import numpy as np
+import websockets
+port, wav, pid = int(sys.argv[1]), sys.argv[2], int(sys.argv[3])
+url = "ws://127.0.0.1:%d/stream" % port
+
+def mem():
+    f = dict(l.split(":", 1) for l in open("/proc/%d/status" % pid))
+    return int(f["VmRSS"].split()[0]) / 1024, int(f["VmHWM"].split()[0]) / 1024
+
+with wave.open(wav) as w:
+    pcm = w.readframes(w.getnframes())
+
+async def vanish():
+    ws = await websockets.connect(url)
+    await ws.send(json.dumps({"type": "start", "sample_rate": 16000}))
+    await asyncio.wait_for(ws.recv(), 10)
+    await ws.send(pcm[:6400])
+    await asyncio.wait_for(ws.recv(), 10)
+    ws.transport.abort()  # gone without a close frame
+
+async def expect_close(send, code):
+    async with websockets.connect(url, max_size=None) as ws:
+        await ws.send(json.dumps({"type": "start", "sample_rate": 16000}))
+        await asyncio.wait_for(ws.recv(), 10)
+        await send(ws)
+        try:
+            while True:
+                await asyncio.wait_for(ws.recv(), 10)
+        except websockets.ConnectionClosed as e:
+            assert e.code == code, (e.code, code)
+
+async def never_reads():
+    # Sends 1 MiB messages and reads nothing: the server drops it once its unsent output passes
+    # the bound (the socket then fails), rather than buffering without end.
+    ws = await websockets.connect(url, max_queue=1)
+    await ws.send(json.dumps({"type": "start", "sample_rate": 16000}))
+    big = (pcm * 40)[:(1 << 20) - 2]
+    try:
+        for _ in range(400):
+            await asyncio.wait_for(ws.send(big), 10)
+        raise AssertionError("a client that never reads was not dropped")
+    except (websockets.ConnectionClosed, ConnectionError, asyncio.TimeoutError):
+        pass
+    ws.transport.abort()
+
+def flood(n):
+    socks = [socket.create_connection(("127.0.0.1", port), timeout=10) for _ in range(n)]
+    for s in socks:
+        s.close()
+
+async def good():
+    async with websockets.connect(url) as ws:
+        await ws.send(json.dumps({"type": "start", "sample_rate": 16000, "output": "binary"}))
+        await asyncio.wait_for(ws.recv(), 10)
+        out = []
+        for pos in range(0, len(pcm), 1280):
+            await ws.send(pcm[pos:pos + 1280])
+            out.append(await asyncio.wait_for(ws.recv(), 10))
+        await ws.send(json.dumps({"type": "end"}))
+        out.append(await asyncio.wait_for(ws.recv(), 10))
+        await asyncio.wait_for(ws.recv(), 10)
+    rows = []
+    for m in out:
+        k, d = np.frombuffer(m[4:12], "<u4")
+        rec = np.frombuffer(m[12:], np.dtype([("i", "<u4"), ("t", "<f4"), ("v", "<f4", (d,))]))
+        assert len(rec) == k
+        rows += list(rec["v"])
+    return np.array(rows)
+
+async def main():
+    rss0, hwm0 = mem()
+    for _ in range(3):
+        for _ in range(5):
+            await vanish()
+        s = socket.create_connection(("127.0.0.1", port), timeout=10)
+        s.sendall(bytes((i * 7919) & 0xff for i in range(3000)))
+        s.settimeout(10)
+        try:
+            while s.recv(4096):
+                pass
+        except ConnectionResetError:
+            pass
+        s.close()
+        await expect_close(lambda ws: ws.send(b"\0" * ((1 << 20) + 2)), 1009)
+        await expect_close(lambda ws: ws.send("garbage"), 1008)
+        await never_reads()
+        flood(60)
+    await asyncio.sleep(0.5)
+    got = await good()
+    ref = np.load("ref.npy")
+    assert got.shape == ref.shape and np.abs(got - ref).max() <= 1e-6, (got.shape, ref.shape)
+    rss1, hwm1 = mem()
+    print("server memory through 3 rounds of faults: VmRSS %.1f -> %.1f MB, VmHWM %.1f -> %.1f MB" % (rss0, rss1, hwm0, hwm1))
+    assert rss1 - rss0 < 64 and hwm1 - hwm0 < 64, "the server's memory grew by more than 64 MB"
+
+asyncio.run(main())
+PY
+
 # /health and /metrics; then SIGTERM while a session is open.
 "$MOTION_PYTHON" - "$port" "$wav" "$server_pid" <<'PY'
 import asyncio, json, os, signal, sys, urllib.request, wave
@@ -62,7 +165,7 @@ get = lambda p: json.load(urllib.request.urlopen("http://127.0.0.1:%d%s" % (port
 h = get("/health")
 assert h["status"] == "ok" and h["models"] == ["head"] and h["sessions"] == 0, h
 m = get("/metrics")
-assert m["sessions"]["total"] == 2 and m["chunks_total"] > 0 and m["chunk_compute_ms"]["p99"] > 0, m
+assert m["sessions"]["total"] >= 2 and m["errors"] >= 9 and m["chunks_total"] > 0 and m["chunk_compute_ms"]["p99"] > 0, m
 print("metrics:", json.dumps(m))
 with wave.open(wav) as w:
     pcm = w.readframes(16000)  # the first second
@@ -94,7 +197,7 @@ for _ in $(seq 150); do kill -0 "$server_pid" 2>/dev/null || break; sleep 0.1; d
 wait "$server_pid" || rc=$?
 server_pid=""
 [ "$rc" -eq 0 ] || fail "exit status $rc after SIGTERM"
-[ "$(grep -c 'info: session [0-9]' serve.log)" -eq 3 ] || fail "expected 3 session log lines: $(grep session serve.log)"
+[ "$(grep -c 'info: session [0-9]' serve.log)" -eq "$(( 3 + 3 * 8 + 1 ))" ] || fail "expected one log line per session: $(grep session serve.log)"
 grep -q "end: shutdown" serve.log || fail "no drained session in the log"
 grep -q "p99 compute" serve.log || fail "no p99 in the session log line"
 

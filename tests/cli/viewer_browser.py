@@ -24,9 +24,9 @@ FPS = 20
 
 
 class Browser:
-    """A WebDriver session of headless Chromium in a fresh profile."""
+    """A WebDriver session of headless Chromium in a fresh profile (extra_args: more flags)."""
 
-    def __init__(self, folder):
+    def __init__(self, folder, extra_args=()):
         with socket.socket() as s:
             s.bind(("127.0.0.1", 0))
             self.port = s.getsockname()[1]
@@ -43,7 +43,7 @@ class Browser:
                 "--disable-background-networking",
                 "--disable-component-update", "--disable-sync", "--no-first-run",
                 "--user-data-dir=" + self.profile, "--window-size=1000,720",
-                "--autoplay-policy=no-user-gesture-required"]
+                "--autoplay-policy=no-user-gesture-required"] + list(extra_args)
         caps = {"capabilities": {"alwaysMatch": {"browserName": "chrome", "goog:chromeOptions": {
             "binary": "/usr/bin/chromium", "args": args}}}}
         self.session = self.call("POST", "/session", caps)["sessionId"]

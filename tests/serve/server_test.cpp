@@ -104,11 +104,13 @@ struct Running {
   uint16_t port() const { return server->port(); }
 };
 
-double rss_mb() {
+// VmRSS (resident now) or VmHWM (peak resident) of this process, MB.
+double status_mb(const std::string& key = "VmRSS") {
   std::ifstream f("/proc/self/status");
   std::string line;
   while (std::getline(f, line))
-    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+    if (line.rfind(key + ":", 0) == 0) return std::stod(line.substr(key.size() + 1)) / 1024.0;
+  FAIL("no " + key + " in /proc/self/status");
   return 0;
 }
 
@@ -199,7 +201,7 @@ TEST_CASE("faults on loopback leave the server up and the other sessions exact",
   sv::Client good("127.0.0.1", port, 10);
   good.start({{"model", "head"}, {"format", "float32"}});
   sv::Frames got = stream_float(good, wave, 160, 0, 4000 * 2);
-  const double rss0 = rss_mb();
+  const double rss0 = status_mb(), hwm0 = status_mb("VmHWM");
 
   for (int round = 0; round < 3; ++round) {
     // A client vanishing mid-stream: the socket goes away without a close frame.
@@ -305,9 +307,11 @@ TEST_CASE("faults on loopback leave the server up and the other sessions exact",
   nlohmann::json end;
   got.append(good.end(&end));
   check_frames(got, expect, model.fps());
-  const double rss1 = rss_mb();
-  std::cerr << "serve faults: RSS " << rss0 << " MB before, " << rss1 << " MB after 3 rounds of faults\n";
+  const double rss1 = status_mb(), hwm1 = status_mb("VmHWM");
+  std::cerr << "serve faults: VmRSS " << rss0 << " MB before, " << rss1 << " MB after 3 rounds of faults; VmHWM " << hwm0
+            << " MB before, " << hwm1 << " MB after\n";
   CHECK(rss1 - rss0 < 64);
+  CHECK(hwm1 - hwm0 < 64);
 }
 
 TEST_CASE("an idle session is closed; stop() drains an open session with its last frames", "[serve][server]") {
@@ -334,6 +338,7 @@ TEST_CASE("an idle session is closed; stop() drains an open session with its las
   CHECK(end["frames"] == model.forward(wave).size(0));
   CHECK(static_cast<int64_t>(got.size()) == model.forward(wave).size(0));
   CHECK((as_tensor(got) - model.forward(wave)).abs().max().item<double>() < 1e-5);
+  CHECK_THROWS_WITH(c.read(), Catch::Contains("1001"));  // going away; answering it lets run() end
   srv.thread.join();  // run() returned
   CHECK_THROWS_AS(sv::Client("127.0.0.1", srv.port(), 2), motion::IoError);
 }

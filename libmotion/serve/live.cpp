@@ -1,0 +1,31 @@
+#include "libmotion/serve/live.h"
+
+#include <torch/torch.h>
+
+#include "libmotion/core/error.h"
+#include "libmotion/eval/viewer.h"
+
+namespace motion::eval::viewer_assets {
+// Generated at build time by cmake/EmbedText.cmake (libmotion/CMakeLists.txt).
+extern const char* const live_js;
+}  // namespace motion::eval::viewer_assets
+
+namespace motion::serve {
+
+std::string live_page_html() {
+  // The page starts with one still frame; live.js loads the model's track once the server's
+  // ready message gives its frame rate.
+  eval::ViewerPage page;
+  page.title = "libmotion live";
+  page.tracks.push_back(eval::head_track("live", torch::zeros({1, 3}), 100));
+  std::string html = eval::viewer_html(page);
+  std::string script = eval::viewer_assets::live_js;
+  // Inside <script>, "</" would end the element early.
+  for (size_t p = script.find("</"); p != std::string::npos; p = script.find("</", p + 3)) script.replace(p, 2, "<\\/");
+  const size_t body = html.rfind("</body>");
+  if (body == std::string::npos) throw Error("serve: the viewer page has no </body>");
+  html.insert(body, "<script>" + script + "</script>\n");
+  return html;
+}
+
+}  // namespace motion::serve

@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# motion serve's live page (/live) end to end in headless Chromium with a fake microphone playing
+# tests/data/audio/speech16k.wav (tests/cli/serve_live_browser.py): the frames the page receives
+# equal `motion synth --stream` of the samples it sent, and the head it shows is each frame's
+# rotation. Also: /live is a self-contained HTML page. Every wait is bounded.
+set -euo pipefail
+: "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SOURCE_DIR:?}" "${MOTION_SCRATCH:?}"
+rm -rf "$MOTION_SCRATCH"; mkdir -p "$MOTION_SCRATCH"; cd "$MOTION_SCRATCH"
+fail() { echo "FAIL: $*" >&2; [ -f serve.log ] && tail -20 serve.log >&2; exit 1; }
+for tool in /usr/bin/chromium /usr/bin/chromedriver; do
+  [ -x "$tool" ] || fail "$tool is needed (scripts/setup.sh installs chromium and chromium-driver)"
+done
+"$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/export/make_pipeline.py" p lstm > /dev/null
+"$MOTION" export --pipeline p/pipeline.yaml --out head.pt > /dev/null
+
+server_pid=""
+cleanup() { if [ -n "$server_pid" ]; then kill "$server_pid" 2>/dev/null || true; wait "$server_pid" 2>/dev/null || true; fi; }
+trap cleanup EXIT
+"$MOTION" serve --model head.pt --port 0 > serve.out 2> serve.log &
+server_pid=$!
+for _ in $(seq 100); do grep -q listening serve.out 2>/dev/null && break; sleep 0.1; done
+port=$("$MOTION_PYTHON" -c "import json; print(json.load(open('serve.out'))['port'])") || fail "no listening line"
+
+"$MOTION_PYTHON" - "$port" <<'PY'
+import sys, urllib.request
+r = urllib.request.urlopen("http://127.0.0.1:%s/live" % sys.argv[1], timeout=30)
+page = r.read().decode()
+assert r.headers["Content-Type"].startswith("text/html"), r.headers["Content-Type"]
+assert "window.motionLive" in page and "window.motionViewer" in page and "src=\"http" not in page
+print("live: /live is a self-contained page of %d bytes" % len(page))
+PY
+timeout 600 "$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/serve_live_browser.py" "$MOTION_SCRATCH" "$port" \
+  "$MOTION_SOURCE_DIR/tests/data/audio/speech16k.wav" "$MOTION" || fail "live page"
+grep -q "end: end" serve.log || fail "no session log line ending with the client's end"
+kill -TERM "$server_pid"
+rc=0; wait "$server_pid" || rc=$?
+server_pid=""
+[ "$rc" -eq 0 ] || fail "exit status $rc after SIGTERM"
+echo "serve_live_test: ok"
