@@ -19,6 +19,7 @@
 #include <cmath>
 #include <iostream>
 #include <thread>
+#include <spdlog/spdlog.h>
 
 #include "libmotion/serve/client.h"
 #include "libmotion/serve/server.h"
