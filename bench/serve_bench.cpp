@@ -12,6 +12,7 @@
 // frame's arrival; that is the model's fixed latency plus chunking, compute and transport.
 // N streams are sustained when the p99 chunk latency over all of them is under the chunk
 // duration. One JSON line per (model, N), then a summary line per model.
+#include <spdlog/spdlog.h>
 #include <torch/torch.h>
 
 #include <algorithm>
@@ -19,7 +20,6 @@
 #include <cmath>
 #include <iostream>
 #include <thread>
-#include <spdlog/spdlog.h>
 
 #include "libmotion/serve/client.h"
 #include "libmotion/serve/server.h"
