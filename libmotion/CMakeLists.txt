@@ -12,7 +12,7 @@ target_include_directories(motion PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(motion
   PUBLIC torch yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE PkgConfig::sndfile PkgConfig::soxr PkgConfig::xxhash PkgConfig::sleef)
+  PRIVATE PkgConfig::sndfile PkgConfig::soxr PkgConfig::xxhash PkgConfig::sleef Boost::headers SQLite::SQLite3)
 target_compile_options(motion PRIVATE ${MOTION_WARNINGS})
 if(MOTION_USE_PCH)
   target_precompile_headers(motion PRIVATE <torch/torch.h> <string> <vector> <memory>)
@@ -58,3 +58,8 @@ target_sources(motion PRIVATE ${MOTION_VIEWER_ASSETS})
 # Plain text, no LibTorch: no precompiled header; the literals exceed ISO's 64 KiB minimum.
 set_source_files_properties(${MOTION_VIEWER_ASSETS} PROPERTIES SKIP_PRECOMPILE_HEADERS ON
   COMPILE_OPTIONS "-Wno-overlength-strings")
+# The study server and statistics (libmotion/study): Boost headers and SQLite, no LibTorch in
+# most of them; app.cpp includes the viewer and keeps the precompiled header.
+foreach(f stats.cpp definition.cpp store.cpp analysis.cpp server.cpp)
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/study/${f} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+endforeach()
