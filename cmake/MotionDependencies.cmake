@@ -9,6 +9,7 @@ pkg_check_modules(soxr REQUIRED IMPORTED_TARGET soxr)
 pkg_check_modules(sleef REQUIRED IMPORTED_TARGET sleef)
 pkg_check_modules(xxhash REQUIRED IMPORTED_TARGET libxxhash)
 find_package(Threads REQUIRED)
-# Boost (headers only: Beast, Asio, Math) and SQLite, for the study server and its answers.
+# Boost (headers only: Beast, Asio, Math; in the default include path, so no target is linked and
+# no definition changes every file's flags) and SQLite, for the study server and its answers.
 find_package(Boost 1.74 REQUIRED)
 find_package(SQLite3 REQUIRED)

@@ -12,7 +12,7 @@ target_include_directories(motion PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(motion
   PUBLIC torch yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE PkgConfig::sndfile PkgConfig::soxr PkgConfig::xxhash PkgConfig::sleef Boost::headers SQLite::SQLite3)
+  PRIVATE PkgConfig::sndfile PkgConfig::soxr PkgConfig::xxhash PkgConfig::sleef SQLite::SQLite3)
 target_compile_options(motion PRIVATE ${MOTION_WARNINGS})
 if(MOTION_USE_PCH)
   target_precompile_headers(motion PRIVATE <torch/torch.h> <string> <vector> <memory>)

@@ -86,3 +86,4 @@ motion::app::Registrar reg(
         throw motion::UsageError("motion study: build, serve, export or analyse");
       };
     });
+}  // namespace

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "libmotion/core/error.h"
 #include "libmotion/study/app.h"

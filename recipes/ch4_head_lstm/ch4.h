@@ -56,7 +56,8 @@ struct Config {
   std::vector<Regressor> regressors;
   std::vector<System> systems;
   int64_t per_subject = 1;
-  double stim_seconds = 3;
+  double stim_min_seconds = 8, stim_max_seconds = 12;  // clip lengths drawn in this range (thesis §4.5.2)
+  int64_t stim_seed = 1;
   std::vector<std::string> stim_systems;
   // Reads everything but the corpora; `out` is the run folder (default cache RUN/cache).
   static Config from_config(const core::ConfigNode& cfg, const std::string& out);

@@ -37,6 +37,7 @@ regressors:
 eval: {cca_window: 300, cca_hop: 150, histogram_bins: 50}
 stimuli:
   per_subject: 10           # thesis: 10 samples of 8-12 s per subject
-  seconds: 10.0
+  seconds: [8.0, 12.0]      # each clip's length drawn at random in this range
+  seed: 1                   # the clips drawn (and the study's page orders) follow from it
   systems: [M_AE, M_CCCAE, M_MFCC, MR2_AE, MR2_CCCAE, MR2_MFCC]   # the thesis's MUSHRA systems
 threads: {intra_op: 1, inter_op: 1}

@@ -28,5 +28,5 @@ regressors:
     hidden: [lstm128, 256, lstm64]
     train: {epochs: 8, batch_size: 8, learning_rate: 5.0e-4, patience: 0, drop_last: false}
 eval: {cca_window: 300, cca_hop: 150, histogram_bins: 40}
-stimuli: {per_subject: 3, seconds: 10.0, systems: [M_AE, M_CCCAE, M_MFCC, MR2_AE, MR2_CCCAE, MR2_MFCC]}
+stimuli: {per_subject: 3, seconds: [8.0, 12.0], seed: 1, systems: [M_AE, M_CCCAE, M_MFCC, MR2_AE, MR2_CCCAE, MR2_MFCC]}
 threads: {intra_op: 1, inter_op: 1}

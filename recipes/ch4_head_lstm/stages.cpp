@@ -76,11 +76,21 @@ Config Config::from_config(const core::ConfigNode& cfg, const std::string& out) 
     for (const auto& l : c.labels) c.systems.push_back({r.name + "_" + l, r.name, l, feature_kinds().at(l)});
 
   auto st = cfg.child("stimuli");
-  st.check_keys({"per_subject", "seconds", "systems"});
+  st.check_keys({"per_subject", "seconds", "seed", "systems"});
   c.per_subject = st.required<int64_t>("per_subject");
-  c.stim_seconds = st.required<double>("seconds");
+  // seconds: one length, or [shortest, longest] to draw each clip's length from.
+  if (st.child("seconds").is_sequence()) {
+    const auto range = st.required<std::vector<double>>("seconds");
+    if (range.size() != 2) st.fail("seconds", "expected one length or [shortest, longest]");
+    c.stim_min_seconds = range[0];
+    c.stim_max_seconds = range[1];
+  } else {
+    c.stim_min_seconds = c.stim_max_seconds = st.required<double>("seconds");
+  }
+  st.get("seed", c.stim_seed);
   if (c.per_subject < 0) st.fail("per_subject", "must be 0 or more");
-  if (!(c.stim_seconds > 0)) st.fail("seconds", "must be positive");
+  if (!(c.stim_min_seconds > 0) || c.stim_max_seconds < c.stim_min_seconds)
+    st.fail("seconds", "must be positive, the shortest first");
   st.get("systems", c.stim_systems);
   for (const auto& s : c.stim_systems)
     if (std::none_of(c.systems.begin(), c.systems.end(), [&](const System& x) { return x.name == s; }))

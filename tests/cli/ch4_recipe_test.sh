@@ -132,6 +132,35 @@ for st in m["stimuli"]:
         assert len(pred) == 1, pred
 PY
 
+# The study over the stimuli (docs/study.md): one clip per stimulus, every condition, the ground
+# truth as the hidden duplicate, the reference from another utterance; `motion study build`
+# accepts it and writes a page per clip and condition plus the references.
+"$MOTION_PYTHON" - run1 <<'PY'
+import json, os, sys
+import numpy as np
+import yaml
+sdir = os.path.join(os.path.abspath(sys.argv[1]), "stimuli")
+m = json.load(open(os.path.join(sdir, "manifest.json")))
+s = yaml.safe_load(open(os.path.join(sdir, "study.yaml")))
+assert s["mushra"]["conditions"] == m["conditions"], s["mushra"]["conditions"]
+assert s["mushra"]["duplicate"] == "ground_truth"
+assert [c["id"] for c in s["clips"]] == [st["id"] for st in m["stimuli"]]
+systems = [c for c in m["conditions"] if c not in ("ground_truth", "anchor")]
+for a, b in s["mushra"]["pairs"] + s.get("ab", {}).get("pairs", []):
+    assert a in systems and b in systems, (a, b)
+for a, b in s.get("ab", {}).get("pairs", []):
+    assert a.split("_", 1)[1] == b.split("_", 1)[1] and a.split("_")[0] != b.split("_")[0], (a, b)
+for c in s["clips"]:
+    ref = np.loadtxt(os.path.join(sdir, c["reference"]), delimiter=",", skiprows=1)
+    gt = np.loadtxt(os.path.join(sdir, c["motion"]["ground_truth"]), delimiter=",", skiprows=1)
+    assert ref.shape == gt.shape and not np.allclose(ref[:, 1:], gt[:, 1:]), "reference equals the clip's motion"
+print("study.yaml: %d clips, %d conditions, %d pairs" % (len(s["clips"]), len(m["conditions"]), len(s["mushra"]["pairs"])))
+open("study_pages.txt", "w").write(str(len(s["clips"]) * (len(m["conditions"]) + 1)))
+PY
+"$MOTION" study build --study run1/stimuli/study.yaml > study_build.json || fail "motion study build on the recipe's study"
+npages=$(ls run1/stimuli/pages | wc -l)
+[ "$npages" -eq "$(cat study_pages.txt)" ] || fail "study pages: $npages, expected $(cat study_pages.txt)"
+
 # A rerun skips every stage.
 "$recipe" --config "$cfg" --out run1 > out1b.txt 2> log1b.txt || fail "rerun failed"
 if grep -q "running" log1b.txt; then fail "rerun ran stages: $(grep running log1b.txt)"; fi

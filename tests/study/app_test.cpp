@@ -98,7 +98,8 @@ TEST_CASE("plan_pages: every condition once per MUSHRA page plus the duplicate, 
   const auto a = st::plan_pages(s, "aaaa"), b = st::plan_pages(s, "bbbb");
   REQUIRE(a.size() == 4);  // 2 MUSHRA pages, 2 clips x 1 A/B pair
   std::set<std::string> shown(a[0].shown.begin(), a[0].shown.end());
-  CHECK(shown == std::set<std::string>{"ground_truth", "ground_truth~duplicate", "anchor", "M_AE", "MR2_AE"});
+  const std::set<std::string> want = {"ground_truth", "ground_truth~duplicate", "anchor", "M_AE", "MR2_AE"};
+  CHECK(shown == want);
   CHECK(a[2].kind == st::PagePlan::Kind::kAb);
   CHECK(st::plan_pages(s, "aaaa")[0].shown == a[0].shown);  // deterministic per token
   bool differ = false;
@@ -206,7 +207,7 @@ TEST_CASE("StudyApp: a rater's whole session, and the security rules", "[study]"
     }
 
   // Path traversal and other files: refused.
-  for (const std::string t : {"/stimulus/../study.yaml", "/stimulus/..%2fstudy.yaml", "/stimulus/%2e%2e/private/pages.json",
+  for (const std::string& t : std::vector<std::string>{"/stimulus/../study.yaml", "/stimulus/..%2fstudy.yaml", "/stimulus/%2e%2e/private/pages.json",
                               "/private/pages.json", "/pages/../study.yaml", "/answers.sqlite", "/stimulus/study.yaml",
                               "/stimulus/" + std::string(32, 'a') + ".html", "/r/" + token + "/../../study.yaml"})
     CHECK(get(app, t).status == 404);
