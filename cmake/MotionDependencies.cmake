@@ -9,5 +9,7 @@ pkg_check_modules(soxr REQUIRED IMPORTED_TARGET soxr)
 pkg_check_modules(sleef REQUIRED IMPORTED_TARGET sleef)
 pkg_check_modules(xxhash REQUIRED IMPORTED_TARGET libxxhash)
 find_package(Threads REQUIRED)
-# Boost.Beast / Asio (header-only) for `motion serve` (libmotion/serve).
+# Boost (header-only: Beast, Asio, Math) for `motion serve` (libmotion/serve) and the study
+# server and statistics (libmotion/study); SQLite for the studies' answers.
 find_package(Boost 1.74 REQUIRED)
+find_package(SQLite3 REQUIRED)

@@ -12,7 +12,7 @@ target_include_directories(motion PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(motion
   PUBLIC torch yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE PkgConfig::sndfile PkgConfig::soxr PkgConfig::xxhash PkgConfig::sleef)
+  PRIVATE PkgConfig::sndfile PkgConfig::soxr PkgConfig::xxhash PkgConfig::sleef SQLite::SQLite3)
 target_compile_options(motion PRIVATE ${MOTION_WARNINGS})
 if(MOTION_USE_PCH)
   target_precompile_headers(motion PRIVATE <torch/torch.h> <string> <vector> <memory>)
@@ -64,3 +64,9 @@ set_source_files_properties(${MOTION_VIEWER_ASSETS} PROPERTIES SKIP_PRECOMPILE_H
 # Boost.Beast is header-only and stays out of the public headers (libmotion/serve/*.h), so
 # consumers of the installed library do not need Boost.
 target_include_directories(motion SYSTEM PRIVATE ${Boost_INCLUDE_DIRS})
+
+# The study server and statistics (libmotion/study): Boost headers and SQLite, no LibTorch in
+# most of them; app.cpp includes the viewer and keeps the precompiled header.
+foreach(f stats.cpp definition.cpp store.cpp analysis.cpp server.cpp)
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/study/${f} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+endforeach()
