@@ -6,3 +6,4 @@ bottleneck: 30
 activation: tanh              # (ours)
 bottleneck_activation: linear # (ours)
 alpha: 0.0
+reconstruction: sum           # eq. 3.1 sums the squared errors; mean: per element

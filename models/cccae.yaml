@@ -7,6 +7,7 @@ bottleneck: 30                # thesis: best of 15/30/60
 activation: tanh              # (ours)
 bottleneck_activation: linear # (ours)
 alpha: 1.0                    # weight of the CCA term
+reconstruction: sum           # eq. 3.1: sum of squared errors; mean: per element (α then weighs B·dx more)
 cca: {k: 0, r1: 1.0e-4, r2: 1.0e-4}  # k = 0: all min(30, 3) correlations
 dropout: 0.0
 context: 0

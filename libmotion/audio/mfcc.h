@@ -13,7 +13,8 @@
 //   i = 1..B, M = mel(fs / 2), on the magnitude spectrum; log(max(., log_floor))
 //   orthonormal DCT-II of the B log energies -> c_0..c_m; lifter c_k *= 1 + (L_c/2) sin(pi k/L_c)
 //   static vector: c_1..c_m, then E (SPTK's -E order).
-// MFCC-39 (thesis ch. 3) = 12 cepstra + energy, + delta, + delta-delta. Chapter 5's variant:
+// MFCC-39 (thesis ch. 3) = 12 cepstra + energy, + delta, + delta-delta, at 4 kHz by default
+// (a 25 ms window = 100 samples, SPTK `mfcc -l 100 -s 4`). Chapter 5's variant:
 // MfccConfig::chapter5() (26 bands, 100 ms window; use fps = 20 for its 50 ms hop).
 #include <torch/types.h>
 
@@ -26,7 +27,9 @@ namespace motion::audio {
 
 // The spectral front end shared by MFCC and FBank.
 struct SpectralConfig {
-  double sample_rate = 16000;  // Hz the signal is resampled to; 0 keeps the input rate
+  // Hz the signal is resampled to (0 keeps the input rate). Thesis §3.4: "down-sampled to
+  // 4 kHz prior to feature extraction", for every feature; 16000 is the usual ASR front end.
+  double sample_rate = 4000;
   double window_ms = 25;       // analysis window; ch. 5 MFCC: 100 ms
   int64_t fft_length = 0;      // 0: smallest power of two > window samples (SPTK's default)
   double pre_emphasis = 0.97;  // SPTK -a

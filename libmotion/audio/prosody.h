@@ -26,7 +26,7 @@
 namespace motion::audio {
 
 struct ProsodyConfig {
-  double sample_rate = 8000;   // Hz the signal is resampled to; 0 keeps the input rate
+  double sample_rate = 4000;   // Hz the signal is resampled to (thesis §3.4: 4 kHz); 0 keeps the input rate
   double window_ms = 30;       // YIN integration window W (>= one period of f0_min)
   double f0_min = 60;          // Hz, lowest F0 searched
   double f0_max = 500;         // Hz, highest F0 searched

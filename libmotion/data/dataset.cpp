@@ -67,7 +67,8 @@ WindowDataset::WindowDataset(Recordings recordings, const std::vector<Segment>& 
     if (s.frames() <= 0) continue;
     const Recording& r = (*recordings_)[s.recording];
     torch::Tensor keep = torch::ones({r.frames()}, torch::kBool);
-    if (options_.speaking_only) keep = keep.logical_and(r.speaking);
+    if (options_.speaking_only)
+      keep = keep.logical_and(speaking_contexts(r.speaking, options_.speaking_reach));
     if (options_.valid_only) {
       // Anchor t is kept when no masked frame lies in its motion window ∩ the segment:
       // count invalid frames with a prefix sum over the segment.
@@ -165,6 +166,9 @@ SequenceDataset::SequenceDataset(Recordings recordings, const std::vector<Segmen
   options_.feature_window.validate("feature_window");
   if (options_.edge == EdgeRule::kDrop)
     throw ShapeError("SequenceDataset: edge rule drop is not available for sequences (clamp or zero)");
+  if (options_.speaking_only)
+    for (const auto& r : *recordings_)
+      speaking_.push_back(speaking_contexts(r.speaking, options_.speaking_reach));
   for (size_t si = 0; si < segments_.size(); ++si) {
     const Segment& s = segments_[si];
     for (const Chunk& c : sequence_chunks(s.begin, s.end, options_.chunk_length, options_.min_length)) {
@@ -178,7 +182,7 @@ SequenceDataset::SequenceDataset(Recordings recordings, const std::vector<Segmen
 torch::Tensor SequenceDataset::loss_mask(const Segment& s, int64_t begin, int64_t n) const {
   const Recording& r = (*recordings_)[s.recording];
   auto lm = r.valid.narrow(0, begin, n);
-  if (options_.speaking_only) lm = lm.logical_and(r.speaking.narrow(0, begin, n));
+  if (options_.speaking_only) lm = lm.logical_and(speaking_[s.recording].narrow(0, begin, n));
   return lm;
 }
 

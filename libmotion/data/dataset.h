@@ -34,7 +34,10 @@ struct WindowDatasetOptions {
   WindowSpec motion_window{0, 0};  // one frame (ch. 3); ±3 (ch. 5 stacks); block(30); block(50)
   EdgeRule edge = EdgeRule::kClamp;  // at segment edges, for both windows (windows.h)
   int64_t hop = 1;                   // anchor every hop frames (post-filter blocks: 25)
-  bool speaking_only = false;  // training (thesis ch. 3): only anchors where the target speaks
+  bool speaking_only = false;  // training (thesis §3.4): only anchors where the target speaks
+  // With speaking_only, the anchor and every frame within ±speaking_reach must speak (thesis
+  // Fig. 3.2: t ± 20 of the ±25 context; windows.h speaking_contexts); 0: the anchor alone.
+  int64_t speaking_reach = 20;
   bool valid_only = true;      // only anchors whose motion window has no masked (gap) frame
   bool with_features = true;   // false: motion only (post-filter training)
   // true: the feature windows are cut from the motion stream instead of the features
@@ -93,6 +96,7 @@ struct SequenceDatasetOptions {
   int64_t chunk_length = 200;  // (ours) 2 s at 100 fps
   int64_t min_length = 1;      // drop a last chunk shorter than this
   bool speaking_only = false;  // loss_mask excludes frames where the target does not speak
+  int64_t speaking_reach = 20;  // ... or where a frame within ±reach does not (Fig. 3.2)
   bool with_features = true;
   // Per-frame feature context (MR / MR2 take a ±25 stack at every step): frame t's features
   // are the window `feature_window` around t inside the segment, filled by `edge` (kClamp or
@@ -106,7 +110,7 @@ struct SequenceBatch {
   torch::Tensor features;   // [B, L, Wf * F] float32, zero beyond each row's length
   torch::Tensor motion;     // [B, L, D] float32, zero beyond each row's length
   torch::Tensor mask;       // [B, L] bool: position < length (real frame, not padding)
-  torch::Tensor loss_mask;  // [B, L] bool: mask & valid & (speaking, if speaking_only)
+  torch::Tensor loss_mask;  // [B, L] bool: mask & valid & (speaking context, if speaking_only)
   torch::Tensor lengths;    // [B] int64 (0 for an empty row of a CarriedStateSampler)
   torch::Tensor first;      // [B] bool: the chunk starts its segment (reset carried state)
   torch::Tensor recording;  // [B] int64 (-1 for an empty row)
@@ -139,6 +143,7 @@ class SequenceDataset
  private:
   torch::Tensor loss_mask(const Segment& s, int64_t begin, int64_t n) const;  // [n] bool
   Recordings recordings_;
+  std::vector<torch::Tensor> speaking_;  // per recording: speaking_contexts(speaking, reach)
   std::vector<Segment> segments_;
   SequenceDatasetOptions options_;
   std::vector<ChunkRef> chunks_;

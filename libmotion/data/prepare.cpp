@@ -130,9 +130,15 @@ std::vector<PreparedData> prepare_head_corpus(Layout layout, const std::string& 
   lc.fps = fps;
   lc.features.fps = fps;
   lc.cache_dir = cache_dir;
-  const auto by_kind = load_feature_kinds(layout, root, lc, options.kinds);
+  auto by_kind = load_feature_kinds(layout, root, lc, options.kinds);
   const auto& ref = by_kind.at(options.kinds.front());
   auto splits = make_split(ref.keys(), SplitConfig::from_config(split));
+  // One reference per recording, from the first kind's copy of the motion (every kind holds
+  // the same), applied to every kind.
+  const auto refs = head_references(ref.recordings, options.head_reference, splits.part(SplitPart::kTrain));
+  for (auto& [kind, c] : by_kind)
+    for (size_t i = 0; i < c.recordings.size(); ++i)
+      c.recordings[i].motion = relative_to(c.recordings[i].motion, refs[i]);
   std::map<std::string, PreparedData> subjects;
   for (const auto& part : options.parts)
     for (const auto& seg : splits.part(split_part_from_string(part))) {

@@ -18,6 +18,7 @@
 #include "libmotion/core/config.h"
 #include "libmotion/core/normalizer.h"
 #include "libmotion/data/corpus.h"
+#include "libmotion/data/head_reference.h"
 
 namespace motion::data {
 
@@ -69,6 +70,10 @@ struct PrepareOptions {
   // Segment ids: the recording id (false), or id + "_" + part + first frame (true: unique
   // when a recording is cut into several segments).
   bool part_in_id = false;
+  // Head corpora: the orientation head rotations are measured from (data/head_reference.h,
+  // docs/fidelity.md item 0), applied to every kind's recordings before the normalisers are
+  // fitted, so training targets, predictions and metrics all use it.
+  HeadReference head_reference = HeadReference::kRecordingMean;
 };
 
 // Loads `layout` at `root` once per kind of `kinds` with `load` (its feature kind replaced;

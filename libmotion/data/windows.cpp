@@ -37,6 +37,20 @@ torch::Tensor positions(const torch::Tensor& anchors, const WindowSpec& spec) {
 
 }  // namespace
 
+torch::Tensor speaking_contexts(const torch::Tensor& speaking, int64_t reach) {
+  if (!speaking.defined() || speaking.dim() != 1 || speaking.scalar_type() != torch::kBool)
+    throw ShapeError("speaking_contexts: the speaking mask must be [T] bool");
+  if (reach < 0) throw UsageError("speaking_contexts: reach must be >= 0, got " + std::to_string(reach));
+  if (reach == 0) return speaking.clone();
+  // Listening frames counted with a prefix sum: t qualifies when none lies in its span.
+  const int64_t n = speaking.size(0);
+  auto listen = speaking.logical_not().to(torch::kInt64);
+  auto cs = torch::cat({torch::zeros({1}, torch::kInt64), listen.cumsum(0)});  // [n + 1]
+  auto t = torch::arange(n, torch::kInt64);
+  auto lo = (t - reach).clamp(0, n), hi = (t + reach + 1).clamp(0, n);
+  return (cs.index_select(0, hi) - cs.index_select(0, lo)).eq(0);
+}
+
 torch::Tensor window_inside(const torch::Tensor& anchors, const WindowSpec& spec, int64_t begin,
                             int64_t end) {
   auto pos = positions(anchors, spec);

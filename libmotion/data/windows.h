@@ -56,6 +56,12 @@ torch::Tensor window_inside(const torch::Tensor& anchors, const WindowSpec& spec
 std::vector<int64_t> anchor_frames(int64_t begin, int64_t end, const WindowSpec& spec, int64_t hop,
                                    EdgeRule rule, const torch::Tensor& keep = {});
 
+// The speaking rule of thesis Fig. 3.2 on a [T] bool mask: frame t qualifies when every frame
+// t − reach .. t + reach (those inside 0 .. T − 1) speaks. reach = 20 with the ±25 context of
+// ch. 3 leaves only the 5 outermost frames on each side free to be listening; reach = 0 is the
+// centre frame alone. [T] bool; ShapeError unless 1-D bool, UsageError for reach < 0.
+torch::Tensor speaking_contexts(const torch::Tensor& speaking, int64_t reach);
+
 // Start frames of blocks of `length` frames with shift `hop` covering [begin, end) (e.g. the
 // post-filter's 50 / 25): begin, begin + hop, ... while start + length <= end; when the last
 // full block does not reach `end` and `cover_end` is true, one more block ending exactly at

@@ -113,38 +113,4 @@ LocalCcaResult local_cca(const LinearCca& fitted, const Tensor& x, const Tensor&
   return out;
 }
 
-FittedLocalCca fitted_local_cca(
-    const std::vector<torch::Tensor>& train_x, const std::vector<torch::Tensor>& train_y,
-    const std::map<std::string, std::vector<std::pair<torch::Tensor, torch::Tensor>>>& parts,
-    const LocalCcaOptions& options, int64_t fit_frames) {
-  if (train_x.empty() || train_x.size() != train_y.size())
-    throw ShapeError("fitted_local_cca: " + std::to_string(train_x.size()) + " feature and " +
-                     std::to_string(train_y.size()) + " motion training sequences");
-  auto x = torch::cat(train_x, 0).to(torch::kFloat64), y = torch::cat(train_y, 0).to(torch::kFloat64);
-  if (x.size(0) > fit_frames) {
-    auto idx = torch::linspace(0, x.size(0) - 1, fit_frames, torch::kFloat64).round().to(torch::kLong);
-    x = x.index_select(0, idx);
-    y = y.index_select(0, idx);
-  }
-  FittedLocalCca r;
-  if (x.size(0) <= std::max(x.size(1), y.size(1))) {
-    r.note = "fewer training frames (" + std::to_string(x.size(0)) + ") than dims (" + std::to_string(x.size(1)) + ")";
-    return r;
-  }
-  LinearCca cca;
-  cca.fit(x, y, 0, options.reg);
-  r.fitted = true;
-  for (const auto& [part, pairs] : parts) {
-    double sum = 0;
-    int64_t n = 0;
-    for (const auto& [px, py] : pairs)
-      if (px.size(0) >= options.window) {
-        sum += local_cca(cca, px.to(torch::kFloat64), py.to(torch::kFloat64), options).score;
-        ++n;
-      }
-    r.by_part[part] = n > 0 ? sum / static_cast<double>(n) : std::nan("");
-  }
-  return r;
-}
-
 }  // namespace motion::eval

@@ -17,11 +17,6 @@
 // counts as correlation 0 there.
 #include <torch/types.h>
 
-#include <map>
-#include <string>
-#include <utility>
-#include <vector>
-
 #include <cstdint>
 #include <utility>
 
@@ -75,19 +70,5 @@ LocalCcaResult local_cca(const torch::Tensor& x, const torch::Tensor& y,
 // Local CCA with projections fitted elsewhere (options.k and options.reg are ignored).
 LocalCcaResult local_cca(const LinearCca& fitted, const torch::Tensor& x, const torch::Tensor& y,
                          const LocalCcaOptions& options = {});
-
-// Local CCA with one projection for many sequences (thesis Table 5.2): linear CCA of features
-// against motion fitted on the training frames (at most `fit_frames`, evenly spaced, with the
-// covariance regulariser `options.reg`), then the local CCA of every sequence of each part with
-// that projection, averaged per part over the sequences at least `options.window` long.
-struct FittedLocalCca {
-  bool fitted = false;  // false: fewer training frames than dimensions (see note)
-  std::string note;
-  std::map<std::string, double> by_part;  // part -> mean score (NaN when no sequence is long enough)
-};
-FittedLocalCca fitted_local_cca(
-    const std::vector<torch::Tensor>& train_x, const std::vector<torch::Tensor>& train_y,
-    const std::map<std::string, std::vector<std::pair<torch::Tensor, torch::Tensor>>>& parts,
-    const LocalCcaOptions& options, int64_t fit_frames = 20000);
 
 }  // namespace motion::eval

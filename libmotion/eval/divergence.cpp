@@ -68,4 +68,40 @@ double mean_symmetric_kl(const std::vector<torch::Tensor>& sets, const Symmetric
   return sum / static_cast<double>(pairs);
 }
 
+std::string to_string(SubjectScaling s) {
+  switch (s) {
+    case SubjectScaling::kPooled: return "pooled";
+    case SubjectScaling::kNone: return "none";
+    case SubjectScaling::kPerSubject: return "per_subject";
+  }
+  return "?";
+}
+
+SubjectScaling subject_scaling_from_string(const std::string& s) {
+  if (s == "pooled") return SubjectScaling::kPooled;
+  if (s == "none") return SubjectScaling::kNone;
+  if (s == "per_subject") return SubjectScaling::kPerSubject;
+  throw UsageError("subject scaling '" + s + "': expected pooled, none or per_subject");
+}
+
+std::vector<torch::Tensor> scale_subject_sets(const std::vector<torch::Tensor>& sets, SubjectScaling scaling) {
+  std::vector<torch::Tensor> out;
+  for (const auto& x : sets) {
+    if (!x.defined() || x.dim() != 2 || x.size(0) < 1 || (!out.empty() && x.size(1) != out.front().size(1)))
+      throw ShapeError("scale_subject_sets: every set must be [n, D] with n >= 1 and the same D");
+    out.push_back(x.to(torch::kFloat64));
+  }
+  auto zscore = [](const torch::Tensor& x, const torch::Tensor& mean, const torch::Tensor& std) {
+    return (x - mean) / torch::where(std > 0, std, torch::ones_like(std));
+  };
+  if (scaling == SubjectScaling::kPerSubject) {
+    for (auto& x : out) x = zscore(x, x.mean(0), x.std(0, /*unbiased=*/false));
+  } else if (scaling == SubjectScaling::kPooled && !out.empty()) {
+    auto all = torch::cat(out, 0);
+    auto mean = all.mean(0), std = all.std(0, /*unbiased=*/false);
+    for (auto& x : out) x = zscore(x, mean, std);
+  }
+  return out;
+}
+
 }  // namespace motion::eval

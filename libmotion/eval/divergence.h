@@ -14,6 +14,7 @@
 #include <torch/types.h>
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 namespace motion::eval {
@@ -35,5 +36,19 @@ SymmetricKlResult symmetric_kl(const torch::Tensor& p, const torch::Tensor& q,
 
 // Mean of symmetric_kl(sets[i], sets[j]).mean over all i < j (ShapeError with fewer than 2 sets).
 double mean_symmetric_kl(const std::vector<torch::Tensor>& sets, const SymmetricKlOptions& options = {});
+
+// How per-subject feature sets are scaled before a cross-subject comparison (Table 3.2's KL,
+// Fig. 3.6's t-SNE; docs/fidelity.md item 7):
+//   kPooled (default): one z-score per dimension with the statistics of all sets pooled, which
+//     keeps the differences between subjects the comparison measures (the histogram KL above
+//     is unchanged by it: its bins span the union's range; t-SNE gets comparable dims);
+//   kNone: the sets as given;
+//   kPerSubject: each set z-scored with its own statistics (as the speaker-dependent models
+//     see their features), which removes the between-subject mean and scale differences.
+// Constant dimensions keep a unit scale. Sets [n_i, D] float; returns float64 copies.
+enum class SubjectScaling { kPooled, kNone, kPerSubject };
+std::string to_string(SubjectScaling s);                        // "pooled", "none", "per_subject"
+SubjectScaling subject_scaling_from_string(const std::string& s);  // UsageError listing the three
+std::vector<torch::Tensor> scale_subject_sets(const std::vector<torch::Tensor>& sets, SubjectScaling scaling);
 
 }  // namespace motion::eval

@@ -245,10 +245,17 @@ MarkdownTable thesis_table_3_1(const std::vector<WidthRow>& rows, const std::str
   MarkdownTable t;
   t.caption = caption.empty() ? "NMSE and local CCA of the regressor on CCCAE features of each bottleneck width" : caption;
   t.header = {"Width", "NMSE train", "NMSE valid", "NMSE test", "CCA train", "CCA valid", "CCA test"};
-  for (const auto& r : rows)
+  bool chance = false;
+  for (const auto& r : rows) chance = chance || r.cca_chance.train || r.cca_chance.valid || r.cca_chance.test;
+  if (chance) t.header.insert(t.header.end(), {"CCA chance train", "CCA chance valid", "CCA chance test"});
+  for (const auto& r : rows) {
     t.rows.push_back({std::to_string(r.width), format_value(r.nmse.train), format_value(r.nmse.valid),
                       format_value(r.nmse.test), format_value(r.cca.train), format_value(r.cca.valid),
                       format_value(r.cca.test)});
+    if (chance)
+      t.rows.back().insert(t.rows.back().end(), {format_value(r.cca_chance.train), format_value(r.cca_chance.valid),
+                                                 format_value(r.cca_chance.test)});
+  }
   return t;
 }
 
@@ -285,13 +292,22 @@ MarkdownTable thesis_table_5_2(const std::vector<StackedRow>& rows, const std::v
                                const std::string& caption) {
   MarkdownTable t;
   t.caption = caption.empty() ? "Local CCA of stacked features with body motion (validation)" : caption;
+  bool chance = false;
+  for (const auto& r : rows) chance = chance || !r.chance_by_width.empty();
   t.header = {"Feature"};
-  for (int64_t w : widths) t.header.push_back("width " + std::to_string(w));
+  for (int64_t w : widths) {
+    t.header.push_back("width " + std::to_string(w));
+    if (chance) t.header.push_back("chance " + std::to_string(w));
+  }
+  auto cell = [](const std::map<int64_t, double>& m, int64_t w) {
+    auto it = m.find(w);
+    return it == m.end() ? std::string("–") : format_value(it->second);
+  };
   for (const auto& r : rows) {
     std::vector<std::string> row{r.feature};
     for (int64_t w : widths) {
-      auto it = r.by_width.find(w);
-      row.push_back(it == r.by_width.end() ? "–" : format_value(it->second));
+      row.push_back(cell(r.by_width, w));
+      if (chance) row.push_back(cell(r.chance_by_width, w));
     }
     t.rows.push_back(row);
   }

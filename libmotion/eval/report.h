@@ -86,10 +86,13 @@ struct SplitScores {
   std::optional<double> train, valid, test;
 };
 
-// Table 3.1: CCCAE bottleneck width × {NMSE, local CCA} × {train, valid, test}.
+// Table 3.1: CCCAE bottleneck width × {NMSE, local CCA} × {train, valid, test}; when any row
+// has a chance level (the same CCA on time-shuffled pairs, eval/set_cca.h), three
+// "CCA chance" columns follow.
 struct WidthRow {
   int64_t width = 0;
   SplitScores nmse, cca;
+  SplitScores cca_chance;
 };
 MarkdownTable thesis_table_3_1(const std::vector<WidthRow>& rows, const std::string& caption = "");
 
@@ -116,10 +119,12 @@ struct TwvRow {
 };
 MarkdownTable thesis_table_3_5(const std::vector<TwvRow>& rows, const std::string& caption = "");
 
-// Table 5.2: feature × stacking width (1, 3, 5, 7 by default) → local CCA.
+// Table 5.2: feature × stacking width (1, 3, 5, 7 by default) → local CCA; with chance levels
+// (eval/set_cca.h) a "chance" column follows each width.
 struct StackedRow {
   std::string feature;
   std::map<int64_t, double> by_width;
+  std::map<int64_t, double> chance_by_width;
 };
 MarkdownTable thesis_table_5_2(const std::vector<StackedRow>& rows, const std::vector<int64_t>& widths = {1, 3, 5, 7},
                                const std::string& caption = "");

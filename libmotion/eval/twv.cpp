@@ -19,6 +19,16 @@ void TwvOptions::validate() const {
   if (!(n_tps > 0)) throw UsageError("twv: n_tps must be > 0");
 }
 
+std::string to_string(FalseAlarms rule) {
+  return rule == FalseAlarms::kEveryUnmatched ? "every_unmatched" : "outside_guard";
+}
+
+FalseAlarms false_alarms_from_string(const std::string& s) {
+  if (s == "every_unmatched") return FalseAlarms::kEveryUnmatched;
+  if (s == "outside_guard") return FalseAlarms::kOutsideGuard;
+  throw UsageError("twv: false alarms '" + s + "': expected every_unmatched or outside_guard");
+}
+
 double twv_from_rates(double p_miss, double p_fa, double beta) { return 1.0 - p_miss - beta * p_fa; }
 
 namespace {
@@ -65,7 +75,8 @@ TwvResult twv(const std::vector<int64_t>& reference_in, const std::vector<int64_
   std::sort(r.matches.begin(), r.matches.end());
   r.n_correct = static_cast<int64_t>(r.matches.size());
 
-  const int64_t guard_half = options.guard > 0 ? (options.guard - 1) / 2 : -1;
+  const int64_t guard_half =
+      options.false_alarms == FalseAlarms::kOutsideGuard && options.guard > 0 ? (options.guard - 1) / 2 : -1;
   std::vector<int64_t> matched_refs;
   for (const auto& m : r.matches) matched_refs.push_back(m.first);
   for (size_t j = 0; j < pred.size(); ++j) {

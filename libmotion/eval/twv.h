@@ -13,21 +13,31 @@
 //   * Matching is one-to-one: candidate pairs are taken in order of increasing |p − r| (then
 //     earlier r, then earlier p), each reference and each predicted peak used at most once.
 //     N_correct is the number of matched pairs.
-//   * Guard: an unmatched predicted peak within ±(guard − 1)/2 frames (21 → ±10) of a
-//     reference peak that is already matched is a second detection of the same movement; it
-//     is counted in N_duplicate, neither correct nor spurious. Set guard = 0 to count such
-//     peaks as spurious.
-//   * Every other unmatched predicted peak is spurious (a false alarm).
+//   * False alarms (TwvOptions::false_alarms):
+//     - kEveryUnmatched (default): every unmatched predicted peak is spurious,
+//       N_spurious = N_pred − N_correct. Only this counting reproduces thesis Table 3.5: with
+//       the peak counts of the Fig. 3.10 captions it gives every system of a subject the same
+//       N_NT (subject A: 31 reference peaks, 29 700 frames; docs/fidelity.md).
+//     - kOutsideGuard: an unmatched predicted peak within ±(guard − 1)/2 frames (21 → ±10) of
+//       a reference peak that is already matched is a second detection of the same movement;
+//       it is counted in N_duplicate, neither correct nor spurious; the others are spurious.
+//       guard = 0 counts none as a duplicate.
 // With N_true = 0 P_miss is 0 (nothing to miss).
 #include <cstdint>
+#include <string>
 #include <utility>
 #include <vector>
 
 namespace motion::eval {
 
+enum class FalseAlarms { kEveryUnmatched, kOutsideGuard };
+std::string to_string(FalseAlarms rule);                  // "every_unmatched", "outside_guard"
+FalseAlarms false_alarms_from_string(const std::string& s);  // UsageError naming both
+
 struct TwvOptions {
   int64_t window = 51;       // frames; matches within ±(window − 1)/2
-  int64_t guard = 21;        // frames; duplicates within ±(guard − 1)/2 of a matched peak
+  FalseAlarms false_alarms = FalseAlarms::kEveryUnmatched;  // thesis Table 3.5's counting
+  int64_t guard = 21;        // frames; kOutsideGuard: duplicates within ±(guard − 1)/2 of a matched peak
   double cost_value = 0.1;   // C/V
   double pr_term = 0.01;     // prior probability of a term (a peak) per frame
   double n_tps = 1;          // trials per second, as frames: N_NT = n_tps · T_speech − N_true
@@ -40,8 +50,8 @@ struct TwvResult {
   int64_t n_true = 0;       // reference peaks
   int64_t n_predicted = 0;  // predicted peaks
   int64_t n_correct = 0;    // matched pairs
-  int64_t n_spurious = 0;   // unmatched predicted peaks outside any guard
-  int64_t n_duplicate = 0;  // unmatched predicted peaks inside the guard of a matched peak
+  int64_t n_spurious = 0;   // false alarms (every unmatched peak, or those outside any guard)
+  int64_t n_duplicate = 0;  // kOutsideGuard: unmatched peaks inside the guard of a matched peak
   double n_nt = 0;          // N_NT = n_tps · T_speech − N_true
   int64_t t_speech = 0;     // frames
   // Pairs (reference, predicted) that matched, ordered by reference frame.

@@ -6,6 +6,20 @@
 
 namespace motion::nn {
 
+std::string to_string(Reconstruction r) { return r == Reconstruction::kSum ? "sum" : "mean"; }
+
+Reconstruction reconstruction_from_string(const std::string& s) {
+  if (s == "sum") return Reconstruction::kSum;
+  if (s == "mean") return Reconstruction::kMean;
+  throw UsageError("cccae: reconstruction '" + s + "': expected sum (eq. 3.1) or mean");
+}
+
+torch::Tensor reconstruction_error(const torch::Tensor& recon, const torch::Tensor& input,
+                                   Reconstruction r) {
+  auto e = (recon - input).pow(2);
+  return r == Reconstruction::kSum ? e.sum() : e.mean();
+}
+
 CccaeImpl::CccaeImpl(const CccaeOptions& options) : options_(options) {
   if (options_.input_dim() <= 0 || options_.bottleneck() <= 0)
     throw UsageError("cccae: input_dim and bottleneck must be positive");
@@ -62,12 +76,12 @@ LossTerms CccaeImpl::loss_with_view(const torch::Tensor& input, const torch::Ten
     const int64_t n = encoder_->num_layers();
     auto h = encoder_->forward_range(input, 0, stage_ + 1);
     auto r = decoder_->forward_range(h, n - 1 - stage_, n);
-    out.total = (r - input).pow(2).mean();
+    out.total = reconstruction_error(r, input, options_.reconstruction());
     out.terms.emplace_back("recon", out.total.detach());
     return out;
   }
   auto z = encode(input);
-  auto recon = (decoder_->forward(z) - input).pow(2).mean();
+  auto recon = reconstruction_error(decoder_->forward(z), input, options_.reconstruction());
   out.total = recon;
   out.terms.emplace_back("recon", recon.detach());
   if (options_.alpha() > 0) {

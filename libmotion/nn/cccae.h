@@ -1,17 +1,19 @@
 #pragma once
 // CCCAE: canonical-correlation-constrained autoencoder (thesis ch. 3, eq. 3.1;
 // Lu & Shimodaira, Interspeech 2020):
-//   Obj = mean_t ‖X_t − p(f(X_t))‖²/dx − α·CCA(f(X), Y)
+//   Obj = Σ_t ‖X_t − p(f(X_t))‖² − α·CCA(f(X), Y)        (reconstruction kSum, the default)
+//   Obj = mean_t ‖X_t − p(f(X_t))‖²/dx − α·CCA(f(X), Y)  (kMean)
 // X_t the input frame (ch. 3: one 100-sample 4 kHz waveform vector), f the encoder, p the
-// decoder, Y the target view of the same frames (3-D head rotation). α = 0 is the plain AE
-// ("Wav_AE"), α = 1 the CCCAE ("Wav_CCCAE"). (ours) The reconstruction term is the mean
-// squared error per element rather than the thesis's plain sum, so that α keeps its meaning
-// whatever the batch size and width.
+// decoder, Y the target view of the same frames (3-D head rotation); the sum runs over the
+// batch. α = 0 is the plain AE ("Wav_AE"), α = 1 the CCCAE ("Wav_CCCAE"). Eq. 3.1 sums the
+// squared error; the per-element mean (an option) weighs the CCA term B·dx times more at the
+// same α (≈ 25 600 at batch 256 and 100 dims), which moves Table 3.1's width trade-off.
 // Sizes (ours): 100 → 512 → 256 → 30, decoder mirrored; hidden activation configurable
 // (default tanh), bottleneck linear, reconstruction linear.
 #include <torch/types.h>
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "libmotion/nn/cca_loss.h"
@@ -19,6 +21,14 @@
 #include "libmotion/nn/network.h"
 
 namespace motion::nn {
+
+// How the reconstruction error is reduced over the batch and the dims (thesis eq. 3.1: a sum).
+enum class Reconstruction { kSum, kMean };
+std::string to_string(Reconstruction r);                    // "sum", "mean"
+Reconstruction reconstruction_from_string(const std::string& s);  // UsageError naming both
+// ‖recon − input‖² reduced as `r`: a sum over every element, or their mean.
+torch::Tensor reconstruction_error(const torch::Tensor& recon, const torch::Tensor& input,
+                                   Reconstruction r);
 
 struct CccaeOptions {
   CccaeOptions(int64_t input_dim = 100) : input_dim_(input_dim) {}  // NOLINT
@@ -28,6 +38,7 @@ struct CccaeOptions {
   TORCH_ARG(Activation, activation) = Activation::kTanh;
   TORCH_ARG(Activation, bottleneck_activation) = Activation::kLinear;
   TORCH_ARG(double, alpha) = 1.0;  // weight of the CCA term; 0 = plain AE
+  TORCH_ARG(Reconstruction, reconstruction) = Reconstruction::kSum;  // eq. 3.1
   TORCH_ARG(CcaLossOptions, cca) = CcaLossOptions{};
   TORCH_ARG(double, dropout) = 0.0;
   // Input frames stacked around t (the double DCCCAE's wave AE uses ±3); dx is per stack.

@@ -6,11 +6,24 @@
 
 namespace motion::nn {
 
+std::string to_string(WaveView v) { return v == WaveView::kStack ? "stack" : "block"; }
+
+WaveView wave_view_from_string(const std::string& s) {
+  if (s == "stack") return WaveView::kStack;
+  if (s == "block") return WaveView::kBlock;
+  throw UsageError("double_dcccae: wave_view '" + s + "': expected stack (eq. 5.6) or block");
+}
+
 DoubleDcccaeImpl::DoubleDcccaeImpl(const DoubleDcccaeOptions& o) : options_(o) {
   if (o.alpha_wave() < 0 || o.alpha_motion() < 0 || o.beta_embedding() < 0)
     throw UsageError("double_dcccae: CCA weights must be >= 0");
   if (o.wave_context() < 0 || o.motion_frames() < 1)
     throw UsageError("double_dcccae: wave_context >= 0 and motion_frames >= 1 required");
+  if (o.wave_view() == WaveView::kStack &&
+      (o.block_before() < o.wave_context() || o.block_after() < o.wave_context()))
+    throw UsageError("double_dcccae: a block of " + std::to_string(o.motion_frames()) +
+                     " frames does not hold the t±" + std::to_string(o.wave_context()) +
+                     " frames of the wave view (wave_view: block, or a longer block)");
   wave_ = register_module("wave", Cccae(CccaeOptions(o.wave_input_dim())
                                              .hidden(o.wave_hidden())
                                              .bottleneck(o.wave_embedding())
@@ -28,9 +41,17 @@ DoubleDcccaeImpl::DoubleDcccaeImpl(const DoubleDcccaeOptions& o) : options_(o) {
 DataLayout DoubleDcccaeImpl::layout() const {
   DataLayout l;
   l.input_before = l.input_after = options_.wave_context();
-  l.target_before = options_.motion_frames() / 2;
-  l.target_after = options_.motion_frames() - 1 - l.target_before;
+  l.target_before = options_.block_before();
+  l.target_after = options_.block_after();
   return l;
+}
+
+torch::Tensor DoubleDcccaeImpl::wave_view(const torch::Tensor& block) const {
+  const auto& o = options_;
+  if (o.wave_view() == WaveView::kBlock) return block;
+  // Frames t − c .. t + c of the frame-major block t − before .. t + after.
+  const int64_t c = o.wave_context();
+  return block.narrow(1, (o.block_before() - c) * o.motion_dim(), (2 * c + 1) * o.motion_dim());
 }
 
 LossTerms DoubleDcccaeImpl::loss(const torch::Tensor& input, const torch::Tensor& target) {
@@ -42,8 +63,8 @@ LossTerms DoubleDcccaeImpl::loss(const torch::Tensor& input, const torch::Tensor
                      c10::str(input.sizes()) + " and " + c10::str(target.sizes()));
   auto zw = wave_->encode(input);
   auto zm = motion_->encode(target);
-  auto rw = (wave_->decode(zw) - input).pow(2).mean();
-  auto rm = (motion_->decode(zm) - target).pow(2).mean();
+  auto rw = reconstruction_error(wave_->decode(zw), input, o.reconstruction());
+  auto rm = reconstruction_error(motion_->decode(zm), target, o.reconstruction());
   LossTerms out;
   out.total = rw + rm;
   out.terms.emplace_back("recon_wave", rw.detach());
@@ -54,7 +75,7 @@ LossTerms DoubleDcccaeImpl::loss(const torch::Tensor& input, const torch::Tensor
     out.total = out.total + w * c;
     out.terms.emplace_back(name, -c.detach());
   };
-  add("cca_wave", o.alpha_wave(), zw, target);
+  add("cca_wave", o.alpha_wave(), zw, wave_view(target));
   add("cca_motion", o.alpha_motion(), zm, input);
   add("cca_embedding", o.beta_embedding(), zw, zm);
   return out;

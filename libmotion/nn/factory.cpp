@@ -21,6 +21,27 @@ Activation activation_at(const core::ConfigNode& n, const std::string& key, Acti
   }
 }
 
+Reconstruction reconstruction_at(const core::ConfigNode& n, const std::string& key,
+                                 Reconstruction dflt) {
+  std::string s;
+  if (!n.get(key, s)) return dflt;
+  try {
+    return reconstruction_from_string(s);
+  } catch (const UsageError& e) {
+    n.fail(key, e.what());
+  }
+}
+
+WaveView wave_view_at(const core::ConfigNode& n, const std::string& key, WaveView dflt) {
+  std::string s;
+  if (!n.get(key, s)) return dflt;
+  try {
+    return wave_view_from_string(s);
+  } catch (const UsageError& e) {
+    n.fail(key, e.what());
+  }
+}
+
 CcaLossOptions cca_at(const core::ConfigNode& n, const std::string& key) {
   CcaLossOptions o;
   auto c = n.child(key);
@@ -68,13 +89,15 @@ std::vector<LayerSpec> layers_at(const core::ConfigNode& n, const std::string& k
 
 std::shared_ptr<NetworkImpl> build_cccae(const core::ConfigNode& n) {
   n.check_keys({"type", "input_dim", "hidden", "bottleneck", "activation",
-                "bottleneck_activation", "alpha", "cca", "dropout", "context", "target_context"});
+                "bottleneck_activation", "alpha", "reconstruction", "cca", "dropout", "context",
+                "target_context"});
   CccaeOptions o(n.required<int64_t>("input_dim"));
   set_if(n, "hidden", o.hidden());
   set_if(n, "bottleneck", o.bottleneck());
   o.activation(activation_at(n, "activation", o.activation()));
   o.bottleneck_activation(activation_at(n, "bottleneck_activation", o.bottleneck_activation()));
   set_if(n, "alpha", o.alpha());
+  o.reconstruction(reconstruction_at(n, "reconstruction", o.reconstruction()));
   o.cca(cca_at(n, "cca"));
   set_if(n, "dropout", o.dropout());
   set_if(n, "context", o.context());
@@ -85,7 +108,8 @@ std::shared_ptr<NetworkImpl> build_cccae(const core::ConfigNode& n) {
 std::shared_ptr<NetworkImpl> build_dcccae(const core::ConfigNode& n) {
   n.check_keys({"type", "wave_frame_dim", "wave_context", "wave_hidden", "wave_embedding",
                 "motion_dim", "motion_frames", "motion_hidden", "motion_embedding", "activation",
-                "alpha_wave", "alpha_motion", "beta_embedding", "cca"});
+                "alpha_wave", "alpha_motion", "beta_embedding", "cca", "reconstruction",
+                "wave_view"});
   DoubleDcccaeOptions o;
   set_if(n, "wave_frame_dim", o.wave_frame_dim());
   set_if(n, "wave_context", o.wave_context());
@@ -100,15 +124,18 @@ std::shared_ptr<NetworkImpl> build_dcccae(const core::ConfigNode& n) {
   set_if(n, "alpha_motion", o.alpha_motion());
   set_if(n, "beta_embedding", o.beta_embedding());
   o.cca(cca_at(n, "cca"));
+  o.reconstruction(reconstruction_at(n, "reconstruction", o.reconstruction()));
+  o.wave_view(wave_view_at(n, "wave_view", o.wave_view()));
   return std::make_shared<DoubleDcccaeImpl>(o);
 }
 
 std::shared_ptr<NetworkImpl> build_regressor(const core::ConfigNode& n) {
-  n.check_keys({"type", "feature_dim", "context", "output_dim", "hidden", "activation",
+  n.check_keys({"type", "feature_dim", "context", "output_dim", "output_context", "hidden", "activation",
                 "dropout", "sequence_length"});
   RegressorOptions o(n.required<int64_t>("feature_dim"));
   set_if(n, "context", o.context());
   set_if(n, "output_dim", o.output_dim());
+  set_if(n, "output_context", o.output_context());
   o.hidden(layers_at(n, "hidden", o.hidden()));
   o.activation(activation_at(n, "activation", o.activation()));
   set_if(n, "dropout", o.dropout());

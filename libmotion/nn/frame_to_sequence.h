@@ -1,7 +1,8 @@
 #pragma once
 // The frame-to-sequence regressor of thesis ch. 5: an FNN maps one wave embedding (from the
 // double DCCCAE's wave encoder, 256 dims) to one motion embedding (90 dims); the motion AE's
-// decoder turns it into a block of 30 frames × 45 dims. The decoder is fine-tuned jointly
+// decoder turns it into a block of motion_frames × 45 dims (7 by default, the "7to7" reading of
+// Table 5.3; 30 in §5.4.2.2's reading: double_dcccae.h). The decoder is fine-tuned jointly
 // (`train_decoder`), seeded from a trained double DCCCAE with `load_decoder`.
 // Hidden sizes of the FNN (ours): 256 → 512 → 512 → 90.
 #include <torch/types.h>
@@ -20,7 +21,7 @@ struct FrameToSequenceOptions {
   // i.e. the mirror of a motion AE with encoder hidden sizes `decoder_hidden`.
   TORCH_ARG(std::vector<int64_t>, decoder_hidden) = std::vector<int64_t>{512, 256};
   TORCH_ARG(int64_t, motion_dim) = 45;
-  TORCH_ARG(int64_t, motion_frames) = 30;
+  TORCH_ARG(int64_t, motion_frames) = 7;   // as DoubleDcccaeOptions::motion_frames
   TORCH_ARG(Activation, activation) = Activation::kTanh;
   TORCH_ARG(bool, train_decoder) = true;
 };

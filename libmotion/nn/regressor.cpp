@@ -37,8 +37,10 @@ RegressorOptions RegressorOptions::mr2(int64_t feature_dim) {
 
 RegressorImpl::RegressorImpl(const RegressorOptions& options) : options_(options) {
   const auto& o = options_;
-  if (o.feature_dim() <= 0 || o.output_dim() <= 0 || o.context() < 0)
-    throw UsageError("regressor: feature_dim, output_dim > 0 and context >= 0 required");
+  if (o.feature_dim() <= 0 || o.output_dim() <= 0 || o.context() < 0 || o.output_context() < 0)
+    throw UsageError("regressor: feature_dim, output_dim > 0 and context, output_context >= 0 required");
+  if (o.recurrent() && o.output_context() > 0)
+    throw UsageError("regressor: a recurrent regressor predicts one frame per step (output_context 0)");
   if (o.hidden().empty()) throw UsageError("regressor: needs at least one hidden layer");
   if (o.recurrent() && o.sequence_length() < 1)
     throw UsageError("regressor: sequence_length must be >= 1 for a recurrent regressor");
@@ -57,17 +59,18 @@ RegressorImpl::RegressorImpl(const RegressorOptions& options) : options_(options
     }
     in = spec.units;
   }
-  output_ = register_module("output", torch::nn::Linear(in, o.output_dim()));
+  output_ = register_module("output", torch::nn::Linear(in, o.output_values()));
   if (!o.recurrent())
     for (size_t i = 0; i + 1 < o.hidden().size(); ++i)
       heads_.push_back(register_module("pretrain_head" + std::to_string(i),
-                                       torch::nn::Linear(o.hidden()[i].units, o.output_dim())));
-  target_variance_ = register_buffer("target_variance", torch::ones({o.output_dim()}));
+                                       torch::nn::Linear(o.hidden()[i].units, o.output_values())));
+  target_variance_ = register_buffer("target_variance", torch::ones({o.output_values()}));
 }
 
 DataLayout RegressorImpl::layout() const {
   DataLayout l;
   l.input_before = l.input_after = options_.context();
+  l.target_before = l.target_after = options_.output_context();
   if (options_.recurrent()) l.sequence_length = options_.sequence_length();
   return l;
 }
@@ -137,9 +140,9 @@ LossTerms RegressorImpl::masked_loss(const torch::Tensor& input, const torch::Te
 }
 
 void RegressorImpl::set_target_variance(const torch::Tensor& variance) {
-  if (variance.dim() != 1 || variance.size(0) != options_.output_dim())
+  if (variance.dim() != 1 || variance.size(0) != options_.output_values())
     throw ShapeError("regressor: target variance must be [" +
-                     std::to_string(options_.output_dim()) + "], got " +
+                     std::to_string(options_.output_values()) + "], got " +
                      c10::str(variance.sizes()));
   torch::NoGradGuard g;
   target_variance_.copy_(variance);

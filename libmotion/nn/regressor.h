@@ -35,6 +35,10 @@ struct RegressorOptions {
   TORCH_ARG(int64_t, feature_dim);  // per-frame input feature dims
   TORCH_ARG(int64_t, context) = 25;  // ±frames stacked at the input (51 frames)
   TORCH_ARG(int64_t, output_dim) = 3;
+  // ±frames of motion predicted at once (0: one frame, ch. 3). Chapter 5's "7to7" systems
+  // (Table 5.3) map a t±3 input to the t±3 motion frames: output_context = 3, the output
+  // [B, 7·output_dim] frame-major, overlap-added at synthesis (postfilter.h overlap_blocks).
+  TORCH_ARG(int64_t, output_context) = 0;
   TORCH_ARG(std::vector<LayerSpec>, hidden) = default_hidden();
   TORCH_ARG(Activation, activation) = Activation::kTanh;  // (ours)
   TORCH_ARG(double, dropout) = 0.0;
@@ -42,6 +46,7 @@ struct RegressorOptions {
   TORCH_ARG(int64_t, sequence_length) = 100;
  public:
   int64_t input_dim() const { return feature_dim_ * (2 * context_ + 1); }
+  int64_t output_values() const { return output_dim_ * (2 * output_context_ + 1); }  // per item
   bool recurrent() const;
   static std::vector<LayerSpec> default_hidden();  // M's 4096 … 64
   // The thesis's three regressors for a feature of `feature_dim` dims.
@@ -65,7 +70,8 @@ class RegressorImpl : public NetworkImpl {
 
   std::string kind() const override { return "regressor"; }
   DataLayout layout() const override;
-  // Normalised MSE of forward(input) against target ([B, out] or [B, L, out]).
+  // Normalised MSE of forward(input) against target ([B, out] or [B, L, out]; out =
+  // output_values()).
   LossTerms loss(const torch::Tensor& input, const torch::Tensor& target) override;
   // Normalised MSE over the frames where mask [B, L] is true; the LSTM runs over all frames.
   LossTerms masked_loss(const torch::Tensor& input, const torch::Tensor& target,

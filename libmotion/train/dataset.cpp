@@ -48,6 +48,7 @@ LayoutDataset::LayoutDataset(data::Recordings recordings,
     o.chunk_length = layout.sequence_length;
     o.min_length = options.min_length;
     o.speaking_only = options.speaking_only;
+    o.speaking_reach = options.speaking_reach;
     o.feature_window = {layout.input_before, layout.input_after};
     o.edge = options.edge;
     o.drop_unused = true;
@@ -59,6 +60,7 @@ LayoutDataset::LayoutDataset(data::Recordings recordings,
     o.edge = options.edge;
     o.hop = options.hop;
     o.speaking_only = options.speaking_only;
+    o.speaking_reach = options.speaking_reach;
     o.valid_only = options.valid_only;
     o.features_from_motion = layout.target_is_input;
     windows_ = std::make_unique<data::WindowDataset>(std::move(recordings), segments, o);

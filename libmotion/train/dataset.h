@@ -48,7 +48,8 @@ class TensorDataset : public Dataset {
 struct LayoutOptions {
   data::EdgeRule edge = data::EdgeRule::kClamp;  // windows at segment edges (data/windows.h)
   int64_t hop = 1;             // frame items: anchor every hop frames (post-filter: e.g. 25)
-  bool speaking_only = true;   // thesis ch. 3: train on frames where the target speaks
+  bool speaking_only = true;   // thesis §3.4: train on frames where the target speaks
+  int64_t speaking_reach = 20; // ... with t ± 20 speaking too (Fig. 3.2); 0: the frame alone
   bool valid_only = true;      // frame items: no gap frame in the target window
   // Sequence items (layout.sequence_length = L > 0): consecutive chunks of L frames per
   // segment; a last chunk shorter than min_length is dropped; chunks without any speaking

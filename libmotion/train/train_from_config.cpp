@@ -273,7 +273,7 @@ RunSummary run_training(const RunOptions& ro) {
     data.fail("split", "a split needs a corpus (data.corpus)");
   LayoutOptions wopt;
   if (auto w = data.child("windows"); w.defined()) {
-    w.check_keys({"edge", "hop", "speaking_only", "valid_only", "min_length"});
+    w.check_keys({"edge", "hop", "speaking_only", "speaking_reach", "valid_only", "min_length"});
     std::string edge = data::to_string(wopt.edge);
     w.get("edge", edge);
     try {
@@ -283,6 +283,8 @@ RunSummary run_training(const RunOptions& ro) {
     }
     w.get("hop", wopt.hop);
     w.get("speaking_only", wopt.speaking_only);
+    w.get("speaking_reach", wopt.speaking_reach);
+    if (wopt.speaking_reach < 0) w.fail("speaking_reach", "must be >= 0");
     w.get("valid_only", wopt.valid_only);
     w.get("min_length", wopt.min_length);
     if (wopt.hop < 1) w.fail("hop", "must be >= 1");

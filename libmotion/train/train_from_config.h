@@ -25,7 +25,8 @@
 //     windows:
 //       edge: clamp                # clamp | zero | drop (data/windows.h)
 //       hop: 1                     # frames between item anchors
-//       speaking_only: true        # thesis ch. 3
+//       speaking_only: true        # thesis §3.4: speaking frames only
+//       speaking_reach: 20         # Fig. 3.2: t ± 20 speaking as well; 0: the frame alone
 //       valid_only: true           # no gap frame in the target window
 //       min_length: 1              # sequence chunks shorter than this are dropped
 //     normalize_features: true

@@ -9,7 +9,10 @@
 #include <vector>
 
 #include "libmotion/core/config.h"
+#include "libmotion/data/head_reference.h"
 #include "libmotion/data/prepare.h"
+#include "libmotion/eval/divergence.h"
+#include "libmotion/eval/twv.h"
 #include "libmotion/eval/tsne.h"
 #include "recipes/common/corpus.h"
 #include "recipes/common/stages.h"
@@ -27,6 +30,13 @@ struct Config {
   std::vector<int64_t> widths;  // CCCAE bottleneck widths of table 3.1
   int64_t width = 30;           // the width whose AE and CCCAE feed the regressors
   std::vector<int64_t> regressor_hidden;
+  // The protocol choices the thesis leaves open (section `protocol`, docs/fidelity.md), each
+  // stated in the report: the head-pose reference of every rotation (item 0), how TWV counts
+  // false alarms (item 6), how Table 3.2 and the t-SNE scale each subject's features (item 7).
+  core::ConfigNode protocol;
+  data::HeadReference head_reference = data::HeadReference::kRecordingMean;
+  eval::FalseAlarms twv_false_alarms = eval::FalseAlarms::kEveryUnmatched;
+  eval::SubjectScaling subject_scaling = eval::SubjectScaling::kPooled;
   static Config from_config(const core::ConfigNode& cfg);
 };
 

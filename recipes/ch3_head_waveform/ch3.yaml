@@ -7,6 +7,10 @@ corpus:
   synthetic: {subjects: 6, recordings: 10, minutes: 5.0, seed: 1}
 split: {mode: per_subject, train: 6, valid: 2, test: 2}   # thesis: 6 / 2 / 2 recordings
 fps: 100                    # head motion frames per second (Optitrack, 100 Hz)
+protocol:                   # choices the thesis leaves open (docs/fidelity.md)
+  head_reference: recording_mean   # first_frame | recording_mean | subject_neutral
+  twv_false_alarms: every_unmatched  # Table 3.5's counting; outside_guard: the 21-frame guard
+  subject_scaling: pooled          # Table 3.2 / t-SNE features: pooled | none | per_subject
 cccae:
   model: cccae.yaml         # models/cccae.yaml: 100 -> 512 -> 256 -> width, mirrored
   widths: [15, 30, 60]      # table 3.1

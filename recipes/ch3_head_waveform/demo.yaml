@@ -7,6 +7,10 @@ corpus:
   synthetic: {subjects: 2, recordings: 4, minutes: 1.0, seed: 1}
 split: {mode: per_subject, train: 2, valid: 1, test: 1}
 fps: 100
+protocol:                   # choices the thesis leaves open (docs/fidelity.md)
+  head_reference: recording_mean   # first_frame | recording_mean | subject_neutral
+  twv_false_alarms: every_unmatched  # Table 3.5's counting; outside_guard: the 21-frame guard
+  subject_scaling: pooled          # Table 3.2 / t-SNE features: pooled | none | per_subject
 cccae:
   model: cccae.yaml
   widths: [15, 30, 60]

@@ -28,7 +28,7 @@ const mr::RecipeInfo kRecipe{
     "the others must be done already",
     "Corpus root (overrides corpus.root; empty: synthetic corpus)",
     false,
-    {"corpus", "split", "fps", "cccae", "regressor", "postfilter", "eval", "threads"}};
+    {"corpus", "split", "fps", "protocol", "cccae", "regressor", "postfilter", "eval", "threads"}};
 
 int run(mr::Recipe& r) {
   const auto c = mr::ch3::Config::from_config(r.config);
@@ -40,9 +40,11 @@ int run(mr::Recipe& r) {
   const json corpus = runner.run("corpus", mr::stage_key({"corpus", spec.key()}),
                                  [&] { return json{{"root", mr::prepare_corpus(spec, out)}}; });
   const std::string root = corpus["root"];
-  const std::string data_key = mr::stage_key({spec.key(), c.split.dump(), std::to_string(c.fps)});
+  const std::string data_key = mr::stage_key(
+      {spec.key(), c.split.dump(), std::to_string(c.fps), motion::data::to_string(c.head_reference)});
   motion::data::PrepareOptions po;
   po.kinds = mr::ch3::feature_kinds();
+  po.head_reference = c.head_reference;
   auto subjects = motion::data::prepare_head_corpus(motion::data::layout_from_string(spec.layout), root,
                                                     c.split, c.fps, out + "/cache", po);
   spdlog::info("{} subjects", subjects.size());
@@ -84,7 +86,7 @@ int run(mr::Recipe& r) {
     rep.results[s.name] = runner.run(
         "postfilter." + s.name,
         mr::stage_key({"postfilter", data_key, c.cccae.dump(), c.regressor.dump(), c.postfilter.dump(),
-                       c.eval.dump(), s.name}),
+                       c.eval.dump(), motion::eval::to_string(c.twv_false_alarms), s.name}),
         [&] { return mr::ch3::postfilter(c, s, runner); });
 
   // Stage report: tables in the thesis's layouts and figures.

@@ -21,8 +21,20 @@ json write_report(const Config& c, const std::vector<data::PreparedData>& subjec
   json analysis = in.analysis;
   eval::Report rep("Chapter 3: head motion from the speech waveform");
   rep.add_text("Corpus: `" + in.corpus_root + "` (" + in.layout + "), " +
-               std::to_string(subjects.size()) + " subjects; systems trained on speaking frames, "
-               "evaluated on all frames of the held-out recordings.");
+               std::to_string(subjects.size()) + " subjects; systems trained on speaking frames "
+               "(a context when its centre and t ± 20 speak, Fig. 3.2), evaluated on all frames of the "
+               "held-out recordings.");
+  const std::string reference =
+      c.head_reference == data::HeadReference::kRecordingMean ? "each recording's mean orientation"
+      : c.head_reference == data::HeadReference::kFirstFrame  ? "each recording's first complete frame"
+                                                              : "each subject's neutral orientation (its training frames)";
+  rep.add_text("Protocol (docs/fidelity.md): head rotation relative to " + reference + " (protocol.head_reference: " +
+               data::to_string(c.head_reference) + "), for training targets, predictions and metrics alike; audio "
+               "features at the sample rates the feature configurations give (4 kHz by default, §3.4); CCCAE "
+               "reconstruction error summed (eq. 3.1) unless the model sets reconstruction: mean; TWV false alarms: " +
+               eval::to_string(c.twv_false_alarms) + " (protocol.twv_false_alarms); Table 3.2 and the t-SNE on each "
+               "subject's features in its own units, scaled " + eval::to_string(c.subject_scaling) +
+               " (protocol.subject_scaling). CCA chance columns: the same CCA on time-shuffled pairs of the same sizes.");
   auto opt = [](const json& j) -> std::optional<double> {
     if (j.is_number() && !std::isnan(j.get<double>())) return j.get<double>();
     return std::nullopt;
@@ -32,14 +44,16 @@ json write_report(const Config& c, const std::vector<data::PreparedData>& subjec
     for (auto w : c.widths) {
       const auto& t = embedding[s.name]["table"]["cccae" + std::to_string(w)];
       rows.push_back({w, {opt(t["train"]["nmse"]), opt(t["valid"]["nmse"]), opt(t["test"]["nmse"])},
-                      {opt(t["train"]["cca"]), opt(t["valid"]["cca"]), opt(t["test"]["cca"])}});
+                      {opt(t["train"]["cca"]), opt(t["valid"]["cca"]), opt(t["test"]["cca"])},
+                      {opt(t["train"]["cca_chance"]), opt(t["valid"]["cca_chance"]), opt(t["test"]["cca_chance"])}});
     }
     rep.add_table("table_3_1_" + s.name, eval::thesis_table_3_1(rows,
         "Table 3.1 (subject " + s.name + "): CCCAE bottleneck width, reconstruction NMSE and local CCA of the bottleneck with head motion"));
     const auto& t = embedding[s.name]["table"]["ae" + std::to_string(c.width)];
     rep.add_table("table_3_1_ae_" + s.name, eval::thesis_table_3_1(
         {{c.width, {opt(t["train"]["nmse"]), opt(t["valid"]["nmse"]), opt(t["test"]["nmse"])},
-          {opt(t["train"]["cca"]), opt(t["valid"]["cca"]), opt(t["test"]["cca"])}}},
+          {opt(t["train"]["cca"]), opt(t["valid"]["cca"]), opt(t["test"]["cca"])},
+          {opt(t["train"]["cca_chance"]), opt(t["valid"]["cca_chance"]), opt(t["test"]["cca_chance"])}}},
         "Table 3.1, plain AE (alpha = 0) at width " + std::to_string(c.width) + " (subject " + s.name + ")"));
   }
   // Table 3.2: symmetric KL between subjects per feature (embeddings pooled the same way).
@@ -47,12 +61,18 @@ json write_report(const Config& c, const std::vector<data::PreparedData>& subjec
   const std::vector<std::pair<std::string, std::string>> kl_rows = {
       {"F0+Energy", "prosody"}, {"FBank", "fbank"}, {"MFCC", "mfcc"}, {"Waveform", "wave"},
       {"Wav_AE", "wav_ae"}, {"Wav_CCCAE", "wav_cccae"}};
+  // Each subject's training features in their own units (its standardisation undone), then
+  // scaled as protocol.subject_scaling says (docs/fidelity.md item 7).
+  std::map<std::string, std::vector<torch::Tensor>> cross;
   for (const auto& [label, kind] : kl_rows) {
-    std::vector<torch::Tensor> sets_;
-    for (auto& s : subjects) sets_.push_back(data::concat_x(s.parts.at("train").at(kind)));
-    kl.push_back({label, subjects.size() > 1 ? eval::mean_symmetric_kl(sets_) : std::nan("")});
+    std::vector<torch::Tensor> raw;
+    for (auto& s : subjects)
+      raw.push_back(s.feature_norm.at(kind).invert(data::concat_x(s.parts.at("train").at(kind)), torch::kFloat64));
+    cross[kind] = eval::scale_subject_sets(raw, c.subject_scaling);
+    kl.push_back({label, subjects.size() > 1 ? eval::mean_symmetric_kl(cross[kind]) : std::nan("")});
   }
-  rep.add_table("table_3_2", eval::thesis_table_3_2(kl, "Table 3.2: symmetric KL divergence between subjects per feature"));
+  rep.add_table("table_3_2", eval::thesis_table_3_2(kl, "Table 3.2: symmetric KL divergence between subjects per feature "
+                                                        "(features scaled " + eval::to_string(c.subject_scaling) + ")"));
   // The picture behind table 3.2: t-SNE of each feature's training frames, coloured by
   // subject (the same number of frames from each subject, evenly spaced in time).
   json tsne_json;
@@ -63,7 +83,7 @@ json write_report(const Config& c, const std::vector<data::PreparedData>& subjec
       std::vector<torch::Tensor> xs;
       std::vector<int64_t> labels;
       for (size_t i = 0; i < subjects.size(); ++i) {
-        const auto x = data::concat_x(subjects[i].parts.at("train").at(kind));
+        const auto& x = cross[kind][i];
         const int64_t n = std::min<int64_t>(c.tsne_points, x.size(0));
         const auto rows = torch::linspace(0, static_cast<double>(x.size(0) - 1), n, torch::kFloat64)
                               .round().to(torch::kLong);
@@ -143,6 +163,7 @@ json write_report(const Config& c, const std::vector<data::PreparedData>& subjec
     eo.fps = c.fps;
     eo.local_cca.window = c.cca_window;
     eo.local_cca.hop = c.cca_hop;
+    eo.twv.false_alarms = c.twv_false_alarms;
     const auto e = eval::evaluate(ref, pred, {"rx", "ry", "rz"}, q.speaking, eo);
     rep.add_text("Held-out recording " + q.id + " of subject " + s.name + ", M_CCCAE with the post-filter:");
     eval::add_evaluation(rep, e, ref, pred, q.speaking, {"rx", "ry", "rz"}, "example_");

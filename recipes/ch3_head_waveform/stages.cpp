@@ -3,6 +3,7 @@
 #include <cmath>
 #include <memory>
 
+#include "libmotion/core/error.h"
 #include "libmotion/core/tensor_io.h"
 #include "libmotion/eval/chance.h"
 #include "libmotion/eval/evaluate.h"
@@ -41,6 +42,24 @@ Config Config::from_config(const core::ConfigNode& cfg) {
   c.widths = c.cccae.required<std::vector<int64_t>>("widths");
   c.width = c.cccae.required<int64_t>("width");
   c.regressor_hidden = c.regressor.required<std::vector<int64_t>>("hidden");
+  c.protocol = cfg.child("protocol");
+  c.protocol.check_keys({"head_reference", "twv_false_alarms", "subject_scaling"});
+  std::string v;
+  try {
+    if (c.protocol.get("head_reference", v)) c.head_reference = data::head_reference_from_string(v);
+  } catch (const UsageError& e) {
+    c.protocol.fail("head_reference", e.what());
+  }
+  try {
+    if (c.protocol.get("twv_false_alarms", v)) c.twv_false_alarms = eval::false_alarms_from_string(v);
+  } catch (const UsageError& e) {
+    c.protocol.fail("twv_false_alarms", e.what());
+  }
+  try {
+    if (c.protocol.get("subject_scaling", v)) c.subject_scaling = eval::subject_scaling_from_string(v);
+  } catch (const UsageError& e) {
+    c.protocol.fail("subject_scaling", e.what());
+  }
   return c;
 }
 
@@ -120,6 +139,7 @@ json postfilter(const Config& c, const data::PreparedData& s, const StageRunner&
   eo.fps = c.fps;
   eo.local_cca.window = c.cca_window;
   eo.local_cca.hop = c.cca_hop;
+  eo.twv.false_alarms = c.twv_false_alarms;
   json j;
   for (const auto& [sys, kind] : systems())
     for (const std::string part : {"train", "test"}) {

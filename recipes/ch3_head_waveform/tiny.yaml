@@ -2,9 +2,13 @@
 corpus:
   layout: uoe
   root: ""
-  synthetic: {subjects: 2, recordings: 3, minutes: 0.12, seed: 3}
+  synthetic: {subjects: 2, recordings: 3, minutes: 0.2, seed: 3}   # 0.2: enough t ± 20 speaking contexts (Fig. 3.2) for the width-60 CCA batch
 split: {mode: per_subject, train: 1, valid: 1, test: 1}
 fps: 100
+protocol:                   # choices the thesis leaves open (docs/fidelity.md)
+  head_reference: recording_mean   # first_frame | recording_mean | subject_neutral
+  twv_false_alarms: every_unmatched  # Table 3.5's counting; outside_guard: the 21-frame guard
+  subject_scaling: pooled          # Table 3.2 / t-SNE features: pooled | none | per_subject
 cccae:
   model: cccae.yaml
   widths: [15, 30, 60]

@@ -39,9 +39,12 @@ json write_report(const Config& c, const std::vector<CorpusRun>& corpora,
     for (const auto& s : run.subjects) names += (names.empty() ? "" : ", ") + s.name;
     corpora_text += "\n- " + run.name + ": `" + run.root + "` (" + run.spec.layout + "), subjects " + names;
   }
-  rep.add_text("Regressors trained on speaking frames with the MSE normalised by the ground-truth variance, "
-               "evaluated on all frames of the held-out segments; the anchor is natural motion of another "
-               "utterance (unsynchronised). Corpora:" + corpora_text);
+  rep.add_text("Regressors trained on speaking frames (a frame counts when it and t ± 20 speak, Fig. 3.2) "
+               "with the MSE normalised by the ground-truth variance, evaluated on all frames of the "
+               "held-out segments; the anchor is natural motion of another utterance (unsynchronised). "
+               "Protocol (docs/fidelity.md): head rotation relative to each recording's mean orientation; "
+               "features at 4 kHz; TWV counts every unmatched predicted peak as a false alarm. Corpora:" +
+               corpora_text);
   json fig43 = json::object(), fig44 = json::object();
   eval::MarkdownTable summary;
   summary.caption = "Chapter 4 summary: test NMSE / local CCA / TWV per system and corpus (mean over subjects)";

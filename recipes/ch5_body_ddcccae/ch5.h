@@ -17,6 +17,7 @@
 #include "libmotion/data/prepare.h"
 #include "libmotion/eval/cca.h"
 #include "libmotion/eval/evaluate.h"
+#include "libmotion/eval/set_cca.h"
 #include "libmotion/nn/network.h"
 #include "recipes/common/corpus.h"
 #include "recipes/common/stages.h"
@@ -36,11 +37,17 @@ struct Context {
   std::string out;
   ConfigNode cfg, dc, dd, rg, fs_, pf, an, ev, sy;
   std::string data_key;
-  eval::LocalCcaOptions cca;  // window, hop and reg of the stacked-feature analysis
-  int64_t fit_frames = 20000;
+  // Table 5.2's local CCA: window and hop (eval), fit protocol, frames and regulariser
+  // (analysis.cca_fit, fit_frames, reg; docs/fidelity.md item 2) and its chance level
+  // (analysis.chance_repeats time-shuffled repeats; 0: none).
+  eval::SetCcaOptions cca;
+  eval::CcaChanceOptions chance;
   std::vector<int64_t> stack_widths, dc_widths;
   double beta_variant = 0;
   int64_t mfcc_context = 0;
+  // ±motion frames the FNN baselines predict (regressor.output_context, default mfcc_context:
+  // Table 5.3's "7to7"; 0: one frame; docs/fidelity.md item 1).
+  int64_t output_context = 0;
   std::string synth_rep;
   std::vector<std::string> extra_audio;
   data::LoadConfig lc;
@@ -76,7 +83,8 @@ std::string postfilter_dir(const Context& c, const BodyData& d);
 // x [T, D] -> [T, (2c+1)·D]: frames t−c .. t+c, frame-major, clamped at the ends.
 torch::Tensor stack_frames(const torch::Tensor& x, int64_t c);
 // Local CCA of per-sequence features (already computed) with the motion of the same sequences
-// (eval::fitted_local_cca): {part: score} or {"note": why not}.
+// under c.cca's fit protocol (eval::set_local_cca), and its time-shuffled chance level:
+// {part: score, part + "_chance": chance, "note": why a score is missing}.
 json fitted_feature_cca(const std::map<std::string, std::vector<torch::Tensor>>& feats, const BodyData& d,
                         const Context& c);
 std::shared_ptr<nn::NetworkImpl> train_dcccae(const Context& c, BodyData& d, int64_t width);
@@ -109,6 +117,8 @@ struct ReportInputs {
   json stacking, dcccae, ddcccae, results;
   json synthesis;  // the synthesis stage's result: its files are linked as viewers
 };
+// Frames of motion one block of a D-DCCCAE system predicts (the double DCCCAE's motion_frames).
+int64_t dd_block_frames(const Context& c, const BodyData& d);
 json write_report(const Context& c, BodyData& data, const ReportInputs& in, const StageRunner& runner);
 // Stage synthesis: held-out audio to BVH through the rotation-vector D-DCCCAE system (run before
 // the report, which links a viewer per file).

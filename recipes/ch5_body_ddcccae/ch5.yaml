@@ -11,28 +11,31 @@ data:                       # data::LoadConfig (libmotion/data/corpus.h)
   fps: 20                   # every take resampled to 20 fps
   features:
     wave: {sample_rate: 4000, window_ms: 125}                        # 500 samples per frame
-    mfcc: {sample_rate: 16000, window_ms: 100, mel_bands: 26, order: 12, lifter: 22}  # 39 dims, 50 ms hop at 20 fps
+    mfcc: {sample_rate: 4000, window_ms: 100, mel_bands: 26, order: 12, lifter: 22}  # 39 dims, 50 ms hop at 20 fps; 4 kHz as every feature (docs/fidelity.md)
   body_representation: position   # global positions of the 15 joints (thesis tables); rotvec: local rotations
   hip_centric: true
   speaking: all             # (ours) the actor speaks throughout; train on every frame
 analysis:
   widths: [1, 3, 5, 7]      # table 5.2 stacking widths
-  fit_frames: 20000         # (ours) training frames (evenly spaced) the linear CCA is fitted on
+  fit_frames: 20000         # (ours) frames (evenly spaced) a pooled linear CCA is fitted on
   reg: 1.0e-3               # (ours) covariance regulariser of that fit
+  cca_fit: evaluated_set    # fit on each evaluated set (eq. 3.7); training_set: fit on training frames (docs/fidelity.md)
+  chance_repeats: 2         # time-shuffled repeats of each CCA term's chance level; 0: none
 dcccae:                     # single CCCAE over stacked waveform frames (table 5.2 DCCCAE rows)
   model: cccae.yaml
   set: {hidden: [1024, 512], bottleneck: 256}
   widths: [1, 7]            # the last one feeds M_DCCCAE
   train: {epochs: 500, batch_size: 4096, learning_rate: 2.0e-4, patience: 20}
 ddcccae:
-  model: double_dcccae.yaml # 7 x 500 -> 256, 30 x 45 -> 90
+  model: double_dcccae.yaml # 7 x 500 -> 256, 7 x 45 -> 90 (set motion_frames: 30 for §5.4.2.2's reading)
   set: {}
   beta_variant: 1.0         # (ours) weight of the cross-embedding CCA term in the variant
   train: {epochs: 500, batch_size: 4096, learning_rate: 2.0e-4, patience: 20}
-regressor:                  # M_MFCC and M_DCCCAE: FNN to one motion frame
+regressor:                  # M_MFCC and M_DCCCAE: FNN to the t±3 motion frames (7to7)
   model: m.yaml
   set: {hidden: [4096, 2048, 1024, 512, 256, 64]}
   mfcc_context: 3           # t±3 MFCC frames (7), as the waveform stack
+  output_context: 3         # t±3 motion frames out: Table 5.3's "7to7"; 0: one frame
   train: {epochs: 500, batch_size: 4096, learning_rate: 2.0e-4, patience: 20}
 frame_to_sequence:          # M_D-DCCCAE: wave embedding -> motion embedding -> 30-frame block
   model: frame_to_sequence.yaml

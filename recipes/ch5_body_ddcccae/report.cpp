@@ -18,26 +18,42 @@ json write_report(const Context& c, BodyData& data, const ReportInputs& in, cons
   json stacking = in.stacking, dcccae = in.dcccae, ddcccae = in.ddcccae, results = in.results;
   const auto eo = c.eval_options(data.representation);
   eval::Report r("Chapter 5: upper-body gesture from the speech waveform (double DCCCAE)");
+  const int64_t block = dd_block_frames(c, data);
+  const std::string fit = c.cca.fit == eval::CcaFit::kTrainingSet   ? "the training frames"
+                          : c.cca.fit == eval::CcaFit::kEvaluatedSet ? "the frames of each evaluated set (eq. 3.7)"
+                                                                     : "each sequence";
   r.add_text("Corpus: `" + in.corpus_root + "` (trinity), " + std::to_string(data.parts.at("train")["wave"].size()) +
              " training and " + std::to_string(data.parts.at("valid")["wave"].size()) +
              " validation segments; motion: " + std::to_string(data.joints()) + " upper-body joints as " +
-             data.representation + " (" + std::to_string(data.motion_dims()) + " modelled columns) at " + eval::format_value(c.fps, 0) + " fps. Local CCA: linear CCA fitted on the training "
-             "frames, windows of " + std::to_string(c.cca.window) + " frames, hop " + std::to_string(c.cca.hop) + ".");
+             data.representation + " (" + std::to_string(data.motion_dims()) + " modelled columns) at " + eval::format_value(c.fps, 0) + " fps. Table 5.2's local CCA: linear CCA fitted on " + fit +
+             " (analysis.cca_fit: " + eval::to_string(c.cca.fit) + "), windows of " + std::to_string(c.cca.local.window) +
+             " frames, hop " + std::to_string(c.cca.local.hop) + "; each chance column is the same CCA on time-shuffled "
+             "pairs of the same sizes (" + std::to_string(c.chance.repeats) + " shuffles). Protocol (docs/fidelity.md): "
+             "double DCCCAE blocks of " + std::to_string(block) + " motion frames; M_MFCC and M_DCCCAE map " +
+             std::to_string(2 * c.mfcc_context + 1) + " input frames to " + std::to_string(2 * c.output_context + 1) +
+             " motion frames (regressor.output_context); reconstruction errors summed (eqs. 3.1, 5.6) unless a "
+             "model sets reconstruction: mean; MFCC at the sample rate data.features.mfcc gives.");
   for (const std::string part : {"valid", "train"}) {
     std::vector<eval::StackedRow> rows;
     for (const auto& [label, kind] : std::vector<std::pair<std::string, std::string>>{{"Waveform", "wave"}, {"MFCC", "mfcc"}}) {
-      eval::StackedRow row{label, {}};
-      for (auto w : c.stack_widths)
+      eval::StackedRow row{label, {}, {}};
+      for (auto w : c.stack_widths) {
         if (auto v = opt(stacking[kind][std::to_string(w)][part])) row.by_width[w] = *v;
+        if (auto v = opt(stacking[kind][std::to_string(w)][part + "_chance"])) row.chance_by_width[w] = *v;
+      }
       rows.push_back(row);
     }
-    eval::StackedRow drow{"DCCCAE", {}};
-    for (auto w : c.dc_widths)
+    eval::StackedRow drow{"DCCCAE", {}, {}};
+    for (auto w : c.dc_widths) {
       if (auto v = opt(dcccae[std::to_string(w)][part])) drow.by_width[w] = *v;
+      if (auto v = opt(dcccae[std::to_string(w)][part + "_chance"])) drow.chance_by_width[w] = *v;
+    }
     rows.push_back(drow);
     for (const auto& [name, beta] : dd_variants(c)) {
-      eval::StackedRow row{name, {}};
-      if (auto v = opt(ddcccae[name][part])) row.by_width[ddcccae[name]["width"].get<int64_t>()] = *v;
+      eval::StackedRow row{name, {}, {}};
+      const int64_t w = ddcccae[name]["width"].get<int64_t>();
+      if (auto v = opt(ddcccae[name][part])) row.by_width[w] = *v;
+      if (auto v = opt(ddcccae[name][part + "_chance"])) row.chance_by_width[w] = *v;
       rows.push_back(row);
     }
     r.add_table("table_5_2_" + part, eval::thesis_table_5_2(rows, c.stack_widths,
@@ -60,7 +76,10 @@ json write_report(const Context& c, BodyData& data, const ReportInputs& in, cons
     std::vector<eval::SystemRow> rows;
     for (const auto& sys : systems()) {
       const auto& m = results[sys][f];
-      const std::string label = sys.rfind("M_D-DCCCAE", 0) == 0 ? sys + " (7to7)" : sys;
+      // Rows labelled by what they map: input frames "to" motion frames.
+      const int64_t out_frames = sys.rfind("M_D-DCCCAE", 0) == 0 ? block : 2 * c.output_context + 1;
+      const std::string label =
+          sys + " (" + std::to_string(2 * c.mfcc_context + 1) + "to" + std::to_string(out_frames) + ")";
       rows.push_back({label, {opt(m["train"]["mse"]), opt(m["valid"]["mse"]), std::nullopt},
                       {opt(m["train"]["local_cca"]), opt(m["valid"]["local_cca"]), std::nullopt}});
     }

@@ -6,6 +6,7 @@
 #include "libmotion/core/tensor_io.h"
 #include "libmotion/data/splits.h"
 #include "libmotion/eval/summary.h"
+#include "libmotion/nn/frame_to_sequence.h"
 #include "libmotion/nn/postfilter.h"
 #include "libmotion/nn/run_sequence.h"
 #include "libmotion/train/train_or_reuse.h"
@@ -23,21 +24,31 @@ Context Context::from_config(const ConfigNode& cfg, const std::string& out) {
   c.dd = cfg.child("ddcccae");
   c.dd.check_keys({"model", "set", "beta_variant", "train"});
   c.rg = cfg.child("regressor");
-  c.rg.check_keys({"model", "set", "mfcc_context", "train"});
+  c.rg.check_keys({"model", "set", "mfcc_context", "output_context", "train"});
   c.fs_ = cfg.child("frame_to_sequence");
   c.fs_.check_keys({"model", "set", "train"});
   c.pf = cfg.child("postfilter");
   c.pf.check_keys({"model", "set", "train"});
   c.an = cfg.child("analysis");
-  c.an.check_keys({"widths", "fit_frames", "reg"});
+  c.an.check_keys({"widths", "fit_frames", "reg", "cca_fit", "chance_repeats"});
   c.ev = cfg.child("eval");
   c.ev.check_keys({"cca_window", "cca_hop"});
   c.sy = cfg.child("synthesis");
   c.sy.check_keys({"representation", "audio"});
-  c.cca.window = c.ev.required<int64_t>("cca_window");
-  c.cca.hop = c.ev.required<int64_t>("cca_hop");
-  c.fit_frames = c.an.required<int64_t>("fit_frames");
+  c.cca.local.window = c.ev.required<int64_t>("cca_window");
+  c.cca.local.hop = c.ev.required<int64_t>("cca_hop");
+  c.cca.fit_frames = c.an.required<int64_t>("fit_frames");
   c.cca.reg = c.an.required<double>("reg");
+  std::string cca_fit = eval::to_string(c.cca.fit);
+  c.an.get("cca_fit", cca_fit);
+  try {
+    c.cca.fit = eval::cca_fit_from_string(cca_fit);
+    c.cca.validate();
+  } catch (const UsageError& e) {
+    c.an.fail("cca_fit", e.what());
+  }
+  c.an.get("chance_repeats", c.chance.repeats);
+  if (c.chance.repeats < 0) c.an.fail("chance_repeats", "must be >= 0 (0: no chance columns)");
   c.stack_widths = c.an.required<std::vector<int64_t>>("widths");
   for (auto w : c.stack_widths)
     if (w < 1 || w % 2 == 0) c.an.fail("widths", "stacking widths must be odd and >= 1");
@@ -48,6 +59,9 @@ Context Context::from_config(const ConfigNode& cfg, const std::string& out) {
   c.beta_variant = c.dd.required<double>("beta_variant");
   if (!(c.beta_variant > 0)) c.dd.fail("beta_variant", "must be > 0 (the variant's cross-embedding CCA weight)");
   c.mfcc_context = c.rg.required<int64_t>("mfcc_context");
+  c.output_context = c.mfcc_context;
+  c.rg.get("output_context", c.output_context);
+  if (c.output_context < 0) c.rg.fail("output_context", "must be >= 0 (0: one motion frame)");
   c.synth_rep = c.sy.required<std::string>("representation");
   if (c.synth_rep != "rotvec") c.sy.fail("representation", "BVH output needs joint rotations: expected rotvec");
   c.sy.get("audio", c.extra_audio);
@@ -67,8 +81,8 @@ Context Context::from_config(const ConfigNode& cfg, const std::string& out) {
 eval::EvalOptions Context::eval_options(const std::string& representation) const {
   eval::EvalOptions eo;
   eo.fps = fps;
-  eo.local_cca.window = cca.window;
-  eo.local_cca.hop = cca.hop;
+  eo.local_cca.window = cca.local.window;
+  eo.local_cca.hop = cca.local.hop;
   eo.joint_dims = 3;
   eo.positions = representation == "position";
   return eo;
@@ -94,17 +108,21 @@ json regression(const Context& c, BodyData& data, const StageRunner& runner) {
   // recompute the table from these files).
   for (const auto& p : parts())
     for (const auto& q : data.parts.at(p)["wave"]) core::write_npy(prediction_path(runner, "reference", p, q), q.y);
-  // M_MFCC and M_DCCCAE: the FNN regressor of one motion frame from a context of features.
+  // M_MFCC and M_DCCCAE: the FNN regressor from a context of features to the t ± output_context
+  // motion frames (Table 5.3's "7to7": 3), overlap-added into one stream.
+  const int64_t oc = c.output_context, dim = data.motion_dims();
   auto fnn = [&](const std::string& sys, std::map<std::string, std::vector<data::Sequence>> seqs, int64_t ctx) {
     auto m = model_node(c.rg, {{"feature_dim", std::to_string(seqs["train"].front().x.size(1))},
                                {"context", std::to_string(ctx)},
-                               {"output_dim", std::to_string(data.motion_dims())}});
+                               {"output_dim", std::to_string(dim)},
+                               {"output_context", std::to_string(oc)}});
     auto net = train::train_or_reuse(m, c.rg.child("train"), seqs["train"], seqs["valid"],
                                  model_dir(c, data, sys, c.rg.dump() + c.dc.dump()), data.representation + "/" + sys);
     for (const auto& p : parts())
       for (const auto& q : seqs[p])
-        core::write_npy(prediction_path(runner, sys, p, q), nn::run_sequence(*net, q.x));
-    j[sys] = {{"input_dim", seqs["train"].front().x.size(1)}, {"context", ctx}};
+        core::write_npy(prediction_path(runner, sys, p, q),
+                        nn::overlap_blocks(nn::run_sequence(*net, q.x), 2 * oc + 1, dim, oc));
+    j[sys] = {{"input_dim", seqs["train"].front().x.size(1)}, {"context", ctx}, {"output_context", oc}};
   };
   {
     std::map<std::string, std::vector<data::Sequence>> mfcc;

@@ -55,22 +55,19 @@ torch::Tensor stack_frames(const torch::Tensor& x, int64_t c) {
 
 json fitted_feature_cca(const std::map<std::string, std::vector<torch::Tensor>>& feats, const BodyData& d,
                         const Context& c) {
-  std::vector<torch::Tensor> tx, ty;
-  std::map<std::string, std::vector<std::pair<torch::Tensor, torch::Tensor>>> parts;
+  std::map<std::string, eval::ViewPairs> parts;
   for (const auto& p : ch5::parts()) {
     const auto& seqs = d.parts.at(p).at("wave");
-    for (size_t i = 0; i < seqs.size(); ++i) {
-      parts[p].push_back({feats.at(p)[i], seqs[i].y});
-      if (p == "train") {
-        tx.push_back(feats.at(p)[i]);
-        ty.push_back(seqs[i].y);
-      }
-    }
+    for (size_t i = 0; i < seqs.size(); ++i) parts[p].push_back({feats.at(p)[i], seqs[i].y});
   }
-  const auto r = eval::fitted_local_cca(tx, ty, parts, c.cca, c.fit_frames);
-  if (!r.fitted) return json{{"note", r.note}};
   json j;
-  for (const auto& [part, score] : r.by_part) j[part] = score;
+  for (const auto& [part, pairs] : parts) {
+    const auto r = eval::set_local_cca(pairs, parts["train"], c.cca);
+    j[part] = r.score;
+    if (!r.note.empty()) j["note"] = r.note;
+    if (c.chance.repeats > 0)
+      j[part + "_chance"] = eval::set_local_cca_chance(pairs, parts["train"], c.cca, c.chance).mean;
+  }
   return j;
 }
 
@@ -101,6 +98,10 @@ ConfigNode ddcccae_model(const Context& c, const BodyData& d, double beta) {
   return model_node(c.dd, {{"wave_frame_dim", std::to_string(d.dims("wave"))},
                            {"motion_dim", std::to_string(d.motion_dims())},
                            {"beta_embedding", std::to_string(beta)}});
+}
+
+int64_t dd_block_frames(const Context& c, const BodyData& d) {
+  return ddcccae_model(c, d, 0.0).required<int64_t>("motion_frames");
 }
 
 std::string ddcccae_dir(const Context& c, const BodyData& d, double beta, const std::string& name) {

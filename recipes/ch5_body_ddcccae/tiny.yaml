@@ -10,11 +10,11 @@ data:
   fps: 20
   features:
     wave: {sample_rate: 2000, window_ms: 25}
-    mfcc: {sample_rate: 16000, window_ms: 100, mel_bands: 26}
+    mfcc: {sample_rate: 4000, window_ms: 100, mel_bands: 26}
   body_representation: position
   hip_centric: true
   speaking: all
-analysis: {widths: [1, 3, 5, 7], fit_frames: 20000, reg: 1.0e-3}
+analysis: {widths: [1, 3, 5, 7], fit_frames: 20000, reg: 1.0e-3, cca_fit: evaluated_set, chance_repeats: 1}
 dcccae:
   model: cccae.yaml
   set: {hidden: [64], bottleneck: 16}

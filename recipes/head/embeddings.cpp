@@ -6,6 +6,7 @@
 #include "libmotion/core/tensor_io.h"
 #include "libmotion/eval/cca.h"
 #include "libmotion/eval/metrics.h"
+#include "libmotion/eval/set_cca.h"
 #include "libmotion/eval/summary.h"
 #include "libmotion/nn/cccae.h"
 #include "libmotion/nn/run_sequence.h"
@@ -41,6 +42,18 @@ double feature_cca(const std::vector<data::Sequence>& seqs, int64_t window, int6
   return eval::mean_of(v);
 }
 
+double feature_cca_chance(const std::vector<data::Sequence>& seqs, int64_t window, int64_t hop,
+                          int64_t repeats) {
+  eval::SetCcaOptions o;
+  o.fit = eval::CcaFit::kPerSequence;  // as feature_cca: each sequence fits its own projections
+  o.local.window = window;
+  o.local.hop = hop;
+  o.reg = 1e-6;
+  eval::ViewPairs pairs;
+  for (const auto& q : seqs) pairs.push_back({q.x, q.y});
+  return eval::set_local_cca_chance(pairs, {}, o, {repeats, 1}).mean;
+}
+
 nlohmann::json train_embeddings(const data::PreparedData& s, const std::vector<EmbeddingSpec>& specs,
                                 const core::ConfigNode& cccae, const StageRunner& runner,
                                 int64_t cca_window, int64_t cca_hop,
@@ -67,7 +80,8 @@ nlohmann::json train_embeddings(const data::PreparedData& s, const std::vector<E
         emb.push_back(x);
       }
       j["table"][e.name][part] = {{"nmse", recon_nmse(*net, p->second.at("wave"))},
-                                  {"cca", feature_cca(emb, cca_window, cca_hop)}};
+                                  {"cca", feature_cca(emb, cca_window, cca_hop)},
+                                  {"cca_chance", feature_cca_chance(emb, cca_window, cca_hop)}};
       for (const auto& q : emb)
         core::write_npy(runner.path("embeddings/" + s.name + "/" + e.name + "/" + q.id + ".npy"), q.x);
     }

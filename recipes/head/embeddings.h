@@ -27,7 +27,7 @@ struct EmbeddingSpec {
 // options `cccae.train`; runs in RUN/models/<subject>/<name>, train::train_or_reuse), writes
 // the embedded features of every segment to RUN/embeddings/<subject>/<name>/<id>.npy and
 // returns {"table": {name: {part: {"nmse": reconstruction NMSE, "cca": local CCA of the
-// bottleneck with head motion}}}} (table 3.1).
+// bottleneck with head motion, "cca_chance": its chance level}}}} (table 3.1).
 // `reuse`, when given, maps an embedding name to the folder of another run's finished model.pt,
 // loaded instead of training (train::Reuse::load_only).
 nlohmann::json train_embeddings(const data::PreparedData& s, const std::vector<EmbeddingSpec>& specs,
@@ -43,5 +43,9 @@ void attach_embedding(data::PreparedData& s, const std::string& name, const std:
 // Local CCA of features with motion (reg 1e-6) averaged over the sequences at least `window`
 // frames long (NaN for none).
 double feature_cca(const std::vector<data::Sequence>& seqs, int64_t window, int64_t hop);
+// Its chance level: the same on time-shuffled pairs of the same sizes (eval/set_cca.h), the
+// mean over `repeats` shuffles (NaN when no sequence can be scored).
+double feature_cca_chance(const std::vector<data::Sequence>& seqs, int64_t window, int64_t hop,
+                          int64_t repeats = 2);
 
 }  // namespace motion::recipes

@@ -174,6 +174,7 @@ TEST_CASE("MFCC-39 layout, deltas and the FBank", "[audio][mfcc]") {
   torch::Tensor tone = 0.5 * torch::sin(2 * M_PI * 1000.0 * torch::arange(16000, torch::kFloat64) / 16000.0);
   audio::FbankConfig fc;
   fc.bands = 40;
+  fc.spectral.sample_rate = 16000;  // the 16 kHz option (the default is the thesis's 4 kHz)
   torch::Tensor fb = audio::log_fbank(tone.to(torch::kFloat32), 16000, 100, fc);
   REQUIRE(fb.sizes() == std::vector<int64_t>{100, 40});
   const double sp = 1127.01048 * std::log(1 + 8000.0 / 700) / 41;

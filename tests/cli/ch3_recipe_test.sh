@@ -21,6 +21,21 @@ for caption in "Table 3.1" "Table 3.2" "Table 3.3" "Table 3.4" "Table 3.5" "Post
   grep -q "$caption" out1.txt || fail "printed report lacks '$caption'"
 done
 ls run1/figures/*.svg > /dev/null || fail "no figures"
+# The protocol choices are stated (docs/fidelity.md), and Table 3.1 has its chance columns.
+grep -q "protocol.head_reference: recording_mean" run1/results.md || fail "results.md does not state the head reference"
+grep -q "TWV false alarms: every_unmatched" run1/results.md || fail "results.md does not state the TWV counting"
+grep -q "scaled pooled" run1/results.md || fail "results.md does not state the cross-subject scaling"
+"$MOTION_PYTHON" - run1/results.json <<'PY'
+import json, sys
+t = json.load(open(sys.argv[1]))["tables"]
+for name, tb in t.items():
+    if not name.startswith("table_3_1"):
+        continue
+    assert tb["header"][-3:] == ["CCA chance train", "CCA chance valid", "CCA chance test"], (name, tb["header"])
+    for row in tb["rows"]:
+        for c in row[4:]:
+            assert c == "–" or -1 <= float(c) <= 1, (name, row)
+PY
 # Tables 3.1-3.4 and 3.5's TWV recomputed from the saved predictions with numpy; finite cells.
 "$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/recipe_numbers.py" ch3 run1 > numbers.txt \
   || { cat numbers.txt >&2; fail "the tables disagree with their predictions"; }

@@ -37,19 +37,25 @@ def table(name):
     return r["tables"][name]
 for part in ("valid", "train"):
     tb = table("table_5_2_" + part)
-    assert tb["header"] == ["Feature", "width 1", "width 3", "width 5", "width 7"], tb["header"]
+    # Each width's local CCA, then its chance level (time-shuffled pairs of the same sizes).
+    assert tb["header"] == ["Feature", "width 1", "chance 1", "width 3", "chance 3", "width 5", "chance 5",
+                            "width 7", "chance 7"], tb["header"]
     rows = {row[0]: row[1:] for row in tb["rows"]}
     assert list(rows) == ["Waveform", "MFCC", "DCCCAE", "D-DCCCAE", "D-DCCCAE+emb"], list(rows)
     for f in ("Waveform", "MFCC"):
         assert all(c != "–" for c in rows[f]), (part, f, rows[f])
-    assert rows["DCCCAE"][0] != "–" and rows["DCCCAE"][3] != "–", rows["DCCCAE"]
+    assert all(rows["DCCCAE"][i] != "–" for i in (0, 1, 6, 7)), rows["DCCCAE"]
     for f in ("D-DCCCAE", "D-DCCCAE+emb"):
-        assert rows[f][3] != "–", rows[f]
+        assert rows[f][6] != "–" and rows[f][7] != "–", rows[f]
+    for f, cells in rows.items():
+        for c in cells:
+            assert c == "–" or -1 <= float(c) <= 1, (part, f, cells)
 for name in ("table_5_3", "table_5_3_postfilter"):
     tb = table(name)
     assert tb["header"] == ["System", "MSE train", "MSE valid", "CCA train", "CCA valid"], tb["header"]
     systems = [row[0] for row in tb["rows"]]
-    assert systems == ["M_MFCC", "M_DCCCAE", "M_D-DCCCAE (7to7)", "M_D-DCCCAE+emb (7to7)"], systems
+    # Labelled by what they map: tiny.yaml's double DCCCAE has 10-frame blocks.
+    assert systems == ["M_MFCC (7to7)", "M_DCCCAE (7to7)", "M_D-DCCCAE (7to10)", "M_D-DCCCAE+emb (7to10)"], systems
     for row in tb["rows"]:
         for c in row[1:]:
             v = float(c)

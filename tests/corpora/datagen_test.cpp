@@ -212,6 +212,7 @@ TEST_CASE("datagen uoe corpus through the loader: counts, masks, 6/2/2 split, wi
   CHECK(inner.anchor(0).second == 25);
   wo.edge = EdgeRule::kClamp;
   wo.speaking_only = true;
+  wo.speaking_reach = 0;  // the centre frame alone
   WindowDataset speaking(recs, sp.valid, wo);
   int64_t speaking_frames = 0;
   for (const auto& g : sp.valid) speaking_frames += count(c.recordings[g.recording].speaking);

@@ -67,6 +67,7 @@ TEST_CASE("window dataset: contents, edges, speaking and valid filters", "[datas
   }
   // Training: speaking frames only; the masked frame is never an anchor.
   o.speaking_only = true;
+  o.speaking_reach = 0;  // the centre frame alone (the Fig. 3.2 rule has its own test)
   WindowDataset tr(recs, whole(recs), o);
   CHECK(tr.size().value() == 20 + 15);
   for (size_t i = 0; i < tr.size().value(); ++i) {
@@ -142,6 +143,7 @@ TEST_CASE("sequence dataset: padding, masks and carried state order", "[dataset]
   SequenceDatasetOptions o;
   o.chunk_length = 16;
   o.speaking_only = true;
+  o.speaking_reach = 0;
   SequenceDataset ds(recs, whole(recs), o);
   REQUIRE(ds.size().value() == 3 + 2);  // 40 = 16+16+8, 30 = 16+14
   auto b = ds.get_batch(std::vector<size_t>{2, 4, kNoChunk});
@@ -180,4 +182,58 @@ TEST_CASE("sequence dataset: padding, masks and carried state order", "[dataset]
   }
   CHECK(all.size() == ds.size().value());
   CHECK_THROWS_AS(cs.next(3), motion::ShapeError);
+}
+
+TEST_CASE("speaking rule of Fig. 3.2 on a hand-made mask", "[dataset]") {
+  // 200 frames: listening 0..9, speaking 10..119, listening 120..125, speaking 126..199.
+  Recording rec;
+  rec.subject = "S";
+  rec.id = "fig32";
+  rec.fps = 100;
+  const int64_t T = 200;
+  rec.features = torch::arange(T, torch::kFloat32).unsqueeze(1);
+  rec.motion = torch::zeros({T, 1});
+  rec.speaking = torch::zeros({T}, torch::kBool);
+  rec.speaking.slice(0, 10, 120).fill_(true);
+  rec.speaking.slice(0, 126, T).fill_(true);
+  rec.valid = torch::ones({T}, torch::kBool);
+  rec.motion_channels = {"m"};
+  // By hand: t qualifies when t-20..t+20 (inside the recording) all speak: 30..99 and 146..199.
+  std::set<int64_t> expect;
+  for (int64_t t = 30; t <= 99; ++t) expect.insert(t);
+  for (int64_t t = 146; t < T; ++t) expect.insert(t);
+  auto mask = speaking_contexts(rec.speaking, 20);
+  std::set<int64_t> got;
+  for (int64_t t = 0; t < T; ++t)
+    if (mask[t].item<bool>()) got.insert(t);
+  CHECK(got == expect);
+  CHECK(torch::equal(speaking_contexts(rec.speaking, 0), rec.speaking));
+  CHECK_THROWS_AS(speaking_contexts(rec.speaking, -1), motion::UsageError);
+  CHECK_THROWS_AS(speaking_contexts(rec.speaking.to(torch::kInt64), 2), motion::ShapeError);
+
+  auto recs = std::make_shared<const std::vector<Recording>>(std::vector<Recording>{rec});
+  WindowDatasetOptions o;  // ±25 context, the default reach 20
+  o.speaking_only = true;
+  REQUIRE(o.speaking_reach == 20);
+  WindowDataset ds(recs, {{0, 0, T}}, o);
+  std::set<int64_t> anchors;
+  for (size_t i = 0; i < ds.size().value(); ++i) anchors.insert(ds.anchor(i).second);
+  CHECK(anchors == expect);
+  // Frame 30's context 5..55 has its 5 outermost frames (5..9) listening: used. Frame 29's
+  // frame 9 is at t - 20: not used.
+  CHECK(anchors.count(30) == 1);
+  CHECK(anchors.count(29) == 0);
+  auto b = ds.get_batch(std::vector<size_t>{0});
+  CHECK(b.features[0][0].item<float>() == 5.0f);
+  // The centre-only rule keeps every speaking frame.
+  o.speaking_reach = 0;
+  WindowDataset centre(recs, {{0, 0, T}}, o);
+  CHECK(centre.size().value() == 110 + 74);
+  // Sequences: the loss mask follows the same rule.
+  SequenceDatasetOptions so;
+  so.chunk_length = T;
+  so.speaking_only = true;
+  SequenceDataset seq(recs, {{0, 0, T}}, so);
+  auto sb = seq.get_batch(std::vector<size_t>{0});
+  CHECK(torch::equal(sb.loss_mask[0], mask));
 }

@@ -12,6 +12,7 @@
 #include "libmotion/core/config.h"
 #include "libmotion/core/error.h"
 #include "libmotion/data/corpus.h"
+#include "libmotion/data/head_reference.h"
 #include "libmotion/data/prepare.h"
 #include "libmotion/data/synth/corpus.h"
 
@@ -47,6 +48,7 @@ TEST_CASE("prepare_head_corpus: split, feature kinds and per-subject normalisers
   const auto split = core::ConfigNode::load_string("mode: per_subject\ntrain: 1\nvalid: 1\ntest: 1\n", "split.yaml");
   PrepareOptions po;
   po.kinds = {"wave", "mfcc"};
+  REQUIRE(po.head_reference == HeadReference::kRecordingMean);
   const auto subjects = prepare_head_corpus(Layout::kUoe, (root / "corpus").string(), split, 100,
                                             (root / "cache").string(), po);
   REQUIRE(subjects.size() == 2);
@@ -68,15 +70,17 @@ TEST_CASE("prepare_head_corpus: split, feature kinds and per-subject normalisers
       CHECK(torch::equal(w.y, m.y));
       CHECK(w.fps == 100);
       CHECK(w.subject == s.name);
-      // Inverting the normalisers gives the corpus's own frames back.
+      // Inverting the normalisers gives the corpus's own frames back, the head rotations
+      // relative to the recording's mean orientation (the default reference, data/head_reference.h).
       const Recording* r = nullptr;
       for (const auto& x : raw.recordings)
         if (x.subject == s.name && x.id == m.id) r = &x;
       REQUIRE(r != nullptr);
       const auto seg = r->features.slice(0, m.begin, m.begin + m.x.size(0));
       CHECK(torch::allclose(s.feature_norm.at("mfcc").invert(m.x, torch::kFloat32), seg, 1e-4, 1e-3));
+      const auto relative = relative_to(r->motion, mean_orientation(r->motion, r->valid));
       CHECK(torch::allclose(s.motion_norm.invert(m.y, torch::kFloat32),
-                            r->motion.slice(0, m.begin, m.begin + m.x.size(0)), 1e-5, 1e-5));
+                            relative.slice(0, m.begin, m.begin + m.x.size(0)), 1e-5, 1e-5));
     }
     // Training frames: zero mean, unit variance per column; the held-out ones are not.
     const auto [mean, std] = moments(s.parts.at("train").at("mfcc").front().x);

@@ -172,32 +172,3 @@ TEST_CASE("local CCA: constant window counts as 0, errors on bad input", "[cca]"
   REQUIRE_THROWS_AS(local_cca(randn(400, 2), randn(400, 2), bad), motion::UsageError);
 }
 
-TEST_CASE("fitted_local_cca: one projection for every sequence, averaged per part", "[cca]") {
-  // Motion that is an exact linear map of the features: the fitted projections correlate it
-  // perfectly in every window of every sequence, whichever part it belongs to.
-  torch::manual_seed(11);
-  const auto m = torch::randn({4, 3}, torch::kFloat64);
-  std::vector<torch::Tensor> tx, ty;
-  std::map<std::string, std::vector<std::pair<torch::Tensor, torch::Tensor>>> parts;
-  for (int i = 0; i < 3; ++i) {
-    auto x = torch::randn({120, 4}, torch::kFloat64);
-    tx.push_back(x);
-    ty.push_back(x.mm(m));
-    parts[i < 2 ? "train" : "valid"].push_back({x, x.mm(m)});
-  }
-  parts["short"].push_back({tx[0].slice(0, 0, 10), ty[0].slice(0, 0, 10)});  // under one window
-  motion::eval::LocalCcaOptions o;
-  o.window = 40;
-  o.hop = 20;
-  o.reg = 1e-9;
-  const auto r = motion::eval::fitted_local_cca(tx, ty, parts, o);
-  REQUIRE(r.fitted);
-  CHECK(r.by_part.at("train") == Approx(1.0).margin(1e-6));
-  CHECK(r.by_part.at("valid") == Approx(1.0).margin(1e-6));
-  CHECK(std::isnan(r.by_part.at("short")));
-  // Fewer training frames than dimensions: no fit, a note saying so.
-  const auto few = motion::eval::fitted_local_cca({tx[0].slice(0, 0, 3)}, {ty[0].slice(0, 0, 3)}, parts, o);
-  CHECK_FALSE(few.fitted);
-  CHECK(few.note.find("fewer training frames") != std::string::npos);
-  CHECK_THROWS_AS(motion::eval::fitted_local_cca({}, {}, parts, o), motion::ShapeError);
-}

@@ -82,6 +82,15 @@ TEST_CASE("Thesis table layouts", "[report]") {
   auto t52 = thesis_table_5_2({{"MFCC", {{1, 0.48}, {7, 0.57}}}});
   CHECK(t52.header == std::vector<std::string>{"Feature", "width 1", "width 3", "width 5", "width 7"});
   CHECK(t52.rows[0] == std::vector<std::string>{"MFCC", "0.480", "–", "–", "0.570"});
+  // Chance columns appear only when given.
+  auto c31 = thesis_table_3_1({{30, {0.2, std::nullopt, 0.221}, {0.3, 0.25, 0.248}, {0.01, std::nullopt, 0.02}}});
+  REQUIRE(c31.header.size() == 10);
+  CHECK(c31.header[7] == "CCA chance train");
+  CHECK(c31.rows[0][7] == "0.010");
+  CHECK(c31.rows[0][8] == "–");
+  auto c52 = thesis_table_5_2({{"MFCC", {{1, 0.48}, {7, 0.57}}, {{7, 0.35}}}}, {1, 7});
+  CHECK(c52.header == std::vector<std::string>{"Feature", "width 1", "chance 1", "width 7", "chance 7"});
+  CHECK(c52.rows[0] == std::vector<std::string>{"MFCC", "0.480", "–", "0.570", "0.350"});
   CHECK(thesis_table_3_3({{"M_MFCC", {1.42, {}, 1.42}, {0.41, {}, 0.41}}}).header.size() == 5);
   CHECK(thesis_table_5_3({{"M_MFCC", {0.1, 0.2, {}}, {0.5, 0.6, {}}}}).rows[0][2] == "0.200");
   CHECK(thesis_table_3_2({{"MFCC", 6.0}}).rows[0][1] == "6.000");

@@ -21,6 +21,8 @@ TEST_CASE("TWV by default: a 51-frame window (matches within 25 frames), beta 9.
   CHECK(far.p_miss == 1.0);
   CHECK(far.p_fa == Approx(1.0 / 1000));
   CHECK(far.twv == Approx(-9.9 / 1000).epsilon(1e-12));
+  // False alarms are counted as Table 3.5 needs: every unmatched predicted peak.
+  CHECK(TwvOptions{}.false_alarms == motion::eval::FalseAlarms::kEveryUnmatched);
 }
 
 TEST_CASE("TWV reproduces the thesis figure for subject A, M_MFCC", "[twv]") {
@@ -94,15 +96,60 @@ TEST_CASE("TWV shifts inside and outside the 51-frame window", "[twv]") {
 }
 
 TEST_CASE("TWV guard: a second detection near a matched peak is not a false alarm", "[twv]") {
-  auto r = twv({100}, {100, 110, 111}, 1000);
+  TwvOptions guarded;
+  guarded.false_alarms = motion::eval::FalseAlarms::kOutsideGuard;
+  auto r = twv({100}, {100, 110, 111}, 1000, guarded);
   CHECK(r.n_correct == 1);
   CHECK(r.n_duplicate == 1);   // 110 is within ±10
   CHECK(r.n_spurious == 1);    // 111 is not
-  TwvOptions no_guard;
+  TwvOptions no_guard = guarded;
   no_guard.guard = 0;
   auto g = twv({100}, {100, 110, 111}, 1000, no_guard);
   CHECK(g.n_duplicate == 0);
   CHECK(g.n_spurious == 2);
+  // The default (thesis) counting: both unmatched peaks are false alarms.
+  auto d = twv({100}, {100, 110, 111}, 1000);
+  CHECK(d.n_duplicate == 0);
+  CHECK(d.n_spurious == 2);
+}
+
+TEST_CASE("TWV counting reproduces Table 3.5, subject A, M_MFCC, from the Fig. 3.10 counts", "[twv]") {
+  // Fig. 3.10's caption: 31 reference peaks, 172 predicted by M_MFCC. Table 3.5: P_miss 0.677
+  // = 21/31 (10 matched), P_FA 0.00545 = 162/29 700 (every unmatched predicted peak a false
+  // alarm, N_NT = T_speech − N_true = 29 700), TWV = 1 − 21/31 − 9.9·162/29 700 = 0.2686.
+  // Hand-built: references every 950 frames from 500; 10 detected 2 frames late; 5 second
+  // detections 8 frames after a detected reference (inside the 21-frame guard); 157 peaks at
+  // least 100 frames from any reference.
+  std::vector<int64_t> ref, pred;
+  for (int64_t i = 0; i < 31; ++i) ref.push_back(500 + 950 * i);
+  for (int64_t i = 0; i < 10; ++i) pred.push_back(ref[i] + 2);
+  for (int64_t i = 0; i < 5; ++i) pred.push_back(ref[i] + 8);
+  for (int64_t i = 0; i < 31; ++i)
+    for (int64_t off : {100, 250, 400, 550, 700}) pred.push_back(ref[i] + off);
+  pred.push_back(ref[0] + 850);  // 100 frames before the next reference
+  pred.push_back(ref[1] + 850);
+  REQUIRE(pred.size() == 172);
+  const int64_t t_speech = 29700 + 31;
+  auto r = twv(ref, pred, t_speech);
+  CHECK(r.n_true == 31);
+  CHECK(r.n_correct == 10);
+  CHECK(r.n_spurious == 162);
+  CHECK(r.n_nt == 29700.0);
+  CHECK(r.p_miss == Approx(0.677).margin(0.0005));
+  CHECK(r.p_fa == Approx(0.00545).margin(0.000005));
+  CHECK(r.twv == Approx(0.269).margin(0.0005));
+  // The guarded counting exempts the 5 second detections and no longer gives the table's P_FA.
+  TwvOptions guarded;
+  guarded.false_alarms = motion::eval::FalseAlarms::kOutsideGuard;
+  auto g = twv(ref, pred, t_speech, guarded);
+  CHECK(g.n_duplicate == 5);
+  CHECK(g.n_spurious == 157);
+  CHECK(g.p_fa == Approx(157.0 / 29700.0));
+  CHECK(g.twv == Approx(1 - 21.0 / 31 - 9.9 * 157 / 29700));  // 0.2702: not the table's 0.269
+  CHECK(g.twv > 0.2695);
+  CHECK(motion::eval::false_alarms_from_string("outside_guard") == motion::eval::FalseAlarms::kOutsideGuard);
+  CHECK(motion::eval::to_string(motion::eval::FalseAlarms::kEveryUnmatched) == "every_unmatched");
+  CHECK_THROWS_AS(motion::eval::false_alarms_from_string("guard"), motion::UsageError);
 }
 
 TEST_CASE("TWV refuses bad input", "[twv]") {

@@ -301,7 +301,8 @@ TinyBodyRun make_body_run(const std::string& name) {
   m.postfilter_dir = "postfilter";
   m.encoder_model = core::ConfigNode::load_string(
       "{type: double_dcccae, wave_frame_dim: 50, wave_context: 3, wave_hidden: [16], wave_embedding: 6, "
-      "motion_dim: 5, motion_frames: 6, motion_hidden: [12], motion_embedding: 4, activation: tanh}", "encoder");
+      "motion_dim: 5, motion_frames: 6, motion_hidden: [12], motion_embedding: 4, activation: tanh, "
+      "wave_view: block}", "encoder");  // a 6-frame block holds no t±3 view
   m.regressor_model = core::ConfigNode::load_string(
       "{type: frame_to_sequence, wave_embedding: 6, hidden: [8], motion_embedding: 4, decoder_hidden: [12], "
       "motion_dim: 5, motion_frames: 6, activation: tanh}", "regressor");

@@ -4,6 +4,8 @@
 #include <catch2/catch.hpp>
 #include <torch/torch.h>
 
+#include <cmath>
+
 #include "common/cca_reference.h"
 #include "libmotion/core/config.h"
 #include "libmotion/core/error.h"
@@ -44,7 +46,7 @@ TEST_CASE("CCCAE: shapes and parameter count", "[nn][cccae]") {
   CHECK(m->pretrain_stages() == 2);
   // The loss against independent values (α = 0.7, ridge 0): the reconstruction error computed
   // here from the network's output, the CCA term against the QR/SVD canonical correlations of
-  // the bottleneck and the view; total = mean((p(f(x)) − x)²) − α·Σρ (nn/cccae.h).
+  // the bottleneck and the view; total = Σ (p(f(x)) − x)² − α·Σρ (eq. 3.1's sum, nn/cccae.h).
   CcaLossOptions plain;
   plain.r1 = 0;
   plain.r2 = 0;
@@ -55,7 +57,7 @@ TEST_CASE("CCCAE: shapes and parameter count", "[nn][cccae]") {
     torch::NoGradGuard g;
     y.narrow(1, 0, 2).add_(mw->encode(x).narrow(1, 0, 2));  // correlations well inside (0, 1)
     rho = motion::test::qr_canonical_correlations(mw->encode(x), y);
-    recon = (mw->forward(x) - x).to(torch::kFloat64).pow(2).mean();
+    recon = (mw->forward(x) - x).to(torch::kFloat64).pow(2).sum();
   }
   REQUIRE(rho.size(0) == 3);
   const double sum_rho = rho.sum().item<double>();
@@ -64,7 +66,7 @@ TEST_CASE("CCCAE: shapes and parameter count", "[nn][cccae]") {
   REQUIRE(l.terms.size() == 2);
   CHECK(l.terms[0].first == "recon");
   CHECK(l.terms[1].first == "cca");
-  CHECK(l.terms[0].second.item<double>() == Approx(recon.item<double>()).epsilon(1e-5));
+  CHECK(l.terms[0].second.item<double>() == Approx(recon.item<double>()).epsilon(1e-4));
   CHECK(l.terms[1].second.item<double>() == Approx(sum_rho).epsilon(1e-4));
   CHECK(l.total.item<double>() == Approx(recon.item<double>() - 0.7 * sum_rho).epsilon(1e-4));
   l.total.backward();
@@ -94,19 +96,19 @@ TEST_CASE("CCCAE: pre-training stages are shallower autoencoders", "[nn][cccae]"
   // Manual stage-0 reconstruction equals the loss.
   auto h = torch::tanh(m->encoder()->layer(0)->forward(x));
   auto r = m->decoder()->layer(2)->forward(h);
-  CHECK(l0.total.item<double>() == Approx((r - x).pow(2).mean().item<double>()));
+  CHECK(l0.total.item<double>() == Approx((r - x).pow(2).sum().item<double>()).epsilon(1e-4));
 }
 
 TEST_CASE("Double DCCCAE: shapes, terms and parameter count", "[nn][dcccae]") {
   DoubleDcccaeOptions o;
   CHECK(o.wave_input_dim() == 3500);
-  CHECK(o.motion_input_dim() == 1350);
+  CHECK(o.motion_input_dim() == 315);  // the 7-frame reading (eq. 5.6, Table 5.3 "7to7")
   DoubleDcccae full(o);
   CHECK(parameter_count(*full) == mlp({3500, 1024, 512, 256}) + mlp({256, 512, 1024, 3500}) +
-                                      mlp({1350, 512, 256, 90}) + mlp({90, 256, 512, 1350}));
+                                      mlp({315, 512, 256, 90}) + mlp({90, 256, 512, 315}));
   auto l = full->layout();
   CHECK(l.input_frames() == 7);
-  CHECK(l.target_frames() == 30);
+  CHECK(l.target_frames() == 7);
   // A small one, run: every CCA term appears with its weight.
   torch::manual_seed(3);
   DoubleDcccae m(DoubleDcccaeOptions()
@@ -130,21 +132,88 @@ TEST_CASE("Double DCCCAE: shapes, terms and parameter count", "[nn][dcccae]") {
                   lt.terms[2].second.item<double>() - lt.terms[3].second.item<double>() -
                   0.5 * lt.terms[4].second.item<double>();
   CHECK(lt.total.item<double>() == Approx(expect).epsilon(1e-5));
-  // The terms against values computed here: each AE's reconstruction error from its own
-  // output, and the embedding CCA against the QR/SVD canonical correlations of the two
+  // The terms against values computed here: each AE's summed reconstruction error (eq. 5.6)
+  // from its own output, and the embedding CCA against the QR/SVD canonical correlations of the two
   // embeddings (the default ridge 1e-4 moves them by less than 1e-2 here).
   {
     torch::NoGradGuard g;
     auto zw = m->wave()->encode(x), zm = m->motion()->encode(y);
-    const double rw = (m->wave()->decode(zw) - x).to(torch::kFloat64).pow(2).mean().item<double>();
-    const double rm = (m->motion()->decode(zm) - y).to(torch::kFloat64).pow(2).mean().item<double>();
-    CHECK(lt.terms[0].second.item<double>() == Approx(rw).epsilon(1e-5));
-    CHECK(lt.terms[1].second.item<double>() == Approx(rm).epsilon(1e-5));
+    const double rw = (m->wave()->decode(zw) - x).to(torch::kFloat64).pow(2).sum().item<double>();
+    const double rm = (m->motion()->decode(zm) - y).to(torch::kFloat64).pow(2).sum().item<double>();
+    CHECK(lt.terms[0].second.item<double>() == Approx(rw).epsilon(1e-4));
+    CHECK(lt.terms[1].second.item<double>() == Approx(rm).epsilon(1e-4));
     const double rho = motion::test::qr_canonical_correlations(zw, zm).sum().item<double>();
     CHECK(lt.terms[4].second.item<double>() == Approx(rho).margin(1e-2));
   }
   CHECK(m->predict(x).sizes() == std::vector<int64_t>{40, 5});
   CHECK_THROWS_AS(m->loss(x, torch::randn({40, 7})), ShapeError);
+}
+
+TEST_CASE("Double DCCCAE: the 7-frame and 30-frame readings of chapter 5", "[nn][dcccae]") {
+  // Eq. 5.6 / Table 5.3 "7to7": blocks of t±3 = 7 frames × 45 = 315 values; §5.4.2.2: 30
+  // frames = 1350 values. The wave AE's CCA view is Y_{t±3} (315 values) in both readings.
+  torch::NoGradGuard g;
+  for (int64_t frames : {7, 30}) {
+    auto o = DoubleDcccaeOptions().motion_frames(frames);
+    DoubleDcccae m(o);
+    const int64_t values = frames == 7 ? 315 : 1350;
+    CHECK(o.motion_input_dim() == values);
+    CHECK(m->motion()->options().input_dim() == values);
+    CHECK(m->layout().target_frames() == frames);
+    CHECK(o.wave_view_dim() == 315);
+    // Block frame j holds the value j in all 45 dims: the view is frames before−3 .. before+3,
+    // i.e. the block's frames t−3 .. t+3.
+    auto block = torch::arange(frames, torch::kFloat32).repeat_interleave(45).unsqueeze(0);
+    auto view = m->wave_view(block);
+    REQUIRE(view.sizes() == std::vector<int64_t>{1, 315});
+    const int64_t before = frames / 2;
+    CHECK(view[0][0].item<float>() == static_cast<float>(before - 3));
+    CHECK(view[0][314].item<float>() == static_cast<float>(before + 3));
+    // The whole block instead (the earlier 30-frame code's view).
+    DoubleDcccae b(DoubleDcccaeOptions(o).wave_view(WaveView::kBlock));
+    CHECK(b->wave_view(block).size(1) == values);
+  }
+  // The "7to7" FNN baselines (M_MFCC, M_DCCCAE): t±3 input frames to t±3 motion frames.
+  Regressor r7(RegressorOptions(39).context(3).output_dim(45).output_context(3).hidden({LayerSpec::linear(8)}));
+  CHECK(r7->forward(torch::randn({2, 7 * 39})).size(1) == 315);
+  CHECK(r7->layout().target_frames() == 7);
+  CHECK(r7->layout().input_frames() == 7);
+  CHECK_THROWS_AS(Regressor(RegressorOptions(4).output_context(1).hidden({LayerSpec::lstm(4)})), motion::UsageError);
+  FrameToSequence f7(FrameToSequenceOptions{}), f30(FrameToSequenceOptions().motion_frames(30));
+  CHECK(f7->forward(torch::randn({2, 256})).size(1) == 315);
+  CHECK(f30->forward(torch::randn({2, 256})).size(1) == 1350);
+  // A block shorter than the stack has no t±3 view.
+  CHECK_THROWS_AS(DoubleDcccae(DoubleDcccaeOptions().motion_frames(5)), motion::UsageError);
+  CHECK(wave_view_from_string("block") == WaveView::kBlock);
+  CHECK_THROWS_AS(wave_view_from_string("stacked"), motion::UsageError);
+}
+
+TEST_CASE("CCCAE loss: eq. 3.1's sum of squared errors, or the per-element mean", "[nn][cccae]") {
+  torch::manual_seed(4);
+  const int64_t B = 64, dx = 10;
+  auto x = torch::randn({B, dx});
+  auto y = torch::randn({B, 3});
+  Cccae sum(CccaeOptions(dx).hidden({8}).bottleneck(4));
+  REQUIRE(sum->options().reconstruction() == Reconstruction::kSum);  // the thesis's default
+  Cccae mean(CccaeOptions(dx).hidden({8}).bottleneck(4).reconstruction(Reconstruction::kMean));
+  torch::NoGradGuard g;
+  for (size_t i = 0; i < sum->parameters().size(); ++i) mean->parameters()[i].copy_(sum->parameters()[i]);
+  // By hand: Σ_t Σ_j (x̂_tj − x_tj)² − α·Σρ, with Σρ the CCA term of the same code.
+  auto xh = sum->forward(x);
+  double sse = 0;
+  auto xa = x.accessor<float, 2>();
+  auto ha = xh.accessor<float, 2>();
+  for (int64_t t = 0; t < B; ++t)
+    for (int64_t j = 0; j < dx; ++j) sse += std::pow(double(ha[t][j]) - double(xa[t][j]), 2);
+  const double rho = -cca_loss(sum->encode(x), y, CcaLossOptions{}).item<double>();
+  auto ls = sum->loss(x, y);
+  CHECK(ls.terms[0].second.item<double>() == Approx(sse).epsilon(1e-5));
+  CHECK(ls.total.item<double>() == Approx(sse - rho).epsilon(1e-5));
+  auto lm = mean->loss(x, y);
+  CHECK(lm.terms[0].second.item<double>() == Approx(sse / double(B * dx)).epsilon(1e-5));
+  CHECK(lm.total.item<double>() == Approx(sse / double(B * dx) - rho).epsilon(1e-5));
+  CHECK(reconstruction_from_string("mean") == Reconstruction::kMean);
+  CHECK_THROWS_AS(reconstruction_from_string("avg"), motion::UsageError);
 }
 
 TEST_CASE("Regressors M, MR, MR2: shapes and parameter counts", "[nn][regressor]") {
@@ -291,10 +360,10 @@ TEST_CASE("LSTM regressor: the sequence loss uses speaking frames, the state run
 
 TEST_CASE("Frame-to-sequence regressor: shapes and decoder seeding", "[nn][f2s]") {
   FrameToSequence f(FrameToSequenceOptions{});
-  CHECK(parameter_count(*f) == mlp({256, 512, 512, 90}) + mlp({90, 256, 512, 1350}));
+  CHECK(parameter_count(*f) == mlp({256, 512, 512, 90}) + mlp({90, 256, 512, 315}));
   torch::NoGradGuard g;
-  CHECK(f->forward(torch::randn({4, 256})).sizes() == std::vector<int64_t>{4, 1350});
-  CHECK(f->layout().target_frames() == 30);
+  CHECK(f->forward(torch::randn({4, 256})).sizes() == std::vector<int64_t>{4, 315});
+  CHECK(f->layout().target_frames() == 7);
   DoubleDcccae d(DoubleDcccaeOptions{});
   f->load_decoder(*d);
   auto z = torch::randn({3, 90});
