@@ -184,7 +184,12 @@ json write_report(const Config& c, const std::vector<data::PreparedData>& subjec
     };
     add_head_viewers(rep, v, s);
   }
-  rep.results() = {{"analysis", analysis}, {"embedding", embedding}, {"results", results}, {"tsne", tsne_json}};
+  // The protocol choices the tables were computed under (docs/fidelity.md), as stated above.
+  const json protocol = {{"head_reference", data::to_string(c.head_reference)},
+                         {"twv_false_alarms", eval::to_string(c.twv_false_alarms)},
+                         {"subject_scaling", eval::to_string(c.subject_scaling)}};
+  rep.results() = {{"protocol", protocol}, {"analysis", analysis}, {"embedding", embedding}, {"results", results},
+                   {"tsne", tsne_json}};
   rep.write(runner.run_dir());
   return json{{"markdown", runner.run_dir() + "/results.md"}, {"json", runner.run_dir() + "/results.json"}};
 }

@@ -151,7 +151,11 @@ json write_report(const Context& c, BodyData& data, const ReportInputs& in, cons
       r.add_viewer(eval::safe_name(take), std::move(page), take + (ref == motion_of.end() ? " (audio only)" : ""));
     }
   }
-  r.results() = {{"stacking", stacking}, {"dcccae", dcccae}, {"ddcccae", ddcccae}, {"results", results}};
+  // The protocol choices the tables were computed under (docs/fidelity.md), as stated above.
+  const json protocol = {{"cca_fit", eval::to_string(c.cca.fit)}, {"fit_frames", c.cca.fit_frames},
+                         {"cca_reg", c.cca.reg}, {"block_frames", block}};
+  r.results() = {{"protocol", protocol}, {"stacking", stacking}, {"dcccae", dcccae}, {"ddcccae", ddcccae},
+                 {"results", results}};
   r.write(runner.run_dir());
   return json{{"markdown", runner.run_dir() + "/results.md"}, {"json", runner.run_dir() + "/results.json"}};
 }

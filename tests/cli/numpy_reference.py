@@ -43,14 +43,12 @@ def cca_projections(x, y, reg=0.0):
     return np.linalg.solve(r1, u[:, :k]), np.linalg.solve(r2, vt.T[:, :k]), s[:k]
 
 
-def projected_local_cca(a, b, x, y, window, hop):
-    """Mean over full windows (window frames every hop frames) and canonical pairs of the
-    Pearson correlation of the projections x·A, y·B (0 where a projection is constant in the
-    window). None when the streams are shorter than one window."""
+def projected_window_correlations(a, b, x, y, window, hop):
+    """The Pearson correlation of the projections x·A, y·B in every full window (window frames
+    every hop frames) and canonical pair (0 where a projection is constant in the window):
+    [windows * pairs]; empty when the streams are shorter than one window."""
     x = np.asarray(x, np.float64)
     y = np.asarray(y, np.float64)
-    if len(x) < window:
-        return None
     px, py = x @ a, y @ b
     v = []
     for start in range(0, len(x) - window + 1, hop):
@@ -59,7 +57,15 @@ def projected_local_cca(a, b, x, y, window, hop):
             dx, dy = wx[:, i] - wx[:, i].mean(), wy[:, i] - wy[:, i].mean()
             den = math.sqrt((dx * dx).sum() * (dy * dy).sum())
             v.append((dx * dy).sum() / den if den > 0 else 0.0)
-    return float(np.mean(v))
+    return np.array(v)
+
+
+def projected_local_cca(a, b, x, y, window, hop):
+    """Mean over full windows and canonical pairs of projected_window_correlations. None when
+    the streams are shorter than one window."""
+    if len(x) < window:
+        return None
+    return float(np.mean(projected_window_correlations(a, b, x, y, window, hop)))
 
 
 def local_cca(x, y, window=300, hop=150, reg=0.0):
@@ -78,21 +84,111 @@ def stack_frames(x, c):
     return x[idx].reshape(len(x), -1)
 
 
-def fitted_local_cca(train_x, train_y, parts, window, hop, reg, fit_frames=20000):
-    """Thesis Table 5.2: CCA fitted on the training frames (at most fit_frames, evenly spaced),
-    then the mean local CCA per part over its sequences of at least `window` frames.
-    parts: {part: [(x, y), ...]} -> {part: score or None}."""
-    x = np.concatenate([np.asarray(t, np.float64) for t in train_x])
-    y = np.concatenate([np.asarray(t, np.float64) for t in train_y])
+def pooled_projections(pairs, reg, fit_frames=20000):
+    """A linear CCA on the pooled frames of [(x, y), ...] (at most fit_frames, evenly spaced);
+    None when there are no more frames than dims."""
+    if not pairs:
+        return None
+    x = np.concatenate([np.asarray(p, np.float64) for p, _ in pairs])
+    y = np.concatenate([np.asarray(q, np.float64) for _, q in pairs])
     if len(x) > fit_frames:
         idx = np.round(np.linspace(0, len(x) - 1, fit_frames)).astype(int)
         x, y = x[idx], y[idx]
+    if len(x) <= max(x.shape[1], y.shape[1]):
+        return None
     a, b, _ = cca_projections(x, y, reg)
-    out = {}
-    for part, pairs in parts.items():
-        v = [projected_local_cca(a, b, px, py, window, hop) for px, py in pairs if len(px) >= window]
-        out[part] = float(np.mean(v)) if v else None
-    return out
+    return a, b
+
+
+def set_local_cca(evaluated, training, fit, window, hop, reg, fit_frames=20000):
+    """Local CCA of a set of sequences [(x, y), ...] under a named fit (docs/fidelity.md item 2):
+    "per_sequence" fits each sequence on itself (eq. 3.7 as written; sequences with no more frames
+    than dims are left out), "evaluated_set" fits once on the pooled frames of the evaluated set,
+    "training_set" once on the pooled training pairs. The score is the mean over the sequences
+    of at least `window` frames; None when none can be scored."""
+    if fit not in ("per_sequence", "evaluated_set", "training_set"):
+        raise ValueError("unknown CCA fit %r" % fit)
+    proj = None
+    if fit != "per_sequence":
+        proj = pooled_projections(training if fit == "training_set" else evaluated, reg, fit_frames)
+        if proj is None:
+            return None
+    v = []
+    for x, y in evaluated:
+        if len(x) < window:
+            continue
+        if proj is None:
+            if len(x) <= max(np.shape(x)[1], np.shape(y)[1]):
+                continue
+            v.append(local_cca(x, y, window, hop, reg))
+        else:
+            v.append(projected_local_cca(proj[0], proj[1], x, y, window, hop))
+    return float(np.mean(v)) if v else None
+
+
+def scale_subject_sets(sets, scaling):
+    """Per-subject feature sets [n_i, D] scaled for a cross-subject comparison (Table 3.2;
+    docs/fidelity.md item 7): "pooled" z-scores every set with the statistics of all sets
+    together, "none" leaves them, "per_subject" z-scores each with its own (population std;
+    a constant dimension keeps a unit scale)."""
+    sets = [np.asarray(s, np.float64) for s in sets]
+
+    def z(x, mean, std):
+        return (x - mean) / np.where(std > 0, std, 1.0)
+
+    if scaling == "per_subject":
+        return [z(s, s.mean(0), s.std(0)) for s in sets]
+    if scaling == "pooled":
+        pooled = np.concatenate(sets)
+        return [z(s, pooled.mean(0), pooled.std(0)) for s in sets]
+    if scaling == "none":
+        return sets
+    raise ValueError("unknown subject scaling %r" % scaling)
+
+
+def rotvec_to_matrix(r):
+    """Rotation vectors [T, 3] (rad) -> rotation matrices [T, 3, 3] (Rodrigues' formula)."""
+    r = np.atleast_2d(np.asarray(r, np.float64))
+    th = np.linalg.norm(r, axis=1)
+    k = np.where(th[:, None] > 0, r / np.where(th > 0, th, 1)[:, None], 0.0)
+    kx = np.zeros((len(r), 3, 3))
+    kx[:, 0, 1], kx[:, 0, 2], kx[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
+    kx[:, 1, 0], kx[:, 2, 0], kx[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
+    s, c = np.sin(th)[:, None, None], np.cos(th)[:, None, None]
+    return np.eye(3)[None] + s * kx + (1 - c) * (kx @ kx)
+
+
+def matrix_to_rotvec(m):
+    """Rotation matrices [T, 3, 3] -> rotation vectors [T, 3] (angles below pi)."""
+    m = np.asarray(m, np.float64)
+    th = np.arccos(np.clip((np.trace(m, axis1=1, axis2=2) - 1) / 2, -1, 1))
+    w = np.stack([m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0], m[:, 1, 0] - m[:, 0, 1]], 1)
+    sin = np.sin(th)
+    scale = np.where(sin > 1e-12, th / (2 * np.where(sin > 1e-12, sin, 1)), 0.5)
+    return w * scale[:, None]
+
+
+def mean_orientation(r):
+    """The mean orientation of rotation vectors [T, 3]: the unit quaternion q maximising
+    sum_t (q . q_t)^2, the principal eigenvector of sum_t q_t q_t^T (Markley et al. 2007), as a
+    rotation vector [3]."""
+    r = np.asarray(r, np.float64)
+    th = np.linalg.norm(r, axis=1)
+    axis = r / np.where(th > 0, th, 1)[:, None]
+    q = np.c_[np.cos(th / 2), axis * np.sin(th / 2)[:, None]]  # (w, x, y, z)
+    w, v = np.linalg.eigh(q.T @ q)
+    m = v[:, -1]
+    if m[0] < 0:
+        m = -m
+    half = math.atan2(np.linalg.norm(m[1:]), m[0])
+    n = np.linalg.norm(m[1:])
+    return m[1:] / n * 2 * half if n > 0 else np.zeros(3)
+
+
+def relative_to(r, ref):
+    """Rotation vectors R_t . R_ref^-1 (the rotation from the reference pose to frame t in the
+    fixed axes; docs/fidelity.md item 0), by rotation matrices."""
+    return matrix_to_rotvec(rotvec_to_matrix(r) @ rotvec_to_matrix(ref)[0].T[None])
 
 
 def symmetric_kl(p, q, bins=50, alpha=0.5):

@@ -14,8 +14,8 @@ import numpy as np
 import yaml
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from numpy_reference import (fitted_local_cca, local_cca, nmse, non_finite, stack_frames,  # noqa: E402
-                             standardise, symmetric_kl)
+from numpy_reference import (local_cca, nmse, non_finite, scale_subject_sets, set_local_cca,  # noqa: E402
+                             stack_frames, standardise, symmetric_kl)
 
 
 def fail(msg):
@@ -81,6 +81,14 @@ def check_twv(name, tw):
     if tw["n_true"] > 0:
         close(name + " P_miss = 1 - N_correct/N_true", tw["p_miss"], 1 - tw["n_correct"] / tw["n_true"], 1e-9)
     close(name + " TWV = 1 - P_miss - 9.9 P_FA", tw["twv"], 1 - tw["p_miss"] - 9.9 * tw["p_fa"], 1e-9)
+
+
+def protocol(r, key, choices):
+    """A protocol choice the run states in results.json ("protocol", docs/fidelity.md)."""
+    v = r.get("protocol", {}).get(key)
+    if v not in choices:
+        fail("results.json states no protocol.%s among %s (got %r)" % (key, "/".join(choices), v))
+    return v
 
 
 def config(run):
@@ -149,17 +157,20 @@ def ch3(run):
             if not abs(want) < 0.5:
                 fail("%s: unsynchronised local CCA %r is not near chance" % (s, want))
         # Table 3.2, the embedding rows: symmetric KL between the subjects' training frames of
-        # the width-`width` AE and CCCAE bottlenecks, each standardised on its subject's frames.
+        # the width-`width` AE and CCCAE bottlenecks (in their own units, as saved), scaled as the
+        # run's protocol.subject_scaling states.
+        scaling = protocol(r, "subject_scaling", ("pooled", "none", "per_subject"))
         cells = {row[0]: row[1] for row in r["tables"]["table_3_2"]["rows"]}
         for label, name in (("Wav_AE", "ae%d" % width), ("Wav_CCCAE", "cccae%d" % width)):
-            sets = []
+            raw = []
             for s in subjects:
                 train = list(arrays(os.path.join(run, "embeddings", s, name),
                                     stems(os.path.join(run, "predictions", s, "reference", "train"))).values())
-                sets.append(np.concatenate(standardise(train, train)))
+                raw.append(np.concatenate(train))
+            sets = scale_subject_sets(raw, scaling)
             kls = [symmetric_kl(sets[i], sets[j]) for i in range(len(sets)) for j in range(i + 1, len(sets))]
-            close("%s symmetric KL (table 3.2, 3 decimals)" % label, float(cells[label]), float(np.mean(kls)),
-                  6e-4)
+            close("%s symmetric KL, subjects scaled %s (table 3.2, 3 decimals)" % (label, scaling),
+                  float(cells[label]), float(np.mean(kls)), 6e-4)
 
 
 def ch4(run):
@@ -205,19 +216,20 @@ def ch5(run):
             if not 0 <= got < 20:
                 fail("%s %s MSE %r outside [0, 20)" % (sysname, part, got))
     # Table 5.2, the stacked-feature rows: linear CCA of the stacked waveform or MFCC frames
-    # with body motion fitted on the training frames, local CCA per part.
+    # with body motion, fitted as the run's analysis.cca_fit states, local CCA per part.
     cfg = config(run)
     an, ev = cfg["analysis"], cfg["eval"]
+    fit = protocol(r, "cca_fit", ("per_sequence", "evaluated_set", "training_set"))
     ref = {p: arrays(os.path.join(pdir, "reference", p)) for p in ("train", "valid")}
     for kind in ("wave", "mfcc"):
         feats = {p: arrays(os.path.join(run, "features", kind, p), ref[p]) for p in ref}
         for w in an["widths"]:
-            x = {p: {i: stack_frames(f, (w - 1) // 2) for i, f in feats[p].items()} for p in ref}
-            want = fitted_local_cca([x["train"][i] for i in ref["train"]], [ref["train"][i] for i in ref["train"]],
-                                    {p: [(x[p][i], ref[p][i]) for i in ref[p]] for p in ref},
-                                    ev["cca_window"], ev["cca_hop"], an["reg"], an.get("fit_frames", 20000))
+            pairs = {p: [(stack_frames(feats[p][i], (w - 1) // 2), ref[p][i]) for i in ref[p]] for p in ref}
             for p in ref:
-                close("%s x%d %s local CCA (table 5.2)" % (kind, w, p), r["stacking"][kind][str(w)][p], want[p], 1e-4)
+                want = set_local_cca(pairs[p], pairs["train"], fit, ev["cca_window"], ev["cca_hop"], an["reg"],
+                                     an.get("fit_frames", 20000))
+                close("%s x%d %s local CCA, fit on %s (table 5.2)" % (kind, w, p, fit),
+                      r["stacking"][kind][str(w)][p], want, 1e-4)
 
 
 if __name__ == "__main__":
