@@ -33,7 +33,10 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 run = sys.argv[1]
+sys.path.insert(0, os.path.join(os.environ["MOTION_SOURCE_DIR"], "tests", "cli"))
+from numpy_reference import mean_orientation, relative_to
 r = json.load(open(os.path.join(run, "results.json")))
+assert "head rotation relative to each recording's mean orientation" in open(os.path.join(run, "results.md")).read()
 systems = [f"{m}_{f}" for m in ("M", "MR", "MR2") for f in ("AE", "CCCAE", "MFCC")]
 subjects = {"uoe": ["A", "B"], "iemocap": ["Ses01F"]}
 
@@ -121,8 +124,11 @@ for st in m["stimuli"]:
         assert st["motion"][cond]["bvh"] in page
     assert not np.allclose(motions["anchor"], motions["ground_truth"]), "anchor equals the ground truth"
     if st["corpus"] == "uoe":
+        # The generator's rotations re-expressed under the head-pose reference the report states
+        # (each recording's mean orientation, docs/fidelity.md item 0), with numpy here.
         head = np.loadtxt(os.path.join(run, "uoe", "corpus", st["subject"], st["recording"] + "_head.csv"),
                           delimiter=",", skiprows=1)[:, 1:]
+        head = relative_to(head, mean_orientation(head))
         f0 = round(st["start_s"] * m["fps"])
         err = np.abs(head[f0:f0 + n] - motions["ground_truth"]).max()
         assert err < 0.01, ("ground truth vs generator head rotation", err)
