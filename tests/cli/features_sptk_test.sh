@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # `motion features --kind mfcc` against SPTK 3.9 run live (docs/fidelity.md item 4): with the
 # defaults the front end is the thesis's 4 kHz (§3.4) and matches SPTK at 4 kHz
-#   sox IN -r 4000 | x2x +sf | frame -l 100 -p 40 | mfcc -l 100 -s 4 -m 12 -n 20 -E
+#   sox -D IN -r 4000 | x2x +sf | frame -l 100 -p 40 | mfcc -l 100 -s 4 -m 12 -n 20 -E
 # and with --set mfcc.sample_rate=16000 it matches SPTK at 16 kHz (frame -l 400 -p 160,
 # mfcc -s 16). Score: for each of c1..c12 the largest |Pearson r| over lags -2..2 frames,
-# averaged (>= 0.95 each way); the lag-0 mean is printed beside it.
+# averaged (>= 0.95 each way, and below 0.95 for 16 kHz features against SPTK at 4 kHz); the
+# lag-0 mean is printed beside it.
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_SOURCE_DIR:?}"
 mkdir -p "$MOTION_SCRATCH"
@@ -12,7 +13,7 @@ cd "$MOTION_SCRATCH"
 fail() { echo "FAIL: $*" >&2; exit 1; }
 IN="$MOTION_SOURCE_DIR/tests/data/audio/speech16k.wav"   # espeak-ng speech (make_references.sh)
 
-pcm() { sox "$1" -r "$2" -t raw -e signed -b 16 -c 1 - | sptk x2x +sf; }
+pcm() { sox -D "$1" -r "$2" -t raw -e signed -b 16 -c 1 - | sptk x2x +sf; }  # -D: no dither (deterministic)
 pcm "$IN" 4000 | sptk frame -l 100 -p 40 | sptk mfcc -l 100 -s 4 -m 12 -n 20 -E > sptk4k.f32
 pcm "$IN" 16000 | sptk frame -l 400 -p 160 | sptk mfcc -l 400 -s 16 -m 12 -n 20 -E > sptk16k.f32
 "$MOTION" -q features --audio "$IN" --kind mfcc --out ours_default.npy
@@ -43,5 +44,8 @@ print(f"default vs SPTK 4 kHz: {r4:.3f} (lag 0: {r4_0:.3f}); 16 kHz option vs SP
       f"{r16:.3f} (lag 0: {r16_0:.3f}); 16 kHz features vs SPTK 4 kHz: {x:.3f}")
 assert r4 >= 0.95, r4
 assert r16 >= 0.95, r16
+# The check tells the rates apart: features computed at 16 kHz (the earlier default) fail it
+# against SPTK at 4 kHz (the issue measured 0.56).
+assert x < 0.95, ("16 kHz features pass the 4 kHz check", x)
 PY
 echo "features vs SPTK: ok"
