@@ -45,11 +45,22 @@ if have python3-torch "$MOTION_PYTHON" -c "import torch"; then
     || fail "python check"
 fi
 
-# int8 (docs/export.md "int8 models"): the held-out recording's NMSE, local CCA and TWV with
-# the int8 file within 0.01 of the fp32 file's; the int8 file runs in Python like in C++.
+# int8 (docs/export.md "int8 models"): the held-out recording's NMSE and TWV with the int8 file
+# within 0.01 of the fp32 file's, its local CCA within max(0.01, 2 standard errors of the fp32
+# local CCA over its windows and pairs): the tiny run's local CCA is noise (about 0), so its
+# canonical directions turn with any small change of the prediction; the values themselves
+# within 10 % of the fp32 output's largest; the int8 file runs in Python like in C++.
 bash "$MOTION_SOURCE_DIR/bench/int8_accuracy.sh" run int8 0.01 > int8.txt 2> int8.err \
   || { cat int8.txt int8.err >&2; fail "int8 accuracy"; }
 cat int8.txt
+"$MOTION_PYTHON" - int8 $(ls run/predictions/A/M_CCCAE/postfiltered/ | sed 's/\.npy$//') <<'PY' || fail "int8 values"
+import sys, numpy as np
+for i in sys.argv[2:]:
+    a, b = (np.loadtxt("%s/%s_%s.csv" % (sys.argv[1], i, v), delimiter=",", skiprows=1)[:, 1:] for v in ("fp32", "int8"))
+    d, scale = np.abs(a - b).max(), np.abs(a).max()
+    print("%s: int8 vs fp32 max |diff| %.2e of the largest fp32 output %.2e" % (i, d, scale))
+    assert a.shape == b.shape and 0 < d < 0.1 * scale, (a.shape, b.shape, d, scale)
+PY
 "$MOTION" synth --model int8/int8.pt --audio w4k.npy --out w4k_int8.npy > /dev/null
 "$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/export/check_torchscript.py" int8/int8.pt w4k.npy w4k_int8.npy \
   || [ $? -eq 3 ] || fail "python check (int8)"
