@@ -34,6 +34,10 @@ model:
 data:
   train: [{features: train_x.npy, motion: train_y.npy, mask: train_mask.npy}]
   valid: [{features: valid_x.npy, motion: valid_y.npy}]
+  # The mask drops single frames (every 10th): this run tests the centre-frame rule
+  # (speaking_reach 0). Under Fig. 3.2's t ± 20 rule, the default, no frame would remain; the
+  # corpus runs in part 6 train under that default.
+  windows: {speaking_reach: 0}
 train:
   epochs: 20
   batch_size: 32
