@@ -22,7 +22,12 @@ def fail(msg):
     raise SystemExit("FAIL: " + msg)
 
 
-def close(name, got, want, tol):
+def close(name, got, want, tol, missing_ok=False):
+    """got (results.json) within tol of want (numpy); with missing_ok, both missing (a score that
+    cannot be computed, e.g. a per-sequence CCA fit on fewer frames than dims) also agree."""
+    if missing_ok and got is None and want is None:
+        print("%-60s results –  numpy – (not computable)" % name)
+        return
     if got is None or want is None or not abs(got - want) <= tol * max(1.0, abs(want)):
         fail("%s: results.json %r, numpy %r" % (name, got, want))
     print("%-60s results %.6f  numpy %.6f" % (name, got, want))
@@ -229,7 +234,7 @@ def ch5(run):
                 want = set_local_cca(pairs[p], pairs["train"], fit, ev["cca_window"], ev["cca_hop"], an["reg"],
                                      an.get("fit_frames", 20000))
                 close("%s x%d %s local CCA, fit on %s (table 5.2)" % (kind, w, p, fit),
-                      r["stacking"][kind][str(w)][p], want, 1e-4)
+                      r["stacking"][kind][str(w)][p], want, 1e-4, missing_ok=True)
 
 
 if __name__ == "__main__":
