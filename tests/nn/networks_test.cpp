@@ -216,6 +216,87 @@ TEST_CASE("CCCAE loss: eq. 3.1's sum of squared errors, or the per-element mean"
   CHECK_THROWS_AS(reconstruction_from_string("avg"), motion::UsageError);
 }
 
+TEST_CASE("CCCAE loss: the sum with alpha = B*dx is the mean's objective times B*dx (same gradients up to scale)",
+          "[nn][cccae]") {
+  // Eq. 3.1 sums the squared error; the per-element mean divides it by B·dx. So
+  //   sum(α = B·dx·a) = Σe² − B·dx·a·Σρ = B·dx · (Σe²/(B·dx) − a·Σρ) = B·dx · mean(α = a),
+  // and every gradient of the first is B·dx times the second's (the optimiser sees one objective
+  // up to scale). Checked on the gradients autograd gives for a batch with a real CCA term.
+  torch::manual_seed(6);
+  const int64_t B = 48, dx = 12;
+  const double a = 1.0, scale = double(B * dx);
+  auto x = torch::randn({B, dx});
+  auto y = torch::randn({B, 3});
+  Cccae mean(CccaeOptions(dx).hidden({10}).bottleneck(4).alpha(a).reconstruction(Reconstruction::kMean));
+  Cccae sum(CccaeOptions(dx).hidden({10}).bottleneck(4).alpha(a * scale).reconstruction(Reconstruction::kSum));
+  {
+    torch::NoGradGuard g;
+    for (size_t i = 0; i < sum->parameters().size(); ++i) sum->parameters()[i].copy_(mean->parameters()[i]);
+    y.narrow(1, 0, 2).add_(mean->encode(x).narrow(1, 0, 2));  // a CCA term well inside (0, k)
+  }
+  auto lm = mean->loss(x, y);
+  auto ls = sum->loss(x, y);
+  REQUIRE(lm.terms.size() == 2);
+  // The CCA term is not negligible in the mean's objective: its gradient matters.
+  CHECK(lm.terms[1].second.item<double>() > 0.5);
+  CHECK(ls.total.item<double>() == Approx(scale * lm.total.item<double>()).epsilon(1e-4));
+  lm.total.backward();
+  ls.total.backward();
+  double worst = 0, norm = 0;
+  for (size_t i = 0; i < sum->parameters().size(); ++i) {
+    auto gm = mean->parameters()[i].grad().to(torch::kFloat64) * scale;
+    auto gs = sum->parameters()[i].grad().to(torch::kFloat64);
+    worst = std::max(worst, (gs - gm).abs().max().item<double>());
+    norm = std::max(norm, gm.abs().max().item<double>());
+  }
+  INFO("largest |grad_sum - B*dx*grad_mean| " << worst << " of largest |grad| " << norm);
+  CHECK(norm > 0);
+  CHECK(worst <= 1e-4 * norm);
+  // At the same alpha the two differ: the CCA term's share of the gradient is B·dx times smaller
+  // under the sum, which is why a test of the CCA term's effect has to say which weighting it uses.
+  Cccae sum1(CccaeOptions(dx).hidden({10}).bottleneck(4).alpha(a));
+  {
+    torch::NoGradGuard g;
+    for (size_t i = 0; i < sum1->parameters().size(); ++i) sum1->parameters()[i].copy_(mean->parameters()[i]);
+  }
+  sum1->loss(x, y).total.backward();
+  double differ = 0;
+  for (size_t i = 0; i < sum1->parameters().size(); ++i)
+    differ = std::max(differ, (sum1->parameters()[i].grad().to(torch::kFloat64) -
+                               mean->parameters()[i].grad().to(torch::kFloat64) * scale).abs().max().item<double>());
+  CHECK(differ > 1e-2 * norm);
+}
+
+TEST_CASE("Defaults are the thesis's readings, in the options and in models/*.yaml: summed reconstruction "
+          "(eqs. 3.1, 5.6), 7-frame double-DCCCAE blocks (eq. 5.6, Table 5.3)",
+          "[nn][cccae][dcccae]") {
+  CHECK(CccaeOptions().reconstruction() == Reconstruction::kSum);
+  CHECK(DoubleDcccaeOptions().reconstruction() == Reconstruction::kSum);
+  const std::string dir = std::string(MOTION_TEST_DATA_DIR) + "/../../models/";
+  for (const char* f : {"cccae.yaml", "ae.yaml"}) {
+    INFO(f);
+    auto net = std::dynamic_pointer_cast<CccaeImpl>(build_network_file(dir + f));
+    REQUIRE(net);
+    CHECK(net->options().reconstruction() == Reconstruction::kSum);
+  }
+  auto dd = std::dynamic_pointer_cast<DoubleDcccaeImpl>(build_network_file(dir + "double_dcccae.yaml"));
+  REQUIRE(dd);
+  CHECK(dd->options().reconstruction() == Reconstruction::kSum);
+  CHECK(DoubleDcccaeOptions().motion_frames() == 7);
+  CHECK(dd->options().motion_frames() == 7);
+  CHECK(dd->options().motion_input_dim() == 315);
+  CHECK(dd->options().wave_view() == WaveView::kStack);
+  auto f2s = std::dynamic_pointer_cast<FrameToSequenceImpl>(build_network_file(dir + "frame_to_sequence.yaml"));
+  REQUIRE(f2s);
+  CHECK(f2s->options().motion_frames() == 7);
+  CHECK(f2s->forward(torch::randn({1, f2s->options().wave_embedding()})).size(1) == 315);
+  // A model file can ask for the mean.
+  auto m = std::dynamic_pointer_cast<CccaeImpl>(build_network(core::ConfigNode::load_string(
+      "type: cccae\ninput_dim: 10\nreconstruction: mean\n")));
+  REQUIRE(m);
+  CHECK(m->options().reconstruction() == Reconstruction::kMean);
+}
+
 TEST_CASE("Regressors M, MR, MR2: shapes and parameter counts", "[nn][regressor]") {
   const int64_t d = 30, in = 51 * 30;
   Regressor m(RegressorOptions::m(d));
