@@ -30,8 +30,11 @@ fs::path fresh(const std::string& name) {
 
 }  // namespace
 
-TEST_CASE("CCCAE on datagen waveform frames: alpha = 1 keeps clearly more head motion than alpha = 0",
+TEST_CASE("CCCAE on datagen waveform frames, per-element mean reconstruction: alpha = 1 keeps clearly more head "
+          "motion than alpha = 0",
           "[train][cccae][datagen]") {
+  // The weighting under test: `reconstruction: mean` with α = 1 (eq. 3.1's sum with α = B·dx =
+  // 50 000 at batch 500 and 100 dims; tests/nn/networks_test.cpp checks the equivalence).
   const fs::path root = fresh("uoe");
   data::synth::CorpusOptions co;
   co.layout = data::synth::Layout::kUoe;
@@ -63,7 +66,8 @@ TEST_CASE("CCCAE on datagen waveform frames: alpha = 1 keeps clearly more head m
     auto m = std::make_shared<nn::CccaeImpl>(nn::CccaeOptions(100)
                                                  .hidden({256, 128})
                                                  .bottleneck(3)
-                                                 .alpha(a));
+                                                 .alpha(a)
+                                                 .reconstruction(nn::Reconstruction::kMean));
     train::TrainerOptions o;
     o.epochs = 10;
     o.batch_size = 500;

@@ -95,7 +95,12 @@ TEST_CASE("LayoutDataset cuts corpus items as a network layout asks", "[train][d
   l.input_before = 2;
   l.input_after = 1;
   l.target_after = 1;
-  LayoutDataset d(one, {{0, 0, 10}}, l);
+  // The cutting itself is tested with the centre-frame speaking rule (speaking_reach 0); Fig. 3.2's
+  // t ± 20 rule (the default) would leave these 10 frames without an item, so it is checked below
+  // with a reach of 2 that the 10 frames can show.
+  LayoutOptions centre;
+  centre.speaking_reach = 0;
+  LayoutDataset d(one, {{0, 0, 10}}, l, centre);
   CHECK(!d.sequences());
   CHECK(d.size() == 9);  // the listening frame 3 is no item
   CHECK(d.input_dim() == 4);
@@ -107,6 +112,15 @@ TEST_CASE("LayoutDataset cuts corpus items as a network layout asks", "[train][d
   LayoutOptions all;
   all.speaking_only = false;
   CHECK(LayoutDataset(one, {{0, 0, 10}}, l, all).size() == 10);
+  // Speaking within ±2 of the anchor: frames 1..5 see the listening frame 3; 0, 6, 7, 8, 9 remain
+  // (the reach is clipped at the recording's ends).
+  LayoutOptions reach2;
+  reach2.speaking_reach = 2;
+  LayoutDataset r2(one, {{0, 0, 10}}, l, reach2);
+  REQUIRE(r2.size() == 5);
+  CHECK(torch::equal(r2.get(torch::tensor({0, 1, 4}, torch::kLong)).target.select(1, 0),
+                     torch::tensor({0.f, 60.f, 90.f})));
+  CHECK(LayoutOptions().speaking_reach == 20);  // Fig. 3.2's rule is the default
   // Sequence items: chunks of 4 frames with a context per frame; every frame is in the chunk,
   // the listening one is masked out of the loss.
   auto two = std::make_shared<std::vector<data::Recording>>(*one);
@@ -115,6 +129,7 @@ TEST_CASE("LayoutDataset cuts corpus items as a network layout asks", "[train][d
   l.sequence_length = 4;
   LayoutOptions so;
   so.min_length = 4;
+  so.speaking_reach = 0;
   LayoutDataset s(two, {{0, 0, 10}, {1, 0, 10}}, l, so);
   CHECK(s.sequences());
   CHECK(s.size() == 4);  // two full chunks per 10-frame recording
@@ -139,13 +154,13 @@ TEST_CASE("LayoutDataset cuts corpus items as a network layout asks", "[train][d
   pf.input_after = pf.target_after = 2;
   auto motion_only = std::make_shared<std::vector<data::Recording>>();
   motion_only->push_back(rec(torch::zeros({10, 0}), y, speaking));
-  LayoutDataset p(motion_only, {{0, 0, 10}}, pf);
+  LayoutDataset p(motion_only, {{0, 0, 10}}, pf, centre);
   auto pb = p.get(torch::tensor({1}, torch::kLong));
   CHECK(torch::equal(pb.input, pb.target));
   CHECK(torch::equal(pb.input, torch::tensor({{10.f, 20.f, 30.f}})));
   auto bad = std::make_shared<std::vector<data::Recording>>();
   bad->push_back(rec(x, y.slice(0, 0, 9), speaking.slice(0, 0, 9)));
-  CHECK_THROWS_AS(LayoutDataset(bad, {{0, 0, 9}}, l), ShapeError);
+  CHECK_THROWS_AS(LayoutDataset(bad, {{0, 0, 9}}, l, centre), ShapeError);
   CHECK_THROWS_AS(d.get(torch::tensor({9}, torch::kLong)), ShapeError);
 }
 
@@ -302,8 +317,11 @@ TEST_CASE("SIGINT saves a checkpoint and stops cleanly", "[train][signal]") {
   REQUIRE(again.resume());
 }
 
-TEST_CASE("CCCAE: alpha = 1 gives a clearly higher local CCA with motion than alpha = 0",
+TEST_CASE("CCCAE, per-element mean reconstruction: alpha = 1 gives a clearly higher local CCA with motion than alpha = 0",
           "[train][cccae]") {
+  // The weighting under test: `reconstruction: mean` with α = 1, i.e. eq. 3.1's summed error
+  // with α = B·dx (the same objective up to the factor B·dx, tests/nn/networks_test.cpp). Under
+  // the sum with α = 1 the CCA term is B·dx = 20 000 times weaker here and hardly moves training.
   // Planted relation: 3-D smooth "motion" s_t is mixed weakly into 40-dim frames dominated by
   // 12 strong, smooth nuisance sources; a 6-dim bottleneck cannot keep everything, so the plain
   // AE keeps the nuisance (largest variance) and the CCCAE must keep s.
@@ -328,7 +346,7 @@ TEST_CASE("CCCAE: alpha = 1 gives a clearly higher local CCA with motion than al
   for (int a = 0; a < 2; ++a) {
     torch::manual_seed(7);
     auto m = std::make_shared<nn::CccaeImpl>(
-        nn::CccaeOptions(40).hidden({64}).bottleneck(6).alpha(a));
+        nn::CccaeOptions(40).hidden({64}).bottleneck(6).alpha(a).reconstruction(nn::Reconstruction::kMean));
     TrainerOptions o;
     o.epochs = 12;
     o.batch_size = 500;
