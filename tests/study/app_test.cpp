@@ -80,7 +80,7 @@ TEST_CASE("load_study: names the file, line and key of a mistake", "[study]") {
       FAIL("no error for " << to);
     } catch (const motion::ConfigError& e) {
       INFO(e.what());
-      CHECK(std::string(e.what()).find("bad.yaml:") == 0);
+      CHECK(std::string(e.what()).find(dir.str("bad.yaml") + ":") == 0);
       CHECK(std::string(e.what()).find(needle) != std::string::npos);
     }
   };
@@ -109,8 +109,8 @@ TEST_CASE("plan_pages: every condition once per MUSHRA page plus the duplicate, 
 
 TEST_CASE("draw_clips: seeded, inside segments, non-overlapping, lengths in range", "[study]") {
   const std::vector<int64_t> seg = {3000, 500, 2500};
-  const auto w = st::draw_clips(seg, 6, 800, 1200, 11);
-  REQUIRE(w.size() == 6);
+  const auto w = st::draw_clips(seg, 4, 800, 1200, 11);
+  REQUIRE(w.size() == 4);
   for (size_t i = 0; i < w.size(); ++i) {
     CHECK(w[i].segment != 1);  // shorter than 800 frames
     CHECK(w[i].length >= 800);
@@ -118,9 +118,9 @@ TEST_CASE("draw_clips: seeded, inside segments, non-overlapping, lengths in rang
     CHECK(w[i].start + w[i].length <= seg[static_cast<size_t>(w[i].segment)]);
     if (i > 0 && w[i].segment == w[i - 1].segment) CHECK(w[i - 1].start + w[i - 1].length <= w[i].start);
   }
-  const auto again = st::draw_clips(seg, 6, 800, 1200, 11);
+  const auto again = st::draw_clips(seg, 4, 800, 1200, 11);
   CHECK(again[3].start == w[3].start);
-  CHECK_THROWS_AS(st::draw_clips(seg, 20, 800, 1200, 11), motion::ShapeError);
+  CHECK_THROWS_AS(st::draw_clips(seg, 7, 800, 1200, 11), motion::ShapeError);  // 7 x 800 > 5500 frames
 }
 
 TEST_CASE("Store: a submitted page survives closing the database; no page twice", "[study]") {
