@@ -7,11 +7,13 @@
 #include <cmath>
 #include <cctype>
 #include <filesystem>
+#include <limits>
 #include <sstream>
 #include <vector>
 
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/error.h"
+#include "libmotion/core/limits.h"
 
 namespace motion::audio {
 namespace {
@@ -59,8 +61,26 @@ Audio read_audio(const std::string& path) {
   }
   sf_command(file.f, SFC_SET_NORM_FLOAT, nullptr, SF_TRUE);
   const int64_t n = info.frames, c = info.channels;
-  std::vector<float> interleaved(static_cast<size_t>(n * c));
-  const sf_count_t got = sf_readf_float(file.f, interleaved.data(), n);
+  // The header's claim is checked before anything is allocated for it (docs/limits.md); the
+  // samples are then read in blocks, so that a header lying below the limit (a FLAC stream
+  // declaring hours it does not hold) costs only what the file really decodes to.
+  const int64_t max_samples = core::input_limits().audio_samples;
+  if (n > max_samples / c)
+    throw IoError(path, core::limit_message("audio header declares " + std::to_string(n) + " frames x " +
+                                                std::to_string(c) + " channels: sample count",
+                                            n > std::numeric_limits<int64_t>::max() / c ? std::numeric_limits<int64_t>::max() : n * c, max_samples,
+                                            "MOTION_MAX_AUDIO_SAMPLES"));
+  std::vector<float> interleaved;
+  const int64_t block = std::max<int64_t>(1, (int64_t{1} << 20) / c);  // frames per read (4 MB)
+  sf_count_t got = 0;
+  while (got < n) {
+    const int64_t want = std::min(block, n - got);
+    interleaved.resize(static_cast<size_t>((got + want) * c));
+    const sf_count_t r = sf_readf_float(file.f, interleaved.data() + got * c, want);
+    if (r <= 0) break;
+    got += r;
+  }
+  interleaved.resize(static_cast<size_t>(got * c));
   if (got != n)
     throw IoError(path, "audio file is truncated or corrupt: read " + std::to_string(got) +
                             " of " + std::to_string(n) + " sample frames");

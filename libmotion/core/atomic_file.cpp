@@ -63,6 +63,16 @@ void write_file_atomic(const std::string& path, const std::function<void(std::os
 std::string read_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError(path, "cannot open file");
+  // Read straight into a string of the file's size: one copy of the text in memory, not the
+  // two a stringstream holds (docs/limits.md). Streams without a size (pipes) fall back.
+  std::error_code ec;
+  const auto size = std::filesystem::file_size(path, ec);
+  if (!ec && std::filesystem::is_regular_file(path, ec)) {
+    std::string text(static_cast<size_t>(size), '\0');
+    in.read(text.data(), static_cast<std::streamsize>(size));
+    if (in.bad() || in.gcount() != static_cast<std::streamsize>(size)) throw IoError(path, "read failed");
+    return text;
+  }
   std::stringstream ss;
   ss << in.rdbuf();
   if (in.bad()) throw IoError(path, "read failed");

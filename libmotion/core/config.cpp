@@ -4,6 +4,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "libmotion/core/limits.h"
+
 namespace motion::core {
 
 ConfigNode::ConfigNode(YAML::Node node, std::string file, std::string path)
@@ -17,10 +19,49 @@ ConfigNode ConfigNode::load_file(const std::string& path) {
   return load_string(ss.str(), path);
 }
 
+namespace {
+
+// Counts the nodes of `root` as a reader walking it sees them, each alias expanded, and
+// throws once there are more than the limit: aliases make a 1 kB "billion laughs" document
+// expand to 10^9 nodes, and an anchor referring to itself to infinitely many (docs/limits.md).
+// Iterative, so a cyclic or deep document cannot exhaust the stack.
+void check_expanded_size(const YAML::Node& root, const std::string& name) {
+  const int64_t limit = input_limits().yaml_nodes;
+  int64_t count = 1;
+  // Nodes are counted when they are met; only maps and sequences wait on the stack, so that
+  // its size follows the text's nesting and width, not the expansion.
+  std::vector<YAML::Node> todo;
+  if (root.IsMap() || root.IsSequence()) todo.push_back(root);
+  auto meet = [&](const YAML::Node& n) {
+    if (++count > limit) {
+      const auto m = n.Mark();
+      throw ConfigError(name, m.is_null() ? 0 : m.line + 1, "",
+                        "the YAML document, its aliases expanded, has more than " + std::to_string(limit) +
+                            " nodes, the limit (set MOTION_MAX_YAML_NODES to allow more)");
+    }
+    if ((n.IsMap() || n.IsSequence()) && n.size() > 0) todo.push_back(n);
+  };
+  while (!todo.empty()) {
+    const YAML::Node n = todo.back();
+    todo.pop_back();
+    if (n.IsSequence()) {
+      for (const auto& e : n) meet(e);
+    } else {
+      for (const auto& kv : n) {
+        meet(kv.first);
+        meet(kv.second);
+      }
+    }
+  }
+}
+
+}  // namespace
+
 ConfigNode ConfigNode::load_string(const std::string& text, const std::string& name) {
   try {
     YAML::Node n = YAML::Load(text);
     if (!n.IsDefined() || n.IsNull()) n = YAML::Node(YAML::NodeType::Map);
+    check_expanded_size(n, name);
     return ConfigNode(n, name, "");
   } catch (const YAML::Exception& e) {
     throw ConfigError(name, e.mark.is_null() ? 0 : e.mark.line + 1, "", "YAML syntax error: " + e.msg);

@@ -2,14 +2,18 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/error.h"
+#include "libmotion/core/line_reader.h"
 
 namespace motion::core {
 
@@ -44,20 +48,19 @@ std::string_view trim_view(std::string_view s) {
 }  // namespace
 
 Table read_csv(const std::string& path, const CsvReadOptions& options) {
-  const std::string text = read_file(path);
+  // Streamed line by line: memory holds the values and one line, never the whole text
+  // (a line is bounded by MOTION_MAX_LINE_BYTES, docs/limits.md).
+  LineReader reader(path);
   Table t;
-  size_t pos = 0;
   int64_t line_no = 0;
-  auto next_line = [&](std::string_view& line) {
-    if (pos >= text.size()) return false;
-    size_t end = text.find('\n', pos);
-    if (end == std::string::npos) end = text.size();
-    line = std::string_view(text).substr(pos, end - pos);
-    pos = end + 1;
-    ++line_no;
+  std::string buffer;
+  std::string_view line;
+  auto next_line = [&](std::string_view& out) {
+    if (!reader.next(buffer)) return false;
+    line_no = reader.line_number();
+    out = buffer;
     return true;
   };
-  std::string_view line;
   // Header: first non-blank line.
   bool have_header = false;
   while (next_line(line)) {
@@ -202,59 +205,131 @@ void write_npy(const std::string& path, const torch::Tensor& data) {
       true);
 }
 
+namespace {
+
+// The value text of `key` in a .npy header dict, e.g. "'<f8'" or "(3, 4)"; ParseError if absent.
+std::string_view npy_field(std::string_view header, const std::string& key, const std::string& path) {
+  const std::string quoted = "'" + key + "'";
+  const size_t k = header.find(quoted);
+  if (k == std::string_view::npos) throw ParseError(path, 0, ".npy header lacks '" + key + "'");
+  size_t v = header.find(':', k + quoted.size());
+  if (v == std::string_view::npos) throw ParseError(path, 0, ".npy header: no value for '" + key + "'");
+  ++v;
+  while (v < header.size() && header[v] == ' ') ++v;
+  size_t e = v;
+  if (v < header.size() && header[v] == '(') {
+    e = header.find(')', v);
+    if (e == std::string_view::npos) throw ParseError(path, 0, ".npy header: unclosed shape");
+    ++e;
+  } else if (v < header.size() && header[v] == '\'') {
+    e = header.find('\'', v + 1);
+    if (e == std::string_view::npos) throw ParseError(path, 0, ".npy header: unclosed string for '" + key + "'");
+    ++e;
+  } else {
+    while (e < header.size() && header[e] != ',' && header[e] != '}') ++e;
+  }
+  return trim_view(header.substr(v, e - v));
+}
+
+}  // namespace
+
 torch::Tensor read_npy(const std::string& path) {
-  const std::string bytes = read_file(path);
-  if (bytes.size() < 10 || bytes.compare(0, 6, "\x93NUMPY") != 0)
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(path, "cannot open file");
+  std::error_code ec;
+  const uint64_t file_size = std::filesystem::file_size(path, ec);
+  if (ec) throw IoError(path, "cannot read the file size: " + ec.message());
+  char pre[12] = {0};
+  in.read(pre, 10);
+  if (in.gcount() < 10 || std::memcmp(pre, "\x93NUMPY", 6) != 0)
     throw ParseError(path, 0, "not a NumPy .npy file (bad magic)");
-  const int major = static_cast<unsigned char>(bytes[6]);
-  size_t hlen = 0, hstart = 0;
+  const int major = static_cast<unsigned char>(pre[6]);
+  uint64_t hlen = 0, hstart = 0;
   if (major == 1) {
-    hlen = static_cast<unsigned char>(bytes[8]) | (static_cast<unsigned char>(bytes[9]) << 8);
+    hlen = static_cast<unsigned char>(pre[8]) | (static_cast<unsigned char>(pre[9]) << 8);
     hstart = 10;
   } else if (major == 2 || major == 3) {
-    if (bytes.size() < 12) throw ParseError(path, 0, "truncated .npy header");
-    for (int i = 0; i < 4; ++i) hlen |= static_cast<size_t>(static_cast<unsigned char>(bytes[8 + i])) << (8 * i);
+    in.read(pre + 10, 2);
+    if (in.gcount() < 2) throw ParseError(path, 0, "truncated .npy header");
+    for (int i = 0; i < 4; ++i) hlen |= static_cast<uint64_t>(static_cast<unsigned char>(pre[8 + i])) << (8 * i);
     hstart = 12;
   } else {
     throw ParseError(path, 0, "unsupported .npy version " + std::to_string(major));
   }
-  if (bytes.size() < hstart + hlen) throw ParseError(path, 0, "truncated .npy header");
-  const std::string header = bytes.substr(hstart, hlen);
-  auto field = [&](const std::string& key) {
-    auto k = header.find("'" + key + "'");
-    if (k == std::string::npos) throw ParseError(path, 0, ".npy header lacks '" + key + "'");
-    auto colon = header.find(':', k);
-    return colon;
-  };
-  size_t c = field("descr");
-  size_t q1 = header.find('\'', c), q2 = header.find('\'', q1 + 1);
-  const std::string descr = header.substr(q1 + 1, q2 - q1 - 1);
-  c = field("fortran_order");
-  const bool fortran = header.compare(header.find_first_not_of(' ', c + 1), 4, "True") == 0;
-  c = field("shape");
-  size_t p1 = header.find('(', c), p2 = header.find(')', p1);
-  std::vector<int64_t> shape;
-  {
-    std::stringstream ss(header.substr(p1 + 1, p2 - p1 - 1));
-    for (std::string tok; std::getline(ss, tok, ',');) {
-      tok = trim(tok);
-      if (!tok.empty()) shape.push_back(std::stoll(tok));
-    }
-  }
+  // The header length is checked against the file before the header is read (numpy itself
+  // writes headers of a few hundred bytes and refuses to read more than 10000 by default).
+  constexpr uint64_t kMaxHeader = 1 << 16;
+  if (hlen > kMaxHeader)
+    throw ParseError(path, 0, ".npy header length " + std::to_string(hlen) + " exceeds the limit of " +
+                                  std::to_string(kMaxHeader) + " bytes");
+  if (file_size < hstart + hlen) throw ParseError(path, 0, "truncated .npy header");
+  std::string header(hlen, '\0');
+  in.read(header.data(), static_cast<std::streamsize>(hlen));
+  if (static_cast<uint64_t>(in.gcount()) != hlen) throw ParseError(path, 0, "truncated .npy header");
+
+  std::string_view descr = npy_field(header, "descr", path);
+  if (descr.size() < 2 || descr.front() != '\'' || descr.back() != '\'')
+    throw ParseError(path, 0, ".npy header: descr must be a quoted dtype, got '" + std::string(descr) + "'");
+  descr = descr.substr(1, descr.size() - 2);
+  const std::string_view fo = npy_field(header, "fortran_order", path);
+  if (fo != "True" && fo != "False")
+    throw ParseError(path, 0, ".npy header: fortran_order must be True or False, got '" + std::string(fo) + "'");
+  const bool fortran = fo == "True";
+  const std::string_view sh = npy_field(header, "shape", path);
+  if (sh.size() < 2 || sh.front() != '(')
+    throw ParseError(path, 0, ".npy header: shape must be a tuple, got '" + std::string(sh) + "'");
   const NpyType* nt = nullptr;
   for (const auto& t : kNpyTypes)
-    if (descr == t.descr || (descr.size() == 3 && descr[0] == '=' && descr.substr(1) == std::string(t.descr).substr(1)))
+    if (descr == t.descr || (descr.size() == 3 && descr[0] == '=' && descr.substr(1) == std::string_view(t.descr).substr(1)))
       nt = &t;
-  if (!nt) throw ParseError(path, 0, "unsupported .npy dtype '" + descr + "'");
-  int64_t n = 1;
-  for (auto s : shape) n *= s;
-  const size_t data_start = hstart + hlen;
-  if (bytes.size() < data_start + static_cast<size_t>(n) * nt->size)
-    throw ParseError(path, 0, "truncated .npy data: expected " + std::to_string(n) + " values");
+  if (!nt) throw ParseError(path, 0, "unsupported .npy dtype '" + std::string(descr) + "'");
+  // Dimensions: non-negative integers whose product, in bytes, the file must hold; checked
+  // (without overflow) before the tensor is allocated, so a header claiming 10^15 values is an
+  // error naming the bytes the file really has (docs/limits.md).
+  const uint64_t data_start = hstart + hlen;
+  const uint64_t available = file_size - data_start;
+  std::vector<int64_t> shape;
+  uint64_t n = 1;
+  bool overflow = false;
+  {
+    std::string_view body = sh.substr(1, sh.size() - 2);
+    size_t b = 0;
+    while (b <= body.size()) {
+      size_t e = body.find(',', b);
+      if (e == std::string_view::npos) e = body.size();
+      std::string_view tok = trim_view(body.substr(b, e - b));
+      if (!tok.empty()) {
+        if (tok.back() == 'L') tok.remove_suffix(1);  // Python 2 longs
+        int64_t d = -1;
+        auto res = std::from_chars(tok.data(), tok.data() + tok.size(), d);
+        if (res.ec != std::errc() || res.ptr != tok.data() + tok.size() || d < 0)
+          throw ParseError(path, 0, ".npy header: bad dimension '" + std::string(tok) + "' in shape " + std::string(sh));
+        if (shape.size() >= 64) throw ParseError(path, 0, ".npy header: more than 64 dimensions");
+        shape.push_back(d);
+        if (d != 0 && n > std::numeric_limits<uint64_t>::max() / static_cast<uint64_t>(d)) overflow = true;
+        else n *= static_cast<uint64_t>(d);
+      }
+      b = e + 1;
+    }
+  }
+  if (std::find(shape.begin(), shape.end(), 0) != shape.end()) n = 0, overflow = false;
+  if (overflow || n > available / nt->size)
+    throw ParseError(path, 0, ".npy header declares shape " + std::string(sh) +
+                                  (overflow ? std::string(" (more values than 2^64)")
+                                            : " = " + std::to_string(n) + " values of " + std::to_string(nt->size) + " bytes") +
+                                  ", more than the " + std::to_string(available) + " data bytes the file holds");
   std::vector<int64_t> tshape = shape;
   if (fortran) std::reverse(tshape.begin(), tshape.end());
   torch::Tensor t = torch::empty(tshape, torch::TensorOptions().dtype(nt->type));
-  std::memcpy(t.data_ptr(), bytes.data() + data_start, static_cast<size_t>(n) * nt->size);
+  const auto bytes = static_cast<std::streamsize>(n * nt->size);
+  in.read(static_cast<char*>(t.data_ptr()), bytes);
+  if (in.gcount() != bytes) throw ParseError(path, 0, "truncated .npy data: expected " + std::to_string(n) + " values");
+  if (nt->type == torch::kBool) {
+    // Any byte but 0 and 1 is not a bool (and undefined behaviour to read as one).
+    const auto* p = static_cast<const unsigned char*>(t.data_ptr());
+    for (uint64_t i = 0; i < n; ++i)
+      if (p[i] > 1) throw ParseError(path, 0, ".npy bool array holds the byte " + std::to_string(p[i]));
+  }
   if (fortran && t.dim() > 1) {
     std::vector<int64_t> perm;
     for (int64_t i = t.dim() - 1; i >= 0; --i) perm.push_back(i);

@@ -7,9 +7,11 @@
 #include <cstdio>
 #include <functional>
 #include <sstream>
+#include <unordered_set>
 
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/error.h"
+#include "libmotion/core/limits.h"
 #include "libmotion/motion/rotations.h"
 
 namespace motion::motion {
@@ -101,7 +103,21 @@ BvhChannel parse_channel(Lexer& lx) {
   lx.fail("unknown channel '" + std::string(t) + "' (expected X/Y/Z position or rotation)");
 }
 
-void parse_joint(Lexer& lx, Bvh& bvh, int64_t parent, int64_t& column) {
+// What the hierarchy parse carries from joint to joint.
+struct HierarchyState {
+  int64_t column = 0;                     // first motion column of the next joint
+  std::unordered_set<std::string> names;  // joint names so far (they must be unique)
+  const core::InputLimits& limits = core::input_limits();
+};
+
+// One JOINT/ROOT block and, recursively, its children; `depth` bounds the recursion
+// (docs/limits.md) so that a file nesting 10^6 joints fails instead of exhausting the stack.
+void parse_joint(Lexer& lx, Bvh& bvh, int64_t parent, HierarchyState& st, int64_t depth) {
+  if (static_cast<int64_t>(bvh.joints.size()) >= st.limits.bvh_joints)
+    lx.fail(core::limit_message("joint count", static_cast<int64_t>(bvh.joints.size()) + 1,
+                                st.limits.bvh_joints, "MOTION_MAX_BVH_JOINTS"));
+  if (depth > st.limits.bvh_depth)
+    lx.fail(core::limit_message("joint nesting depth", depth, st.limits.bvh_depth, "MOTION_MAX_BVH_DEPTH"));
   BvhJoint j;
   j.parent = parent;
   j.name = lx.rest_of_line();
@@ -113,8 +129,7 @@ void parse_joint(Lexer& lx, Bvh& bvh, int64_t parent, int64_t& column) {
     while (!j.name.empty() && std::isspace(static_cast<unsigned char>(j.name.back()))) j.name.pop_back();
   }
   if (j.name.empty()) lx.fail("joint without a name");
-  for (const auto& other : bvh.joints)
-    if (other.name == j.name) lx.fail("duplicate joint name '" + j.name + "'");
+  if (!st.names.insert(j.name).second) lx.fail("duplicate joint name '" + j.name + "'");
   if (!brace) lx.expect("{");
   lx.expect("OFFSET");
   for (int i = 0; i < 3; ++i) j.offset[i] = lx.number("OFFSET value");
@@ -134,13 +149,13 @@ void parse_joint(Lexer& lx, Bvh& bvh, int64_t parent, int64_t& column) {
     }
     t = lx.expect_token("JOINT, End Site or '}'");
   }
-  j.first_channel = column;
-  column += static_cast<int64_t>(j.channels.size());
+  j.first_channel = st.column;
+  st.column += static_cast<int64_t>(j.channels.size());
   bvh.joints.push_back(j);
   while (true) {
     if (t == "}") return;
     if (iequals(t, "JOINT")) {
-      parse_joint(lx, bvh, index, column);
+      parse_joint(lx, bvh, index, st, depth + 1);
     } else if (iequals(t, "End")) {
       lx.expect("Site");
       if (bvh.joints[index].has_end_site) lx.fail("joint '" + j.name + "' has two End Sites");
@@ -229,10 +244,10 @@ Bvh parse_bvh(const std::string& text, const std::string& name) {
   Lexer lx(text, name);
   Bvh bvh;
   lx.expect("HIERARCHY");
-  int64_t column = 0;
+  HierarchyState st;
   auto t = lx.expect_token("ROOT");
   while (iequals(t, "ROOT")) {
-    parse_joint(lx, bvh, -1, column);
+    parse_joint(lx, bvh, -1, st, 1);
     t = lx.expect_token("MOTION");
   }
   if (bvh.joints.empty()) lx.fail("expected ROOT, found '" + std::string(t) + "'");
@@ -243,6 +258,9 @@ Bvh parse_bvh(const std::string& text, const std::string& name) {
   auto res = std::from_chars(ft.data(), ft.data() + ft.size(), frames);
   if (res.ec != std::errc() || res.ptr != ft.data() + ft.size() || frames < 0)
     lx.fail("bad frame count '" + std::string(ft) + "'");
+  if (frames > st.limits.bvh_frames)
+    lx.fail("Frames: " + core::limit_message("frame count", frames, st.limits.bvh_frames, "MOTION_MAX_BVH_FRAMES"));
+  const int64_t column = st.column;
   lx.expect("Frame");
   lx.expect("Time:");
   bvh.frame_time = lx.number("the frame time");

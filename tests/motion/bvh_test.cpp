@@ -209,10 +209,14 @@ TEST_CASE("BVH errors name the line", "[bvh]") {
   frames.replace(frames.find("Frames: 2"), 9, "Frames: two");
   CHECK_THAT(parse_error(frames), Catch::StartsWith("t.bvh:17:"));
   CHECK_THROWS_AS(read_bvh("/nonexistent/x.bvh"), motion::IoError);
-  // An absurd frame count is a truncated file, not an allocation failure.
+  // An absurd frame count is over the limit (docs/limits.md); one under the limit but beyond
+  // the text is a truncated file, not an allocation failure.
   auto huge = ok;
   huge.replace(huge.find("Frames: 2"), 9, "Frames: 999999999999999");
-  CHECK_THAT(parse_error(huge), Catch::Contains("truncated") && Catch::Contains("999999999999999"));
+  CHECK_THAT(parse_error(huge), Catch::StartsWith("t.bvh:17:") && Catch::Contains("999999999999999 exceeds the limit"));
+  auto many = ok;
+  many.replace(many.find("Frames: 2"), 9, "Frames: 9999999");
+  CHECK_THAT(parse_error(many), Catch::Contains("truncated") && Catch::Contains("9999999"));
   // A truncated copy of the real file names its last line.
   auto text = motion::core::read_file(kWalk);
   auto cut = text.substr(0, text.size() / 2);
