@@ -21,12 +21,15 @@ test_pkgs=(
 # Blender, for the BVH import checks: large, so MOTION_SETUP_OPTIONAL=0 leaves it out; the
 # tests then fail unless they run with MOTION_ALLOW_SKIP=1 (shown as skipped).
 optional_pkgs=(blender)
+# clang and libFuzzer, for scripts/fuzz.sh only (MOTION_SETUP_FUZZ=1, which fuzz.sh sets).
+fuzz_pkgs=(clang-14 libfuzzer-14-dev)
 
 # MOTION_SETUP_TOOLS=0 skips the reference tools (the main job needs none of them);
 # MOTION_SETUP_OPTIONAL=0 skips the optional ones.
 want=("${build_pkgs[@]}")
 if [ "${MOTION_SETUP_TOOLS:-1}" = 1 ]; then want+=("${test_pkgs[@]}"); fi
 if [ "${MOTION_SETUP_TOOLS:-1}" = 1 ] && [ "${MOTION_SETUP_OPTIONAL:-1}" = 1 ]; then want+=("${optional_pkgs[@]}"); fi
+if [ "${MOTION_SETUP_FUZZ:-0}" = 1 ]; then want+=("${fuzz_pkgs[@]}"); fi
 
 missing=()
 for p in "${want[@]}"; do

@@ -1,0 +1,27 @@
+# CTest configuration: every stage, table and figure of the recipe on a corpus of seconds.
+corpus:
+  layout: uoe
+  root: ""
+  synthetic: {subjects: 2, recordings: 3, minutes: 0.12, seed: 3}
+split: {mode: per_subject, train: 1, valid: 1, test: 1}
+fps: 100
+cccae:
+  model: cccae.yaml
+  widths: [15, 30, 60]
+  width: 30
+  train: {epochs: 2, batch_size: 128, learning_rate: 1.0e-3, pretrain_epochs: 1, patience: 0, deterministic: true}
+regressor:
+  model: m.yaml
+  hidden: [64, 32]
+  train: {epochs: 2, batch_size: 128, learning_rate: 1.0e-3, pretrain_epochs: 0, patience: 0, deterministic: true}
+postfilter:
+  model: postfilter.yaml
+  train: {epochs: 3, batch_size: 16, learning_rate: 1.0e-3, patience: 0, deterministic: true}
+  moving_average: 11
+  gaussian_sigma: 3.0
+  savgol_window: 21
+eval:
+  cca_window: 300
+  cca_hop: 150
+  tsne: {points_per_subject: 40, perplexity: 10, iterations: 250, seed: 0}
+threads: {intra_op: 1, inter_op: 1}
