@@ -8,6 +8,7 @@
 // a reader accepts must survive its writer: written back and read again, it is the same.
 #include <torch/torch.h>
 
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
@@ -39,7 +40,9 @@ inline bool same(const torch::Tensor& a, const torch::Tensor& b) {
   return a.sizes() == b.sizes() && a.scalar_type() == b.scalar_type() && a.equal(b);
 }
 
-// BVH text: parse; what parses is written (full precision) and must parse to the same skeleton.
+// BVH text: parse; what parses is written (values at 17 digits, exact) and must parse to the
+// same skeleton and motion. The frame time is written at 9 digits (format_bvh), so it must
+// come back within 1e-8 relative.
 inline void bvh(const uint8_t* data, size_t size, const std::string& scratch) {
   ::motion::motion::Bvh b;
   try {
@@ -49,7 +52,8 @@ inline void bvh(const uint8_t* data, size_t size, const std::string& scratch) {
   }
   const std::string text = ::motion::motion::format_bvh(b, 17);
   const ::motion::motion::Bvh back = ::motion::motion::parse_bvh(text, "written.bvh");
-  if (back.joints.size() != b.joints.size() || !same(back.motion, b.motion) || back.frame_time != b.frame_time)
+  if (back.joints.size() != b.joints.size() || !same(back.motion, b.motion) ||
+      !(std::abs(back.frame_time - b.frame_time) <= 1e-8 * b.frame_time))
     throw Finding("BVH changed in a write/read round trip");
   for (size_t j = 0; j < b.joints.size(); ++j)
     if (back.joints[j].name != b.joints[j].name || back.joints[j].parent != b.joints[j].parent ||
