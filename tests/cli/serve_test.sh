@@ -82,7 +82,11 @@ async def expect_close(send, code):
     async with websockets.connect(url, max_size=None) as ws:
         await ws.send(json.dumps({"type": "start", "sample_rate": 16000}))
         await asyncio.wait_for(ws.recv(), 10)
-        await send(ws)
+        try:
+            await send(ws)  # the server may close while the message is still being sent
+        except websockets.ConnectionClosed as e:
+            assert e.code == code, (e.code, code)
+            return
         try:
             while True:
                 await asyncio.wait_for(ws.recv(), 10)
