@@ -115,7 +115,7 @@ def browser(url, db, out):
 
     def click(css):
         el = b.s("POST", "/element", {"using": "css selector", "value": css})
-        b.s("POST", "/element/%s/click" % list(el.values())[0])
+        b.s("POST", "/element/%s/click" % list(el.values())[0], {})
 
     def current():
         return b.s("GET", "/url")
