@@ -7,7 +7,7 @@
                                and garbage requests; no served page names a condition
   half URL OUT                 a rater submits two pages over HTTP (then the server is killed)
   resumed URL DB OUT           after a restart the two pages are stored and the rater goes on at page 2
-  synth CSV STUDY              a larger answers CSV with ties, zero differences and one inattentive rater
+  synth CSV STUDY STRICT       a larger answers CSV (and STRICT, the study with max_difference 30) with ties, zero differences and one inattentive rater
   scipy CSV STUDY RESULTS      results.json against scipy.stats (ttest_rel, wilcoxon, binomtest,
                                t.interval) and Holm by hand, to 1e-9
 """
@@ -60,7 +60,9 @@ def fixtures(folder):
     study = {"study": "cli", "title": "CLI study", "seed": 5, "consent": "Consent text.",
              "instructions": "Rate each sample.",
              "mushra": {"question": "How appropriate are the head motions for the speech?", "conditions": CONDITIONS,
-                        "duplicate": "ground_truth", "max_difference": 30, "max_failures": 0,
+                        # The browser's raters rate at random: the attention check is left lenient here and
+                        # made strict in the synthetic answers' copy of the study (synth).
+                        "duplicate": "ground_truth", "max_difference": 100, "max_failures": 0,
                         "pairs": [["sysA", "sysB"], ["ground_truth", "sysA"]]},
              "ab": {"question": "Which head motion looks more natural?", "no_preference": True,
                     "pairs": [["sysA", "sysB"]]},
@@ -254,8 +256,11 @@ def resumed(url, db, out):
     print("resumed: both pages submitted before SIGKILL are stored; the rater continues at page 2")
 
 
-def synth(out, study_path):
+def synth(out, study_path, strict_path):
     s = yaml.safe_load(open(study_path))
+    s["mushra"]["max_difference"] = 30
+    with open(strict_path, "w") as f:
+        yaml.safe_dump(s, f, sort_keys=False)
     rng = random.Random(3)
     conds = s["mushra"]["conditions"]
     base = {"ground_truth": 70, "anchor": 30, "sysA": 55, "sysB": 50}

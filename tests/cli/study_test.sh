@@ -58,9 +58,9 @@ pid=""
 for f in results.md results.json mushra.svg ab.svg; do [ -s analysis/$f ] || fail "no analysis/$f"; done
 $check scipy answers.csv study/study.yaml analysis/results.json
 
-$check synth big.csv study/study.yaml
-"$MOTION" study analyse big.csv --study study/study.yaml --out big > /dev/null
-$check scipy big.csv study/study.yaml big/results.json
+$check synth big.csv study/study.yaml study/strict.yaml
+"$MOTION" study analyse big.csv --study study/strict.yaml --out big > /dev/null
+$check scipy big.csv study/strict.yaml big/results.json
 grep -q '"excluded": \[' big/results.json && grep -A2 '"excluded": \[' big/results.json | grep -q '"r00"' \
   || fail "the inattentive rater r00 is not excluded"
 
