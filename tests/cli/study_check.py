@@ -269,13 +269,14 @@ def synth(out, study_path, strict_path):
         rater = "r%02d" % r
         for p in range(6):
             scores = {c: min(100, max(0, base.get(c, 50) + rng.randint(-25, 25))) for c in conds}
-            scores["ground_truth~duplicate"] = scores["ground_truth"] + rng.choice([0, 5, -5])
-            if r == 0:
-                scores["ground_truth~duplicate"] = abs(scores["ground_truth"] - 80)  # inattentive
             if p % 3 == 0:
                 scores["sysB"] = scores["sysA"]  # zero differences
-            top = max(scores, key=scores.get)
-            scores[top] = 100
+            scores[max(scores, key=scores.get)] = 100
+            # The hidden duplicate: within 5 of the ground truth, except for the inattentive r00.
+            dup = scores["ground_truth"] + rng.choice([0, 5, -5])
+            if r == 0:
+                dup = scores["ground_truth"] - 60 if scores["ground_truth"] >= 60 else scores["ground_truth"] + 40
+            scores["ground_truth~duplicate"] = max(0, min(100, dup))
             for c, v in scores.items():
                 rows.append([rater, "mushra", p, "clip%d" % (p % 3), c, max(0, min(100, v)), "", "", ""])
         for p in range(6, 9):

@@ -61,8 +61,8 @@ $check scipy answers.csv study/study.yaml analysis/results.json
 $check synth big.csv study/study.yaml study/strict.yaml
 "$MOTION" study analyse big.csv --study study/strict.yaml --out big > /dev/null
 $check scipy big.csv study/strict.yaml big/results.json
-grep -q '"excluded": \[' big/results.json && grep -A2 '"excluded": \[' big/results.json | grep -q '"r00"' \
-  || fail "the inattentive rater r00 is not excluded"
+"$MOTION_PYTHON" -c "import json, sys; e = json.load(open('big/results.json'))['excluded']; sys.exit(e != ['r00'])" \
+  || fail "excluded: $(grep -A3 '"excluded"' big/results.json), expected only the inattentive r00"
 
 # A malformed answers file: one error naming the file and line, no results.
 printf 'rater,kind,page,clip,condition,score,condition_b,left,choice\nr1,mushra,0,clip0,sysA,150,,,\n' > bad.csv
