@@ -111,6 +111,17 @@ Store::Store(const std::string& path) : path_(path) {
 
 Store::~Store() { sqlite3_close(db_); }
 
+void Store::in_transaction(const std::function<void()>& work) {
+  exec("BEGIN IMMEDIATE");
+  try {
+    work();
+    exec("COMMIT");
+  } catch (...) {
+    exec("ROLLBACK");
+    throw;
+  }
+}
+
 void Store::exec(const std::string& sql) const {
   char* err = nullptr;
   if (sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
@@ -123,8 +134,7 @@ void Store::exec(const std::string& sql) const {
 std::string Store::new_rater(const Study& study) {
   const std::string token = random_hex(16);
   const auto pages = plan_pages(study, token);
-  exec("BEGIN IMMEDIATE");
-  try {
+  in_transaction([&] {
     Stmt(db_, "INSERT INTO raters(token, created) VALUES(?, datetime('now'))", path_).bind(1, token).step();
     for (size_t i = 0; i < pages.size(); ++i) {
       const auto& p = pages[i];
@@ -132,11 +142,7 @@ std::string Store::new_rater(const Study& study) {
       s.bind(1, token).bind(2, static_cast<int64_t>(i)).bind(3, std::string(p.kind == PagePlan::Kind::kMushra ? "mushra" : "ab"));
       s.bind(4, p.clip).bind(5, join(p.shown)).bind(6, p.pair.first).bind(7, p.pair.second).step();
     }
-    exec("COMMIT");
-  } catch (...) {
-    exec("ROLLBACK");
-    throw;
-  }
+  });
   return token;
 }
 
@@ -193,18 +199,13 @@ void Store::submit_mushra(const std::string& token, int64_t page, const std::vec
   for (double v : scores)
     if (!(v >= 0 && v <= 100) || std::floor(v) != v)
       throw UsageError("page " + std::to_string(page) + ": a rating must be a whole number in 0..100");
-  exec("BEGIN IMMEDIATE");
-  try {
+  in_transaction([&] {
     if (submitted(token, page)) throw UsageError("page " + std::to_string(page) + " was already submitted");
     Stmt(db_, "INSERT INTO submitted VALUES(?, ?, datetime('now'))", path_).bind(1, token).bind(2, page).step();
     for (size_t i = 0; i < scores.size(); ++i)
       Stmt(db_, "INSERT INTO ratings VALUES(?, ?, ?, ?, ?)", path_)
           .bind(1, token).bind(2, page).bind(3, p.clip).bind(4, p.shown[i]).bind(5, scores[i]).step();
-    exec("COMMIT");
-  } catch (...) {
-    exec("ROLLBACK");
-    throw;
-  }
+  });
 }
 
 void Store::submit_ab(const std::string& token, int64_t page, const std::string& choice, bool no_preference_allowed) {
@@ -221,18 +222,13 @@ void Store::submit_ab(const std::string& token, int64_t page, const std::string&
     throw UsageError("page " + std::to_string(page) + ": choice must be left or right" +
                      (no_preference_allowed ? " or none" : ""));
   }
-  exec("BEGIN IMMEDIATE");
-  try {
+  in_transaction([&] {
     if (submitted(token, page)) throw UsageError("page " + std::to_string(page) + " was already submitted");
     Stmt(db_, "INSERT INTO submitted VALUES(?, ?, datetime('now'))", path_).bind(1, token).bind(2, page).step();
     Stmt(db_, "INSERT INTO choices VALUES(?, ?, ?, ?, ?, ?, ?)", path_)
         .bind(1, token).bind(2, page).bind(3, p.clip).bind(4, p.pair.first).bind(5, p.pair.second)
         .bind(6, p.shown[0]).bind(7, c).step();
-    exec("COMMIT");
-  } catch (...) {
-    exec("ROLLBACK");
-    throw;
-  }
+  });
 }
 
 std::string Store::completion_code(const std::string& token) {

@@ -8,6 +8,7 @@
 // ratings(token, idx, clip, condition, score), choices(token, idx, clip, condition_a, condition_b,
 // left, choice). No LibTorch.
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -60,6 +61,8 @@ class Store {
 
  private:
   void exec(const std::string& sql) const;
+  // Runs `work` in one IMMEDIATE transaction: committed when it returns, rolled back if it throws.
+  void in_transaction(const std::function<void()>& work);
   std::string path_;
   sqlite3* db_ = nullptr;
 };
