@@ -31,6 +31,7 @@ int build(const Opts& o) {
 
 int serve(const Opts& o) {
   auto s = st::load_study(o.study);
+  st::build_pages(s);  // pages already built are kept; a study written by a recipe serves at once
   st::StudyApp app(std::move(s), o.db);
   st::serve_study(app, o.serve);
   return 0;
@@ -64,7 +65,7 @@ motion::app::Registrar reg(
       sub.require_subcommand(1);
       auto* b = sub.add_subcommand("build", "Write the viewer pages of a study (once; kept when present)");
       b->add_option("--study", o->study, "Study definition (YAML)")->required();
-      auto* v = sub.add_subcommand("serve", "Serve a study to raters over HTTP (loopback by default)");
+      auto* v = sub.add_subcommand("serve", "Serve a study to raters over HTTP (loopback by default; builds missing pages first)");
       v->add_option("--study", o->study, "Study definition (YAML)")->required();
       v->add_option("--db", o->db, "Answers database (default: answers.sqlite beside the study)");
       v->add_option("--host", o->serve.host, "Address to bind (default 127.0.0.1)");
