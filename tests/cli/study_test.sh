@@ -28,7 +28,7 @@ grep -q '"pages_written": 15' build.json || fail "build: $(cat build.json)"
 
 pid=""
 start() {
-  "$MOTION" study serve --study study/study.yaml --port 0 > serve.out 2>> serve.err &
+  "$MOTION" study serve --study "${1:-study}/study.yaml" --port 0 > serve.out 2>> serve.err &
   pid=$!
   for _ in $(seq 1 200); do
     grep -q "^listening on " serve.out 2> /dev/null && break
@@ -63,6 +63,14 @@ $check synth big.csv study/study.yaml study/strict.yaml
 $check scipy big.csv study/strict.yaml big/results.json
 "$MOTION_PYTHON" -c "import json, sys; e = json.load(open('big/results.json'))['excluded']; sys.exit(e != ['r00'])" \
   || fail "excluded: $(grep -A3 '"excluded"' big/results.json), expected only the inattentive r00"
+
+# serve builds the pages of a study that has none yet (a recipe's study serves at once).
+$check fixtures fresh
+start fresh
+[ "$(ls fresh/pages | wc -l)" -eq 15 ] || fail "serve did not build the missing pages: $(ls fresh/pages | wc -l)"
+kill -TERM $pid
+wait $pid || fail "SIGTERM after serving the fresh study"
+pid=""
 
 # A malformed answers file: one error naming the file and line, no results.
 printf 'rater,kind,page,clip,condition,score,condition_b,left,choice\nr1,mushra,0,clip0,sysA,150,,,\n' > bad.csv
