@@ -22,14 +22,6 @@ namespace {
 
 std::string esc(const std::string& s) { return eval::svg_escape(s); }
 
-std::string random_name() {
-  std::random_device rd;
-  static const char* digits = "0123456789abcdef";
-  std::string out;
-  for (int i = 0; i < 32; ++i) out += digits[rd() & 15u];
-  return out;
-}
-
 bool is_page_name(const std::string& s) {
   if (s.size() != 32 + 5 || s.compare(32, 5, ".html") != 0) return false;
   for (size_t i = 0; i < 32; ++i)
@@ -152,7 +144,7 @@ int64_t build_pages(const Study& study) {
     page.title = with_audio ? "Sample" : "Reference";
     page.tracks.push_back(eval::load_viewer_track(motion_file, with_audio ? "Sample" : "Reference", study.fps));
     if (with_audio) page.audio = audio;
-    const std::string name = random_name() + ".html";
+    const std::string name = random_hex(16) + ".html";
     eval::write_viewer(study.folder + "/pages/" + name, page);
     map[key] = name;
     ++written;

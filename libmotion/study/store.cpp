@@ -3,12 +3,12 @@
 #include <sqlite3.h>
 
 #include <cmath>
-#include <fstream>
 #include <random>
 #include <sstream>
 
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/error.h"
+#include "libmotion/core/line_reader.h"
 
 namespace motion::study {
 namespace {
@@ -53,17 +53,6 @@ class Stmt {
   sqlite3_stmt* s_ = nullptr;
 };
 
-std::string random_hex(int bytes) {
-  std::random_device rd;
-  static const char* digits = "0123456789abcdef";
-  std::string out;
-  for (int i = 0; i < bytes; ++i) {
-    const unsigned v = rd() & 0xffu;
-    out += digits[v >> 4];
-    out += digits[v & 15];
-  }
-  return out;
-}
 
 std::string join(const std::vector<std::string>& v) {
   std::string out;
@@ -87,6 +76,18 @@ std::vector<std::string> split(const std::string& s, char sep) {
 }
 
 }  // namespace
+
+std::string random_hex(int bytes) {
+  std::random_device rd;
+  static const char* digits = "0123456789abcdef";
+  std::string out;
+  for (int i = 0; i < bytes; ++i) {
+    const unsigned v = rd() & 0xffu;
+    out += digits[v >> 4];
+    out += digits[v & 15];
+  }
+  return out;
+}
 
 Store::Store(const std::string& path) : path_(path) {
   if (sqlite3_open_v2(path.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
@@ -289,17 +290,16 @@ void write_answers_csv(const std::string& path, const std::vector<AnswerRow>& ro
 }
 
 std::vector<AnswerRow> read_answers_csv(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw IoError(path, "cannot open");
+  core::LineReader in(path);  // lines bounded by the input limits (docs/limits.md)
   std::string line;
   int64_t ln = 0;
   const std::string header = "rater,kind,page,clip,condition,score,condition_b,left,choice";
-  if (!std::getline(in, line)) throw ParseError(path, 1, "empty file; expected the header " + header);
+  if (!in.next(line)) throw ParseError(path, 1, "empty file; expected the header " + header);
   ++ln;
   if (!line.empty() && line.back() == '\r') line.pop_back();
   if (line != header) throw ParseError(path, 1, "expected the header " + header);
   std::vector<AnswerRow> out;
-  while (std::getline(in, line)) {
+  while (in.next(line)) {
     ++ln;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty()) continue;

@@ -67,6 +67,9 @@ class Store {
   sqlite3* db_ = nullptr;
 };
 
+// `bytes` random bytes from std::random_device as lower-case hex (rater tokens, codes, page names).
+std::string random_hex(int bytes);
+
 // Writes rows as CSV (header rater,kind,page,clip,condition,score,condition_b,left,choice),
 // atomically; reads them back with a ParseError naming the file and line for a malformed row.
 void write_answers_csv(const std::string& path, const std::vector<AnswerRow>& rows);
