@@ -66,6 +66,14 @@ add_test(NAME consumer.find_package
           ${CMAKE_CURRENT_BINARY_DIR}/consumer)
 set_tests_properties(consumer.find_package PROPERTIES LABELS "consumer" TIMEOUT 900)
 
+# The library as a user composes it: examples/own_trainer built against the installed libmotion,
+# trained, exported and run by the installed `motion synth` (docs/library.md).
+add_test(NAME example.own_trainer
+  COMMAND bash ${PROJECT_SOURCE_DIR}/examples/own_trainer/run.sh ${PROJECT_BINARY_DIR}
+          ${CMAKE_CURRENT_BINARY_DIR}/own_trainer)
+set_tests_properties(example.own_trainer PROPERTIES LABELS "consumer" TIMEOUT 900
+  ENVIRONMENT "MOTION_PYTHON=${MOTION_PYTHON}")
+
 # Installed programs stand alone: the installed ch3 recipe runs its installed tiny.yaml with the
 # source and build trees hidden (tests/install/standalone.sh).
 if(TARGET ch3_head_waveform AND TARGET motion_cli)
