@@ -1,6 +1,7 @@
 #include "libmotion/eval/summary.h"
 
 #include <cmath>
+#include <string>
 
 #include "libmotion/core/error.h"
 
@@ -76,6 +77,74 @@ nlohmann::json Summary::to_json() const {
           {"mae", mae},
           {"beat_alignment", beat_alignment},
           {"beat_alignment_ref", beat_alignment_ref}};
+}
+
+Summary Summary::from_json(const nlohmann::json& j) {
+  auto num = [](const nlohmann::json& o, const char* key) {
+    if (!o.is_object() || !o.contains(key)) throw UsageError(std::string("summary: missing key '") + key + "'");
+    const auto& v = o.at(key);
+    if (v.is_null()) return std::nan("");
+    if (!v.is_number()) throw UsageError(std::string("summary: key '") + key + "' is not a number");
+    return v.get<double>();
+  };
+  auto count = [&](const nlohmann::json& o, const char* key) {
+    const double v = num(o, key);
+    if (!(v >= 0) || v != std::floor(v)) throw UsageError(std::string("summary: key '") + key + "' is not a count");
+    return static_cast<int64_t>(v);
+  };
+  Summary s;
+  s.sequences = count(j, "sequences");
+  s.nmse = num(j, "nmse");
+  s.local_cca = num(j, "local_cca");
+  s.mse = num(j, "mse");
+  if (!j.is_object() || !j.contains("twv")) throw UsageError("summary: missing key 'twv'");
+  const auto& t = j.at("twv");
+  s.twv.p_miss = num(t, "p_miss");
+  s.twv.p_fa = num(t, "p_fa");
+  s.twv.twv = num(t, "twv");
+  s.twv.n_true = count(t, "n_true");
+  s.twv.n_correct = count(t, "n_correct");
+  s.twv.n_spurious = count(t, "n_spurious");
+  s.speed = num(j, "speed");
+  s.acceleration = num(j, "acceleration");
+  s.jerk = num(j, "jerk");
+  s.speed_ref = num(j, "speed_ref");
+  s.acceleration_ref = num(j, "acceleration_ref");
+  s.jerk_ref = num(j, "jerk_ref");
+  s.hellinger_speed = num(j, "hellinger_speed");
+  s.hellinger_acceleration = num(j, "hellinger_acceleration");
+  s.hellinger_jerk = num(j, "hellinger_jerk");
+  s.mae = num(j, "mae");
+  s.beat_alignment = num(j, "beat_alignment");
+  s.beat_alignment_ref = num(j, "beat_alignment_ref");
+  return s;
+}
+
+Summary mean_over(const std::vector<Summary>& per_subject) {
+  // The mean of one value over the summaries where it is a number.
+  auto mean = [&](auto get) {
+    std::vector<double> v;
+    for (const auto& s : per_subject)
+      if (!std::isnan(get(s))) v.push_back(get(s));
+    return mean_of(v);
+  };
+  Summary m;
+  for (const auto& s : per_subject) {
+    m.sequences += s.sequences;
+    m.twv.n_true += s.twv.n_true;
+    m.twv.n_correct += s.twv.n_correct;
+    m.twv.n_spurious += s.twv.n_spurious;
+  }
+  m.twv.p_miss = mean([](const Summary& s) { return s.twv.p_miss; });
+  m.twv.p_fa = mean([](const Summary& s) { return s.twv.p_fa; });
+  m.twv.twv = mean([](const Summary& s) { return s.twv.twv; });
+  for (double Summary::*f :
+       {&Summary::nmse, &Summary::local_cca, &Summary::mse, &Summary::speed, &Summary::acceleration, &Summary::jerk,
+        &Summary::speed_ref, &Summary::acceleration_ref, &Summary::jerk_ref, &Summary::hellinger_speed,
+        &Summary::hellinger_acceleration, &Summary::hellinger_jerk, &Summary::mae, &Summary::beat_alignment,
+        &Summary::beat_alignment_ref})
+    m.*f = mean([f](const Summary& s) { return s.*f; });
+  return m;
 }
 
 }  // namespace motion::eval

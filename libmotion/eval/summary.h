@@ -34,11 +34,19 @@ struct Summary {
   //  hellinger_acceleration, hellinger_jerk, mae, beat_alignment, beat_alignment_ref}; NaN is
   //  written as null.
   nlohmann::json to_json() const;
+  // The inverse of to_json (null is NaN; the TWV's other fields are zero); a missing key or a
+  // value of the wrong type is a UsageError naming the key.
+  static Summary from_json(const nlohmann::json& j);
 };
 
 // Means over `evals` (NaN for a metric no evaluation has); `mse`, when given, one value per
 // evaluation (UsageError otherwise).
 Summary summarise(const std::vector<Evaluation>& evals, const std::vector<double>& mse = {});
+
+// A system's summary over subjects (thesis ch. 4's "mean over subjects" rows, Tables 4.2–4.4):
+// each metric the mean of the per-subject summaries that have it (NaN where none has it), TWV's
+// P_miss, P_FA and TWV likewise; `sequences` and the TWV's peak counts are summed.
+Summary mean_over(const std::vector<Summary>& per_subject);
 
 // Mean of a list of numbers (NaN for none).
 double mean_of(const std::vector<double>& v);

@@ -59,7 +59,7 @@ json write_report(const Config& c, const std::vector<CorpusRun>& corpora,
     eval::MarkdownTable t;
     t.caption = "Chapter 4 (" + run.name + "): NMSE, local CCA (train / test) and peak detection (test) per subject and system";
     t.header = {"Subject", "System", "NMSE train", "NMSE test", "Local CCA train", "Local CCA test", "P_miss", "P_FA", "TWV"};
-    std::map<std::string, std::vector<double>> mean_nmse, mean_cca, mean_twv;
+    std::map<std::string, std::vector<eval::Summary>> per_subject;  // test summaries per system
     for (const auto& s : run.subjects) {
       const auto& e = evaluation[run.name][s.name];
       for (const auto& rn : row_names) {
@@ -70,17 +70,16 @@ json write_report(const Config& c, const std::vector<CorpusRun>& corpora,
                           eval::format_value(opt(tr.is_null() ? json() : tr["local_cca"])),
                           eval::format_value(opt(te["local_cca"])), eval::format_value(opt(te["twv"]["p_miss"])),
                           eval::format_value(opt(te["twv"]["p_fa"]), 4), eval::format_value(opt(te["twv"]["twv"]))});
-        mean_nmse[rn].push_back(te["nmse"].get<double>());
-        mean_cca[rn].push_back(te["local_cca"].is_number() ? te["local_cca"].get<double>() : std::nan(""));
-        mean_twv[rn].push_back(te["twv"]["twv"].get<double>());
+        per_subject[rn].push_back(eval::Summary::from_json(te));
       }
     }
     rep.add_table("table_4_" + run.name, t);
     for (const auto& rn : row_names) {
       auto& row = summary_rows[rn];
-      row.push_back(eval::format_value(opt(eval::mean_of(mean_nmse[rn]))));
-      row.push_back(eval::format_value(opt(eval::mean_of(mean_cca[rn]))));
-      row.push_back(eval::format_value(opt(eval::mean_of(mean_twv[rn]))));
+      const eval::Summary m = eval::mean_over(per_subject[rn]);
+      row.push_back(eval::format_value(opt(m.nmse)));
+      row.push_back(eval::format_value(opt(m.local_cca)));
+      row.push_back(eval::format_value(opt(m.twv.twv)));
     }
     // Fig. 4.3 data: per-subject test NMSE and local CCA of every system.
     for (const auto& s : run.subjects)

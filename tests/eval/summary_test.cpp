@@ -94,3 +94,49 @@ TEST_CASE("mean_of: mean, NaN for none", "[summary]") {
   CHECK(mean_of({1.0, 2.0, 6.0}) == Approx(3.0));
   CHECK(std::isnan(mean_of({})));
 }
+
+TEST_CASE("mean_over: per-subject means skipping missing values, counts summed", "[summary]") {
+  Summary a, b, c;
+  a.sequences = 2, b.sequences = 3, c.sequences = 1;
+  a.nmse = 0.5, b.nmse = 0.8, c.nmse = 1.1;
+  a.local_cca = 0.2, b.local_cca = std::nan(""), c.local_cca = 0.6;  // b has no score
+  a.mse = b.mse = c.mse = std::nan("");
+  a.twv.twv = 0.1, b.twv.twv = 0.4, c.twv.twv = -0.2;
+  a.twv.p_miss = 0.5, b.twv.p_miss = 0.25, c.twv.p_miss = 0.75;
+  a.twv.n_true = 4, b.twv.n_true = 8, c.twv.n_true = 4;
+  a.twv.n_correct = 2, b.twv.n_correct = 6, c.twv.n_correct = 1;
+  a.speed = 1, b.speed = 2, c.speed = 6;
+  const Summary m = mean_over({a, b, c});
+  CHECK(m.sequences == 6);
+  CHECK(m.nmse == Approx((0.5 + 0.8 + 1.1) / 3));
+  CHECK(m.local_cca == Approx(0.4));  // (0.2 + 0.6) / 2: the subject without a score is left out
+  CHECK(std::isnan(m.mse));
+  CHECK(m.twv.twv == Approx((0.1 + 0.4 - 0.2) / 3));
+  CHECK(m.twv.p_miss == Approx(0.5));
+  CHECK(m.twv.n_true == 16);
+  CHECK(m.twv.n_correct == 9);
+  CHECK(m.speed == Approx(3.0));
+  CHECK(std::isnan(mean_over({}).nmse));
+}
+
+TEST_CASE("Summary::from_json reads what results.json holds; bad entries name the key", "[summary]") {
+  const auto j = nlohmann::json::parse(R"({"sequences": 3, "nmse": 0.75, "local_cca": null, "mse": null,
+    "twv": {"p_miss": 0.5, "p_fa": 0.01, "twv": 0.2, "n_true": 10, "n_correct": 5, "n_spurious": 2},
+    "speed": 1.5, "acceleration": 2.5, "jerk": 3.5, "speed_ref": 1, "acceleration_ref": 2, "jerk_ref": 3,
+    "hellinger_speed": 0.1, "hellinger_acceleration": 0.2, "hellinger_jerk": 0.3, "mae": null,
+    "beat_alignment": 0.4, "beat_alignment_ref": 0.5})");
+  const Summary s = Summary::from_json(j);
+  CHECK(s.sequences == 3);
+  CHECK(s.nmse == 0.75);
+  CHECK(std::isnan(s.local_cca));
+  CHECK(s.twv.twv == 0.2);
+  CHECK(s.twv.n_correct == 5);
+  CHECK(s.jerk_ref == 3);
+  CHECK(s.beat_alignment_ref == 0.5);
+  auto missing = j;
+  missing.erase("nmse");
+  CHECK_THROWS_WITH(Summary::from_json(missing), Catch::Contains("'nmse'"));
+  auto bad = j;
+  bad["twv"]["n_true"] = 2.5;
+  CHECK_THROWS_WITH(Summary::from_json(bad), Catch::Contains("'n_true'"));
+}
