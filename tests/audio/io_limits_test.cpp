@@ -8,6 +8,7 @@
 #include <fstream>
 #include <torch/torch.h>
 
+#include "common/scratch_dir.h"
 #include "common/peak_memory.h"
 #include "libmotion/audio/io.h"
 #include "libmotion/core/error.h"
@@ -20,7 +21,7 @@ namespace {
 constexpr int64_t kBudget = 100ll << 20;
 
 std::string scratch(const std::string& name) {
-  fs::path dir = fs::temp_directory_path() / ("motion_audio_limits_" + std::to_string(getpid()));
+  fs::path dir = motion::testing::scratch_path("audio_limits");
   fs::create_directories(dir);
   return (dir / name).string();
 }

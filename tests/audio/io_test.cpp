@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "common/scratch_dir.h"
 #include "libmotion/audio/io.h"
 #include "libmotion/core/error.h"
 
@@ -15,7 +16,7 @@ namespace fs = std::filesystem;
 namespace {
 
 std::string scratch(const std::string& name) {
-  fs::path dir = fs::temp_directory_path() / ("motion_audio_io_" + std::to_string(getpid()));
+  fs::path dir = motion::testing::scratch_path("audio_io");
   fs::create_directories(dir);
   return (dir / name).string();
 }
@@ -121,7 +122,7 @@ TEST_CASE("bad audio files fail with the file named", "[audio][io]") {
     fs::resize_file(p, fs::file_size(p) / 2);
     expect_io(p, "truncated");
   }
-  expect_io(fs::temp_directory_path().string(), "folder");
+  expect_io(motion::testing::program_scratch().str(), "folder");
 }
 
 TEST_CASE("write_audio is atomic and rejects bad input", "[audio][io]") {

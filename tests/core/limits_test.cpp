@@ -10,6 +10,7 @@
 #include <torch/torch.h>
 #include <vector>
 
+#include "common/scratch_dir.h"
 #include "common/npy_literal.h"
 #include "common/peak_memory.h"
 #include "libmotion/core/config.h"
@@ -26,7 +27,7 @@ namespace {
 constexpr int64_t kBudget = 100ll << 20;  // issue's bound: 100 MB over the start-up footprint
 
 fs::path scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("motion_limits_" + std::to_string(getpid()));
+  fs::path d = motion::testing::scratch_path("limits");
   fs::create_directories(d);
   return d / name;
 }

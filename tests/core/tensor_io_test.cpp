@@ -7,6 +7,7 @@
 #include <thread>
 #include <torch/torch.h>
 
+#include "common/scratch_dir.h"
 #include "common/reference_tools.h"
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/error.h"
@@ -17,7 +18,7 @@ using namespace motion::core;
 
 namespace {
 fs::path scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("motion_test_" + std::to_string(getpid()));
+  fs::path d = motion::testing::scratch_path("test");
   fs::create_directories(d);
   return d / name;
 }

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "common/scratch_dir.h"
 #include "libmotion/core/error.h"
 #include "libmotion/data/annotations.h"
 
@@ -13,7 +14,7 @@ using namespace motion::data;
 namespace {
 
 std::string scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("corpora_ann_" + std::to_string(::getpid()));
+  fs::path d = motion::testing::scratch_path("corpora_ann");
   fs::create_directories(d);
   return (d / name).string();
 }

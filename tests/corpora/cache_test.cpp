@@ -5,6 +5,7 @@
 #include <fstream>
 #include <thread>
 
+#include "common/scratch_dir.h"
 #include "libmotion/core/tensor_io.h"
 #include "libmotion/data/cache.h"
 
@@ -12,7 +13,7 @@ namespace fs = std::filesystem;
 using motion::data::FeatureCache;
 
 TEST_CASE("feature cache: reuse, keys follow content and config, concurrent writers", "[cache]") {
-  fs::path d = fs::temp_directory_path() / ("corpora_cache_" + std::to_string(::getpid()));
+  fs::path d = motion::testing::scratch_path("corpora_cache");
   fs::remove_all(d);
   fs::create_directories(d);
   const std::string audio = (d / "a.wav").string();

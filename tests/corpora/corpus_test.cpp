@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "common/scratch_dir.h"
 #include "libmotion/audio/io.h"
 #include "libmotion/core/error.h"
 #include "libmotion/core/tensor_io.h"
@@ -16,7 +17,7 @@ using namespace motion::data;
 namespace {
 
 fs::path fresh(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("corpora_" + name + "_" + std::to_string(::getpid()));
+  fs::path d = motion::testing::scratch_path("corpora_" + name);
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

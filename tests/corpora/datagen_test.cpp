@@ -12,6 +12,7 @@
 #include <set>
 #include <thread>
 
+#include "common/scratch_dir.h"
 #include "libmotion/audio/io.h"
 #include "libmotion/core/error.h"
 #include "libmotion/data/corpus.h"
@@ -29,7 +30,7 @@ using namespace motion::data;
 namespace {
 
 fs::path fresh(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("corpora_datagen_" + name + "_" + std::to_string(::getpid()));
+  fs::path d = motion::testing::scratch_path("corpora_datagen_" + name);
   fs::remove_all(d);
   return d;
 }

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <unistd.h>
 
+#include "common/scratch_dir.h"
 #include "libmotion/core/config.h"
 #include "libmotion/core/error.h"
 #include "libmotion/data/corpus.h"
@@ -23,7 +24,7 @@ using namespace motion::data;
 namespace {
 
 fs::path fresh(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("corpora_prepare_" + name + "_" + std::to_string(::getpid()));
+  fs::path d = motion::testing::scratch_path("corpora_prepare_" + name);
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

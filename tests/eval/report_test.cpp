@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "common/scratch_dir.h"
 #include "common/cca_reference.h"
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/error.h"
@@ -21,7 +22,7 @@ namespace fs = std::filesystem;
 
 namespace {
 fs::path scratch(const std::string& name) {
-  auto p = fs::temp_directory_path() / ("motion_eval_test_" + std::to_string(::getpid()) + "_" + name);
+  auto p = motion::testing::scratch_path("eval_test_" + name);
   fs::remove_all(p);
   return p;
 }

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <string>
 
+#include "common/scratch_dir.h"
 #include "common/reference_tools.h"
 #include "libmotion/core/error.h"
 #include "libmotion/core/tensor_io.h"
@@ -44,7 +45,7 @@ TEST_CASE("t-SNE separates clearly separated clusters", "[tsne]") {
   if (!motion::test::require_tool(motion::test::python_has(MOTION_PYTHON, "numpy sklearn"),
                                   "numpy and scikit-learn (" + std::string(MOTION_PYTHON) + ")"))
     return;
-  auto dir = fs::temp_directory_path() / ("motion_tsne_" + std::to_string(::getpid()));
+  auto dir = motion::testing::scratch_path("tsne");
   fs::create_directories(dir);
   motion::core::write_npy((dir / "x.npy").string(), x);
   motion::core::write_npy((dir / "y.npy").string(), e);

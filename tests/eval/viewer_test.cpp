@@ -9,6 +9,7 @@
 #include <fstream>
 #include <unistd.h>
 
+#include "common/scratch_dir.h"
 #include "libmotion/audio/io.h"
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/error.h"
@@ -23,7 +24,7 @@ namespace fs = std::filesystem;
 namespace {
 
 fs::path scratch(const std::string& name) {
-  auto p = fs::temp_directory_path() / ("motion_viewer_test_" + std::to_string(::getpid())) / name;
+  auto p = motion::testing::scratch_path("viewer_test") / name;
   fs::create_directories(p.parent_path());
   fs::remove_all(p);
   return p;

@@ -9,6 +9,7 @@
 #include <map>
 #include <unistd.h>
 
+#include "common/scratch_dir.h"
 #include "common/npy_literal.h"
 #include "export/test_specs.h"
 #include "libmotion/audio/wave.h"
@@ -36,7 +37,7 @@ namespace ex = ::motion::exporting;
 namespace {
 
 std::string scratch_dir(const std::string& name) {
-  auto dir = fs::temp_directory_path() / ("motion_from_run_test." + std::to_string(::getpid())) / name;
+  auto dir = motion::testing::scratch_path("from_run_test") / name;
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir.string();

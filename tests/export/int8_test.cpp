@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <unistd.h>
 
+#include "common/scratch_dir.h"
 #include "export/test_specs.h"
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/error.h"
@@ -22,7 +23,7 @@ using exporting::PipelineSpec;
 namespace {
 
 std::string scratch(const std::string& name) {
-  auto dir = std::filesystem::temp_directory_path() / ("motion_int8_test." + std::to_string(::getpid()));
+  auto dir = motion::testing::scratch_path("int8_test");
   std::filesystem::create_directories(dir);
   return (dir / name).string();
 }

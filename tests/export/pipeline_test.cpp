@@ -7,6 +7,7 @@
 #include <fstream>
 #include <unistd.h>
 
+#include "common/scratch_dir.h"
 #include "common/reference_tools.h"
 #include "export/test_specs.h"
 #include "libmotion/audio/framing.h"
@@ -24,7 +25,7 @@ using exporting::Stage;
 namespace {
 
 std::string scratch(const std::string& name) {
-  auto dir = std::filesystem::temp_directory_path() / ("motion_export_test." + std::to_string(::getpid()));
+  auto dir = motion::testing::scratch_path("export_test");
   std::filesystem::create_directories(dir);
   return (dir / name).string();
 }

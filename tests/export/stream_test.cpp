@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <unistd.h>
 
+#include "common/scratch_dir.h"
 #include "export/test_specs.h"
 #include "libmotion/core/error.h"
 #include "libmotion/export/model.h"
@@ -17,7 +18,7 @@ using exporting::Streamer;
 namespace {
 
 std::string model_file(const exporting::PipelineSpec& spec, const std::string& name) {
-  auto dir = std::filesystem::temp_directory_path() / ("motion_stream_test." + std::to_string(::getpid()));
+  auto dir = motion::testing::scratch_path("stream_test");
   std::filesystem::create_directories(dir);
   const std::string path = (dir / name).string();
   exporting::export_model(spec, path);

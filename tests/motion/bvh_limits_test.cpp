@@ -8,6 +8,7 @@
 #include <fstream>
 #include <torch/torch.h>
 
+#include "common/scratch_dir.h"
 #include "common/peak_memory.h"
 #include "libmotion/core/error.h"
 #include "libmotion/core/limits.h"
@@ -21,7 +22,7 @@ namespace {
 constexpr int64_t kBudget = 100ll << 20;
 
 fs::path scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("motion_bvh_limits_" + std::to_string(getpid()));
+  fs::path d = motion::testing::scratch_path("bvh_limits");
   fs::create_directories(d);
   return d / name;
 }

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "common/scratch_dir.h"
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/error.h"
 #include "libmotion/core/tensor_io.h"
@@ -24,7 +25,7 @@ const char* kWalk = MOTION_TEST_DATA_DIR "/motion/pymo_walk_120fps.bvh";
 double max_abs(const torch::Tensor& x) { return x.abs().max().item<double>(); }
 
 fs::path scratch(const std::string& name) {
-  auto dir = fs::temp_directory_path() / ("motion_bvh_test_" + std::to_string(::getpid()));
+  auto dir = motion::testing::scratch_path("bvh_test");
   fs::create_directories(dir);
   return dir / name;
 }

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "common/scratch_dir.h"
 #include "libmotion/core/error.h"
 #include "libmotion/motion/kabsch.h"
 #include "libmotion/motion/readers.h"
@@ -20,7 +21,7 @@ namespace {
 double max_abs(const torch::Tensor& x) { return x.abs().max().item<double>(); }
 
 std::string write_text(const std::string& name, const std::string& text) {
-  auto dir = fs::temp_directory_path() / ("motion_readers_test_" + std::to_string(::getpid()));
+  auto dir = motion::testing::scratch_path("readers_test");
   fs::create_directories(dir);
   auto p = (dir / name).string();
   std::ofstream(p) << text;

@@ -16,6 +16,7 @@
 #include <thread>
 #include <unistd.h>
 
+#include "common/scratch_dir.h"
 #include "export/test_specs.h"
 #include "libmotion/audio/io.h"
 #include "libmotion/core/tensor_io.h"
@@ -32,7 +33,7 @@ namespace {
 
 fs::path scratch() {
   static const fs::path dir = [] {
-    auto d = fs::temp_directory_path() / ("motion_server_test." + std::to_string(::getpid()));
+    auto d = motion::testing::scratch_path("server_test");
     fs::remove_all(d);
     fs::create_directories(d);
     return d;

@@ -6,6 +6,7 @@
 #include <limits>
 #include <unistd.h>
 
+#include "common/scratch_dir.h"
 #include "export/test_specs.h"
 #include "libmotion/export/model.h"
 #include "libmotion/serve/client.h"
@@ -19,7 +20,7 @@ namespace {
 
 std::vector<sv::ModelEntry> head_models() {
   static std::vector<sv::ModelEntry> models = [] {
-    const auto dir = fs::temp_directory_path() / ("motion_session_test." + std::to_string(::getpid()));
+    const auto dir = motion::testing::scratch_path("session_test");
     fs::create_directories(dir);
     torch::manual_seed(5);
     ex::export_model(motion::test::small_spec(false), (dir / "head.pt").string());

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "common/scratch_dir.h"
 #include "libmotion/core/error.h"
 #include "libmotion/core/hash.h"
 #include "libmotion/core/tensor_io.h"
@@ -246,7 +247,7 @@ TEST_CASE("beat gestures peak at the pitch accents", "[synth][body]") {
 }
 
 TEST_CASE("a corpus is byte-identical for a seed and complete in every layout", "[synth][corpus]") {
-  const fs::path tmp = fs::temp_directory_path() / ("libmotion_synth_test_" + std::to_string(::getpid()));
+  const fs::path tmp = motion::testing::scratch_path("synth_test");
   fs::remove_all(tmp);
   for (Layout layout : {Layout::kUoe, Layout::kIemocap, Layout::kTrinity}) {
     CorpusOptions o;

@@ -7,6 +7,7 @@
 
 #include <filesystem>
 
+#include "common/scratch_dir.h"
 #include "libmotion/audio/io.h"
 #include "libmotion/data/synth/body.h"
 #include "libmotion/data/synth/corpus.h"
@@ -25,7 +26,7 @@ namespace mm = motion::motion;
 namespace {
 
 fs::path fresh(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("libmotion_synth_" + name + "_" + std::to_string(::getpid()));
+  const fs::path p = motion::testing::scratch_path("synth_" + name);
   fs::remove_all(p);
   return p;
 }

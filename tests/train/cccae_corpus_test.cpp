@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <string>
 
+#include "common/scratch_dir.h"
 #include "libmotion/data/corpus.h"
 #include "libmotion/data/synth/corpus.h"
 #include "libmotion/eval/cca.h"
@@ -22,8 +23,7 @@ namespace fs = std::filesystem;
 namespace {
 
 fs::path fresh(const std::string& name) {
-  fs::path d = fs::temp_directory_path() /
-               ("motion_cccae_corpus_" + name + "_" + std::to_string(::getpid()));
+  fs::path d = motion::testing::scratch_path("cccae_corpus_" + name);
   fs::remove_all(d);
   return d;
 }

@@ -10,6 +10,7 @@
 #include <iterator>
 #include <unistd.h>
 
+#include "common/scratch_dir.h"
 #include "libmotion/core/config.h"
 #include "libmotion/core/error.h"
 #include "libmotion/nn/run_sequence.h"
@@ -21,7 +22,7 @@ using namespace motion;
 namespace {
 
 std::string fresh_dir(const std::string& name) {
-  auto d = fs::temp_directory_path() / ("motion_reuse_test_" + name + "_" + std::to_string(::getpid()));
+  auto d = motion::testing::scratch_path("reuse_test_" + name);
   fs::remove_all(d);
   fs::create_directories(d);
   return d.string();

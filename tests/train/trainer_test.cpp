@@ -10,6 +10,7 @@
 #include <fstream>
 #include <map>
 
+#include "common/scratch_dir.h"
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/error.h"
 #include "libmotion/eval/cca.h"
@@ -28,8 +29,7 @@ namespace fs = std::filesystem;
 namespace {
 
 std::string fresh_dir(const std::string& name) {
-  auto d = fs::temp_directory_path() / ("motion_train_test_" + name + "_" +
-                                        std::to_string(::getpid()));
+  auto d = motion::testing::scratch_path("train_test_" + name);
   fs::remove_all(d);
   fs::create_directories(d);
   return d.string();
