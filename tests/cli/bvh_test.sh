@@ -3,9 +3,8 @@
 # Blender's forward kinematics (tests/data/motion/pymo_walk_blender_fk.csv); error exits.
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SOURCE_DIR:?}"
-mkdir -p "$MOTION_SCRATCH"
-cd "$MOTION_SCRATCH"
 . "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+enter_scratch
 need numpy "$MOTION_PYTHON" -c "import numpy"
 walk=$MOTION_SOURCE_DIR/tests/data/motion/pymo_walk_120fps.bvh
 fk=$MOTION_SOURCE_DIR/tests/data/motion/pymo_walk_blender_fk.csv

@@ -3,9 +3,8 @@
 # projections, per-window Pearson loop), and its errors on bad input.
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}"
-mkdir -p "$MOTION_SCRATCH"
-cd "$MOTION_SCRATCH"
 . "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+enter_scratch
 need numpy/scipy "$MOTION_PYTHON" -c "import numpy, scipy"
 
 # Data: 2000 frames, X 5 columns, Y 3 columns with a time-varying coupling.

@@ -8,10 +8,8 @@ set -euo pipefail
 : "${MOTION_BUILD_DIR:?}"
 recipe="$MOTION_BUILD_DIR/bin/ch4_head_lstm"
 cfg="$MOTION_SOURCE_DIR/recipes/ch4_head_lstm/tiny.yaml"
-rm -rf "$MOTION_SCRATCH"
-mkdir -p "$MOTION_SCRATCH"
-cd "$MOTION_SCRATCH"
 . "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+enter_scratch
 need numpy "$MOTION_PYTHON" -c "import numpy"
 
 "$recipe" --config "$cfg" --out run1 > out1.txt 2> log1.txt || { cat log1.txt >&2; fail "recipe failed"; }

@@ -10,10 +10,8 @@ set -euo pipefail
 : "${MOTION_BUILD_DIR:?}" "${MOTION:?}" "${MOTION_PYTHON:?}"
 recipe="$MOTION_BUILD_DIR/bin/ch5_body_ddcccae"
 cfg="$MOTION_SOURCE_DIR/recipes/ch5_body_ddcccae/tiny.yaml"
-rm -rf "$MOTION_SCRATCH"
-mkdir -p "$MOTION_SCRATCH"
-cd "$MOTION_SCRATCH"
 . "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+enter_scratch
 need numpy "$MOTION_PYTHON" -c "import numpy"
 
 "$recipe" --config "$cfg" --out run1 > out1.txt 2> log1.txt || { cat log1.txt >&2; fail "recipe failed"; }

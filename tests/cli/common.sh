@@ -1,8 +1,15 @@
-# Sourced by tests/cli/*_test.sh: failure and skip helpers.
+# Sourced by tests/cli/*_test.sh: the scratch folder, failure and skip helpers.
 # A reference tool (numpy, python3-torch, Blender, ...) that is missing fails the test: scripts/
 # setup.sh installs every one. With MOTION_ALLOW_SKIP=1 the check is left out instead and the
 # script ends with exit 77, which CTest (SKIP_RETURN_CODE 77) shows as "skipped", never "passed".
 fail() { echo "FAIL: $*" >&2; exit 1; }
+# enter_scratch: every test writes under its own folder, $MOTION_SCRATCH (tests/CMakeLists.txt
+# gives each script its own): empties it and makes it the working folder.
+enter_scratch() {
+  [ -n "${MOTION_SCRATCH:-}" ] || fail "MOTION_SCRATCH is not set (tests/CMakeLists.txt sets it)"
+  rm -rf "$MOTION_SCRATCH"
+  mkdir -p "$MOTION_SCRATCH" && cd "$MOTION_SCRATCH" || fail "cannot make $MOTION_SCRATCH"
+}
 motion_skipped=""
 # have TOOL CMD...: runs CMD quietly; true when it succeeds. Otherwise fails the script, or with
 # MOTION_ALLOW_SKIP=1 records TOOL as skipped and returns false (the caller leaves its check out).

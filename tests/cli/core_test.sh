@@ -2,9 +2,8 @@
 # Smoke tests of the motion executable's frame: version, help, info, exit codes.
 set -euo pipefail
 : "${MOTION:?}"
-mkdir -p "$MOTION_SCRATCH"
-cd "$MOTION_SCRATCH"
 . "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+enter_scratch
 
 v=$("$MOTION" --version)
 [[ $v =~ ^libmotion\ [0-9]+\.[0-9]+\.[0-9]+$ ]] || fail "--version printed '$v'"

@@ -3,8 +3,8 @@
 # known in closed form), then datagen corpora of all three layouts when `motion datagen` exists.
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}"
-rm -rf "$MOTION_SCRATCH"; mkdir -p "$MOTION_SCRATCH"; cd "$MOTION_SCRATCH"
 . "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+enter_scratch
 need numpy "$MOTION_PYTHON" -c "import numpy"
 
 # UoE-style: subject A with two recordings of 2.0 s and 3.0 s (16 kHz, 3 channels), head

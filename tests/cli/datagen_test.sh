@@ -5,10 +5,8 @@
 # (local CCA computed here with numpy, docs/cca.md).
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SCRATCH:?}"
-rm -rf "$MOTION_SCRATCH"
-mkdir -p "$MOTION_SCRATCH"
-cd "$MOTION_SCRATCH"
 . "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+enter_scratch
 need numpy/scipy "$MOTION_PYTHON" -c "import numpy, scipy"
 
 "$MOTION" datagen --layout uoe --out uoe --subjects 3 --recordings 2 --minutes 2 --seed 5 --truth >uoe.json

@@ -3,10 +3,8 @@
 # references computed here, a report directory, and clear errors on bad input.
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SOURCE_DIR:?}"
-mkdir -p "$MOTION_SCRATCH"
-cd "$MOTION_SCRATCH"
-rm -rf run err.txt
 . "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+enter_scratch
 need numpy/scipy "$MOTION_PYTHON" -c "import numpy, scipy"
 
 "$MOTION_PYTHON" - <<'PY'

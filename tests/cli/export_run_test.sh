@@ -5,8 +5,8 @@
 # Python torch.jit.load gives the same output; incomplete run directories are clear errors.
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SOURCE_DIR:?}" "${MOTION_SCRATCH:?}" "${MOTION_BUILD_DIR:?}"
-rm -rf "$MOTION_SCRATCH"; mkdir -p "$MOTION_SCRATCH"; cd "$MOTION_SCRATCH"
 . "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+enter_scratch
 need numpy "$MOTION_PYTHON" -c "import numpy"
 
 recipe="$MOTION_BUILD_DIR/bin/ch3_head_waveform"

@@ -5,8 +5,8 @@
 # present; bad inputs.
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SOURCE_DIR:?}" "${MOTION_SCRATCH:?}"
-rm -rf "$MOTION_SCRATCH"; mkdir -p "$MOTION_SCRATCH"; cd "$MOTION_SCRATCH"
 . "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+enter_scratch
 need numpy "$MOTION_PYTHON" -c "import numpy"
 
 for kind in fnn lstm; do

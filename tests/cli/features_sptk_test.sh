@@ -8,9 +8,8 @@
 # lag-0 mean is printed beside it.
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_SOURCE_DIR:?}"
-mkdir -p "$MOTION_SCRATCH"
-cd "$MOTION_SCRATCH"
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+enter_scratch
 IN="$MOTION_SOURCE_DIR/tests/data/audio/speech16k.wav"   # espeak-ng speech (make_references.sh)
 
 pcm() { sox -D "$1" -r "$2" -t raw -e signed -b 16 -c 1 - | sptk x2x +sf; }  # -D: no dither (deterministic)

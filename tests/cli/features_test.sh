@@ -3,9 +3,8 @@
 # counts, the f0 column, and the errors for bad input.
 set -euo pipefail
 : "${MOTION:?}"
-mkdir -p "$MOTION_SCRATCH"
-cd "$MOTION_SCRATCH"
 . "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+enter_scratch
 need numpy "$MOTION_PYTHON" -c "import numpy"
 
 # 2.5 s, 44.1 kHz, 3 channels: a 150 Hz harmonic tone, noise, silence (sox).

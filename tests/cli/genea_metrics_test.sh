@@ -6,10 +6,8 @@
 # a real BVH take (tests/data/motion/pymo_walk_120fps.bvh).
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SOURCE_DIR:?}" "${MOTION_SCRATCH:?}"
-rm -rf "$MOTION_SCRATCH"
-mkdir -p "$MOTION_SCRATCH"
-cd "$MOTION_SCRATCH"
 . "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+enter_scratch
 need scipy "$MOTION_PYTHON" -c "import numpy, scipy.linalg, scipy.signal, scipy.ndimage"
 
 cat > ref_fd.py <<'PY'

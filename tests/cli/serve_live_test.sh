@@ -5,7 +5,7 @@
 # rotation. Also: /live is a self-contained HTML page. Every wait is bounded.
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SOURCE_DIR:?}" "${MOTION_SCRATCH:?}"
-rm -rf "$MOTION_SCRATCH"; mkdir -p "$MOTION_SCRATCH"; cd "$MOTION_SCRATCH"
+. "$MOTION_SOURCE_DIR/tests/cli/common.sh"; enter_scratch
 fail() { echo "FAIL: $*" >&2; [ -f serve.log ] && tail -20 serve.log >&2; exit 1; }
 for tool in /usr/bin/chromium /usr/bin/chromedriver; do
   [ -x "$tool" ] || fail "$tool is needed (scripts/setup.sh installs chromium and chromium-driver)"

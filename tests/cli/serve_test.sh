@@ -5,7 +5,7 @@
 # session; a missing model and a port in use fail with one error. Every wait is bounded.
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SOURCE_DIR:?}" "${MOTION_SCRATCH:?}"
-rm -rf "$MOTION_SCRATCH"; mkdir -p "$MOTION_SCRATCH"; cd "$MOTION_SCRATCH"
+. "$MOTION_SOURCE_DIR/tests/cli/common.sh"; enter_scratch
 fail() { echo "FAIL: $*" >&2; [ -f serve.log ] && tail -20 serve.log >&2; exit 1; }
 if ! "$MOTION_PYTHON" -c "import numpy, websockets" 2>/dev/null; then
   fail "python3-numpy and python3-websockets are needed (scripts/setup.sh installs them)"

@@ -11,9 +11,7 @@ need chromium test -x /usr/bin/chromium
 need chromedriver test -x /usr/bin/chromedriver
 check="$MOTION_PYTHON $MOTION_SOURCE_DIR/tests/cli/study_check.py"
 S=$MOTION_SCRATCH
-rm -rf "$S"
-mkdir -p "$S"
-cd "$S"
+enter_scratch
 $check fixtures study
 
 # A broken study: one error naming the file, line and key; nothing built.

@@ -5,10 +5,8 @@
 # #t=, playback on the audio clock at 1x and 2x, the in-page error on malformed data.
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SOURCE_DIR:?}" "${MOTION_SCRATCH:?}"
-rm -rf "$MOTION_SCRATCH"
-mkdir -p "$MOTION_SCRATCH"
-cd "$MOTION_SCRATCH"
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+enter_scratch
 here=$MOTION_SOURCE_DIR/tests/cli
 wav=$MOTION_SOURCE_DIR/tests/data/audio/speech16k.wav
 "$MOTION_PYTHON" "$here/viewer_fixtures.py" .
