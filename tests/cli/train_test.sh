@@ -4,10 +4,8 @@
 # then every stage (embedding, FNN and LSTM regressors, post-filter) on a datagen corpus.
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SCRATCH:?}" "${MOTION_SOURCE_DIR:?}"
-rm -rf "$MOTION_SCRATCH"
-mkdir -p "$MOTION_SCRATCH"
-cd "$MOTION_SCRATCH"
 . "$MOTION_SOURCE_DIR/tests/cli/common.sh"
+enter_scratch
 need numpy "$MOTION_PYTHON" -c "import numpy"
 
 "$MOTION_PYTHON" - <<'PY'
@@ -174,6 +172,13 @@ stage() {  # name model-yaml extra-data-yaml
   done
 }
 stage fnn '{type: regressor, feature_dim: 3, context: 5, output_dim: 3, hidden: [32, 16]}' ''
+# The FNN once more, validated on a held-out recording of the subject it trains on (A: rec01
+# trains, rec02 validates), where falling validation loss is the right expectation.
+sed 's/lists: {A: {train: \[rec01, rec02\]}, B: {valid: \[rec01, rec02\]}}/lists: {A: {train: [rec01], valid: [rec02]}}/' \
+  cfg_fnn.yaml > cfg_fnn_held.yaml
+grep -q "valid: \[rec02\]" cfg_fnn_held.yaml || fail "cfg_fnn_held.yaml: the split was not replaced"
+"$MOTION" train --config cfg_fnn_held.yaml --out run_fnn_held > /dev/null 2> fnn_held.log ||
+  { cat fnn_held.log >&2; fail "corpus stage fnn_held"; }
 stage lstm '{type: regressor, feature_dim: 3, context: 2, output_dim: 3, hidden: [lstm16, 8], sequence_length: 50}' ''
 stage cccae '{type: cccae, input_dim: 33, context: 5, hidden: [16], bottleneck: 4, target_context: 0}' ''
 stage postfilter '{type: postfilter, window: 10, hop: 5, dim: 3, hidden: [32], bottleneck: 8}' \
@@ -194,16 +199,17 @@ assert 0 < fnn["train_items"] < 2400, fnn
 assert 0 < pf["train_items"] <= 2 * 240, pf
 # LSTM: chunks of 50 frames (24 per recording) holding at least one speaking frame.
 assert 0 < lstm["train_items"] <= 48, lstm
-for name in ("fnn", "lstm", "cccae", "postfilter"):
+for name in ("fnn", "fnn_held", "lstm", "cccae", "postfilter"):
     lines = [json.loads(l) for l in open(f"run_{name}/metrics.jsonl")]
     assert len(lines) == 3 and all("valid_loss" in l for l in lines), (name, lines)
     train = [l["train_loss"] for l in lines]
     valid = [l["valid_loss"] for l in lines]
     print(name, "train loss", " ".join(f"{v:.4f}" for v in train), "valid loss", " ".join(f"{v:.4f}" for v in valid))
     # Something was learned: finite losses, the training loss falls from the first epoch and so
-    # does the validation loss (subject B) of the networks that generalise across subjects
-    # here. The FNN on 3 prosody dimensions fits subject A and rises on B (1.32, 1.45, 1.62
-    # when this check was written), so only its training loss is required to fall.
+    # does the validation loss. Subject B validates every network but fnn_held; the FNN on 3
+    # prosody dimensions fits subject A and rises on B (1.39, 1.59, 1.72 when this check was
+    # written), so for it the falling validation loss is required of fnn_held, the same network
+    # validated on A's held-out recording (2.20, 2.03, 1.92).
     assert all(math.isfinite(v) for v in train + valid), (name, train, valid)
     assert train[-1] < train[0], (name, "training loss did not fall", train)
     if name != "fnn":
