@@ -66,8 +66,11 @@ json write_report(const Config& c, const std::vector<data::PreparedData>& subjec
   std::map<std::string, std::vector<torch::Tensor>> cross;
   for (const auto& [label, kind] : kl_rows) {
     std::vector<torch::Tensor> raw;
-    for (auto& s : subjects)
+    for (auto& s : subjects) {
       raw.push_back(s.feature_norm.at(kind).invert(data::concat_x(s.parts.at("train").at(kind)), torch::kFloat64));
+      // Saved, so that the tests recompute the table (features/<subject>/<kind>_train.npy).
+      core::write_npy(runner.path("features/" + s.name + "/" + kind + "_train.npy"), raw.back());
+    }
     cross[kind] = eval::scale_subject_sets(raw, c.subject_scaling);
     kl.push_back({label, subjects.size() > 1 ? eval::mean_symmetric_kl(cross[kind]) : std::nan("")});
   }

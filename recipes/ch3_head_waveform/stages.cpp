@@ -102,11 +102,15 @@ json analysis(const Config& c, const std::vector<data::PreparedData>& subjects) 
 json regression(const Config& c, const data::PreparedData& s, const StageRunner& runner) {
   json j;
   // The reference motion the predictions are scored against, in motion units beside them
-  // (predictions/<subject>/reference/<part>/), so that the tests recompute the tables.
+  // (predictions/<subject>/reference/<part>/), and the speaking masks TWV counts peaks on
+  // (predictions/<subject>/speaking/<part>/), so that the tests recompute the tables.
   for (const auto& part : data::split_parts())
-    for (const auto& q : s.parts.at(part).at("wave"))
+    for (const auto& q : s.parts.at(part).at("wave")) {
       core::write_npy(runner.path("predictions/" + s.name + "/reference/" + part + "/" + q.id + ".npy"),
                       s.motion_norm.invert(q.y, torch::kFloat32));
+      core::write_npy(runner.path("predictions/" + s.name + "/speaking/" + part + "/" + q.id + ".npy"),
+                      q.speaking.to(torch::kBool));
+    }
   for (const auto& [sys, kind] : systems()) {
     auto model = model_node(c.regressor);
     model.apply_override("feature_dim=" + std::to_string(s.parts.at("train").at(kind).front().x.size(1)));

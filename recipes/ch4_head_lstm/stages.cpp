@@ -197,11 +197,13 @@ std::pair<torch::Tensor, std::string> anchor_motion(const std::vector<data::Prep
 
 json regression(const Config& c, const CorpusRun& run, const data::PreparedData& s, const Regressor& r) {
   json j;
-  // The reference motion the predictions are scored against, beside them (the tests recompute
-  // the tables from these files).
+  // The reference motion the predictions are scored against, beside them, and the speaking
+  // masks TWV counts peaks on (the tests recompute the tables from these files).
   for (const std::string part : {"train", "test"})
-    for (const auto& q : s.parts.at(part).at("wave"))
+    for (const auto& q : s.parts.at(part).at("wave")) {
       core::write_npy(prediction_path(*run.runner, s.name, "reference/" + part, q), truth(s, q));
+      core::write_npy(prediction_path(*run.runner, s.name, "speaking/" + part, q), q.speaking.to(torch::kBool));
+    }
   for (const auto& sys : c.systems) {
     if (sys.regressor != r.name) continue;
     const auto& train = s.parts.at("train").at(sys.kind);

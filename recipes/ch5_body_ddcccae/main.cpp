@@ -77,11 +77,22 @@ int run(mr::Recipe& r) {
     return j;
   });
 
+  // The embeddings table 5.2's DCCCAE rows are computed from, saved like the unstacked features
+  // (features/<name>/<part>/), so that the tests recompute those rows too.
+  auto saved = [&](const std::string& name, std::map<std::string, std::vector<torch::Tensor>> emb) {
+    for (const auto& p : ch5::parts())
+      for (size_t i = 0; i < emb.at(p).size(); ++i)
+        motion::core::write_npy(runner.path("features/" + name + "/" + p + "/" + data.parts[p]["wave"][i].id + ".npy"),
+                                emb.at(p)[i]);
+    return emb;
+  };
+
   // Stage dcccae: single CCCAEs over stacked waveform frames (table 5.2 DCCCAE rows).
   rep.dcccae = runner.run("dcccae", mr::stage_key({"dcccae", c.data_key, c.dc.dump(), c.an.dump(), c.ev.dump()}), [&] {
     json j;
     for (auto w : c.dc_widths)
-      j[std::to_string(w)] = ch5::fitted_feature_cca(ch5::embed_all(*ch5::train_dcccae(c, data, w), data), data, c);
+      j[std::to_string(w)] = ch5::fitted_feature_cca(
+          saved("dcccae" + std::to_string(w), ch5::embed_all(*ch5::train_dcccae(c, data, w), data)), data, c);
     return j;
   });
 
@@ -90,7 +101,7 @@ int run(mr::Recipe& r) {
     json j;
     for (const auto& [name, beta] : ch5::dd_variants(c)) {
       auto net = ch5::train_ddcccae(c, data, beta, name);
-      j[name] = ch5::fitted_feature_cca(ch5::embed_all(*net, data), data, c);
+      j[name] = ch5::fitted_feature_cca(saved(name, ch5::embed_all(*net, data)), data, c);
       j[name]["width"] = 2 * dynamic_cast<motion::nn::DoubleDcccaeImpl&>(*net).options().wave_context() + 1;
     }
     return j;

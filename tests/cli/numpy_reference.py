@@ -209,6 +209,89 @@ def symmetric_kl(p, q, bins=50, alpha=0.5):
     return total / p.shape[1]
 
 
+def detrend(x):
+    """x minus its least-squares line a + b·i over i = 0..N-1 (scipy.signal.detrend's
+    "linear"), by numpy's least squares."""
+    x = np.asarray(x, np.float64)
+    n = len(x)
+    if n < 2:
+        return np.zeros_like(x)
+    a = np.c_[np.ones(n), np.arange(n, dtype=np.float64)]
+    return x - a @ np.linalg.lstsq(a, x, rcond=None)[0]
+
+
+def ampd(x):
+    """AMPD peaks (Scholkmann, Boss & Wolf 2012, as docs/metrics.md states them) from the
+    definition, scale by scale: on the detrended signal, sample i is a maximum at scale k when
+    k <= i <= N-1-k and x_i > x_(i-k) and x_i > x_(i+k); for k = 1..L, L = ceil(N/2) - 1, the
+    scalogram row sum is gamma_k = N - (maxima at scale k); lambda is the first k of least
+    gamma_k; the peaks are the samples that are maxima at every scale 1..lambda. No maximum at
+    any scale: no peaks."""
+    x = detrend(x)
+    n = len(x)
+    levels = (n + 1) // 2 - 1
+
+    def maxima(k):
+        i = np.arange(k, n - k)
+        out = np.zeros(n, bool)
+        out[i] = (x[i] > x[i - k]) & (x[i] > x[i + k])
+        return out
+
+    gamma = [n - int(maxima(k).sum()) for k in range(1, levels + 1)]
+    if not gamma or min(gamma) == n:
+        return np.array([], np.int64)
+    scale = int(np.argmin(gamma)) + 1
+    at_all = np.ones(n, bool)
+    for k in range(1, scale + 1):
+        at_all &= maxima(k)
+    return np.flatnonzero(at_all)
+
+
+def twv_counts(ref_peaks, pred_peaks, window=51, false_alarms="every_unmatched", guard=21):
+    """(N_correct, N_spurious) of predicted against reference peak frames (thesis eq. 3.8;
+    docs/metrics.md): pairs with |p - r| <= (window - 1)/2 matched one to one, nearest first
+    (ties: earlier r, then earlier p). "every_unmatched": every unmatched predicted peak is a
+    false alarm; "outside_guard": not those within (guard - 1)/2 of a matched reference peak."""
+    half = (window - 1) // 2
+    pairs = sorted((abs(int(p) - int(r)), int(r), int(p)) for r in ref_peaks for p in pred_peaks
+                   if abs(int(p) - int(r)) <= half)
+    used_r, used_p = set(), set()
+    for _, r, p in pairs:
+        if r not in used_r and p not in used_p:
+            used_r.add(r)
+            used_p.add(p)
+    unmatched = [int(p) for p in pred_peaks if int(p) not in used_p]
+    if false_alarms == "outside_guard":
+        g = (guard - 1) // 2 if guard > 0 else -1
+        unmatched = [p for p in unmatched if not any(abs(p - r) <= g for r in used_r)]
+    elif false_alarms != "every_unmatched":
+        raise ValueError("unknown false-alarm counting %r" % false_alarms)
+    return len(used_p), len(unmatched)
+
+
+def pooled_twv(streams, false_alarms="every_unmatched", beta=9.9):
+    """TWV of head motion [(reference, prediction, speaking mask), ...] (rotation vectors [T, 3]
+    and a 0/1 mask [T]), pooled over the streams (docs/metrics.md): the peak signal is the
+    rotation angle |r| per frame, AMPD peaks on speaking frames count, N_NT = T_speech - N_true
+    per stream; P_miss = 1 - sum N_correct / sum N_true, P_FA = sum N_spurious / sum N_NT,
+    TWV = 1 - P_miss - beta P_FA. Returns a dict like results.json's twv entry."""
+    n_true = n_correct = n_spurious = 0
+    n_nt = 0.0
+    for ref, pred, speaking in streams:
+        mask = np.asarray(speaking).astype(bool).reshape(-1)
+        rp = [i for i in ampd(np.linalg.norm(np.asarray(ref, np.float64), axis=1)) if mask[i]]
+        pp = [i for i in ampd(np.linalg.norm(np.asarray(pred, np.float64), axis=1)) if mask[i]]
+        correct, spurious = twv_counts(rp, pp, false_alarms=false_alarms)
+        n_true += len(rp)
+        n_correct += correct
+        n_spurious += spurious
+        n_nt += int(mask.sum()) - len(rp)
+    p_miss = 1 - n_correct / n_true if n_true > 0 else 0.0
+    p_fa = n_spurious / n_nt
+    return {"n_true": n_true, "n_correct": n_correct, "n_spurious": n_spurious, "p_miss": p_miss, "p_fa": p_fa,
+            "twv": 1 - p_miss - beta * p_fa}
+
+
 def standardise(train, seqs):
     """Standardised copies of seqs with the mean and population std of the training frames
     (a std below 1e-8 taken as 1)."""

@@ -14,8 +14,8 @@ import numpy as np
 import yaml
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from numpy_reference import (local_cca, nmse, non_finite, scale_subject_sets, set_local_cca,  # noqa: E402
-                             stack_frames, standardise, symmetric_kl)
+from numpy_reference import (local_cca, nmse, non_finite, pooled_twv, scale_subject_sets,  # noqa: E402
+                             set_local_cca, stack_frames, standardise, symmetric_kl)
 
 
 def fail(msg):
@@ -88,6 +88,19 @@ def check_twv(name, tw):
     close(name + " TWV = 1 - P_miss - 9.9 P_FA", tw["twv"], 1 - tw["p_miss"] - 9.9 * tw["p_fa"], 1e-9)
 
 
+def check_peaks_twv(name, tw, ref, preds, speaking, false_alarms):
+    """TWV recomputed from the saved motion: AMPD peaks of the reference and the prediction on
+    the speaking frames, their matching and the pooled counts (numpy_reference.pooled_twv), then
+    TWV, against results.json (counts exactly, rates to 1e-9)."""
+    want = pooled_twv([(ref[i], preds[i], speaking[i]) for i in sorted(ref)], false_alarms)
+    for k in ("n_true", "n_correct", "n_spurious"):
+        if tw[k] != want[k]:
+            fail("%s TWV %s: results.json %r, numpy %r" % (name, k, tw[k], want[k]))
+    for k in ("p_miss", "p_fa", "twv"):
+        close("%s TWV %s from AMPD peaks (%d true, %d correct, %d spurious)" % (name, k, want["n_true"],
+              want["n_correct"], want["n_spurious"]), tw[k], want[k], 1e-9)
+
+
 def protocol(r, key, choices):
     """A protocol choice the run states in results.json ("protocol", docs/fidelity.md)."""
     v = r.get("protocol", {}).get(key)
@@ -115,6 +128,7 @@ def standardised(ref, part):
 
 def ch3(run):
     r = load_results(run, "results", "analysis", "embedding")
+    false_alarms = protocol(r, "twv_false_alarms", ("every_unmatched", "outside_guard"))
     cfg = config(run)
     window, hop = cfg["eval"]["cca_window"], cfg["eval"]["cca_hop"]
     width = cfg["cccae"]["width"]
@@ -123,6 +137,7 @@ def ch3(run):
         ref = reference(run, s)
         if not ref["test"] or not ref["train"]:
             fail("subject %s: no saved reference motion" % s)
+        speaking = {p: arrays(os.path.join(pdir, "speaking", p), ref[p]) for p in ("train", "test")}
         # A still prediction (the reference's own mean) scores NMSE 1 under this definition.
         for i, y in ref["test"].items():
             assert abs(nmse(y, np.tile(y.mean(0), (len(y), 1))) - 1) < 1e-9
@@ -134,8 +149,15 @@ def ch3(run):
                              arrays(os.path.join(pdir, sysname), ref[part]), window, hop)
             check_scores("%s %s test after the post-filter" % (s, sysname), by_filter["postfilter"]["test"],
                          ref["test"], arrays(os.path.join(pdir, sysname, "postfiltered"), ref["test"]), window, hop)
-            # Table 3.5: TWV from its counts.
+            # Table 3.5: TWV from its counts, and from the peaks of the saved motion.
             check_twv("%s %s" % (s, sysname), by_filter["postfilter"]["test"]["twv"])
+            check_peaks_twv("%s %s test after the post-filter (table 3.5)" % (s, sysname),
+                            by_filter["postfilter"]["test"]["twv"], ref["test"],
+                            arrays(os.path.join(pdir, sysname, "postfiltered"), ref["test"]), speaking["test"],
+                            false_alarms)
+            for part in ("train", "test"):
+                check_peaks_twv("%s %s %s" % (s, sysname, part), by_filter["none"][part]["twv"], ref[part],
+                                arrays(os.path.join(pdir, sysname), ref[part]), speaking[part], false_alarms)
         # Table 3.1: local CCA (covariance ridge 1e-6) of the CCCAE bottleneck with head motion
         # standardised on the subject's training frames.
         for name, parts in r["embedding"][s]["table"].items():
@@ -161,14 +183,22 @@ def ch3(run):
             close("%s chance local CCA (table 3.4)" % s, r["analysis"]["chance"][s], want, 1e-6)
             if not abs(want) < 0.5:
                 fail("%s: unsynchronised local CCA %r is not near chance" % (s, want))
-        # Table 3.2, the embedding rows: symmetric KL between the subjects' training frames of
+        # Table 3.2: symmetric KL between the subjects' training frames of each feature and of
         # the width-`width` AE and CCCAE bottlenecks (in their own units, as saved), scaled as the
         # run's protocol.subject_scaling states.
         scaling = protocol(r, "subject_scaling", ("pooled", "none", "per_subject"))
         cells = {row[0]: row[1] for row in r["tables"]["table_3_2"]["rows"]}
-        for label, name in (("Wav_AE", "ae%d" % width), ("Wav_CCCAE", "cccae%d" % width)):
+        # The feature rows likewise, from each subject's training features in their own units
+        # (features/<subject>/<kind>_train.npy).
+        rows = [(label, None, kind) for label, kind in (("F0+Energy", "prosody"), ("FBank", "fbank"),
+                                                          ("MFCC", "mfcc"), ("Waveform", "wave"))]
+        rows += [("Wav_AE", "ae%d" % width, None), ("Wav_CCCAE", "cccae%d" % width, None)]
+        for label, name, kind in rows:
             raw = []
             for s in subjects:
+                if kind is not None:
+                    raw.append(np.load(os.path.join(run, "features", s, kind + "_train.npy")))
+                    continue
                 train = list(arrays(os.path.join(run, "embeddings", s, name),
                                     stems(os.path.join(run, "predictions", s, "reference", "train"))).values())
                 raw.append(np.concatenate(train))
@@ -189,10 +219,13 @@ def ch4(run):
                 ref = arrays(os.path.join(pdir, "reference", part))
                 if not ref:
                     fail("%s %s: no saved %s reference motion" % (corpus, s, part))
+                speaking = arrays(os.path.join(pdir, "speaking", part), ref)
                 for sysname, parts in ev["systems"].items():
                     name = "%s %s %s %s" % (corpus, s, sysname, part)
-                    check_scores(name, parts[part], ref, arrays(os.path.join(pdir, sysname), ref), window, hop)
+                    preds = arrays(os.path.join(pdir, sysname), ref)
+                    check_scores(name, parts[part], ref, preds, window, hop)
                     check_twv(name, parts[part]["twv"])
+                    check_peaks_twv(name, parts[part]["twv"], ref, preds, speaking, "every_unmatched")
             # The anchor is natural but unsynchronised motion: its local CCA is near chance.
             a = ev["anchor"]["test"]
             if a["local_cca"] is not None and not abs(a["local_cca"]) < 0.5:
@@ -235,6 +268,19 @@ def ch5(run):
                                      an.get("fit_frames", 20000))
                 close("%s x%d %s local CCA, fit on %s (table 5.2)" % (kind, w, p, fit),
                       r["stacking"][kind][str(w)][p], want, 1e-4, missing_ok=True)
+    # Table 5.2, the DCCCAE and double-DCCCAE rows: the same local CCA of the saved embeddings
+    # (features/<name>/<part>/) with body motion.
+    rows = [("dcccae" + w, cells) for w, cells in r["dcccae"].items()] + list(r["ddcccae"].items())
+    if not rows:
+        fail("results.json has no DCCCAE rows")
+    for name, cells in rows:
+        pairs = {p: [(x, ref[p][i]) for i, x in arrays(os.path.join(run, "features", name, p), ref[p]).items()]
+                 for p in ref}
+        for p in ref:
+            want = set_local_cca(pairs[p], pairs["train"], fit, ev["cca_window"], ev["cca_hop"], an["reg"],
+                                 an.get("fit_frames", 20000))
+            close("%s %s local CCA, fit on %s (table 5.2)" % (name, p, fit), cells.get(p), want, 1e-4,
+                  missing_ok=True)
 
 
 if __name__ == "__main__":
