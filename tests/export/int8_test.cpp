@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <unistd.h>
 
+#include "common/reference_tools.h"
 #include "common/scratch_dir.h"
 #include "export/test_specs.h"
 #include "libmotion/core/atomic_file.h"
@@ -212,10 +213,11 @@ TEST_CASE("int8: Python torch.jit.load gives the C++ output to 1e-5", "[export][
     const std::string cmd = std::string(MOTION_PYTHON) + " " + script + " " + path + " " + wave + " " + expect + " > " + log + " 2>&1";
     const int status = std::system(cmd.c_str());
     const std::string text = core::read_file(log);
-    if (WIFEXITED(status) && WEXITSTATUS(status) == 3) {
-      WARN("Python check skipped: " << text);
+    // check_torchscript.py exits 3 when numpy or torch cannot be imported: a failure, or a skip
+    // with MOTION_ALLOW_SKIP=1 (common/reference_tools.h), never a pass.
+    if (WIFEXITED(status) && WEXITSTATUS(status) == 3 &&
+        !motion::test::require_tool(false, "python3-torch (" + std::string(MOTION_PYTHON) + "): " + text))
       return;
-    }
     INFO(text);
     REQUIRE(WIFEXITED(status));
     REQUIRE(WEXITSTATUS(status) == 0);
