@@ -62,8 +62,10 @@ for i in sys.argv[2:]:
     assert a.shape == b.shape and 0 < d < 0.1 * scale, (a.shape, b.shape, d, scale)
 PY
 "$MOTION" synth --model int8/int8.pt --audio w4k.npy --out w4k_int8.npy > /dev/null
-"$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/export/check_torchscript.py" int8/int8.pt w4k.npy w4k_int8.npy \
-  || [ $? -eq 3 ] || fail "python check (int8)"
+if have python3-torch "$MOTION_PYTHON" -c "import torch"; then
+  "$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/export/check_torchscript.py" int8/int8.pt w4k.npy w4k_int8.npy \
+    || fail "python check (int8)"
+fi
 
 # Incomplete run directories: one error line naming what is missing, non-zero exit, no file.
 set +e
