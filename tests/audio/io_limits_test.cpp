@@ -21,7 +21,7 @@ namespace {
 constexpr int64_t kBudget = 100ll << 20;
 
 std::string scratch(const std::string& name) {
-  fs::path dir = motion::testing::scratch_path("audio_limits");
+  fs::path dir = ::motion::testing::scratch_path("audio_limits");
   fs::create_directories(dir);
   return (dir / name).string();
 }

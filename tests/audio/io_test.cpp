@@ -16,7 +16,7 @@ namespace fs = std::filesystem;
 namespace {
 
 std::string scratch(const std::string& name) {
-  fs::path dir = motion::testing::scratch_path("audio_io");
+  fs::path dir = ::motion::testing::scratch_path("audio_io");
   fs::create_directories(dir);
   return (dir / name).string();
 }
@@ -122,7 +122,7 @@ TEST_CASE("bad audio files fail with the file named", "[audio][io]") {
     fs::resize_file(p, fs::file_size(p) / 2);
     expect_io(p, "truncated");
   }
-  expect_io(motion::testing::program_scratch().str(), "folder");
+  expect_io(::motion::testing::program_scratch().str(), "folder");
 }
 
 TEST_CASE("write_audio is atomic and rejects bad input", "[audio][io]") {

@@ -121,7 +121,7 @@ TEST_CASE("static MFCC matches SPTK on the recorded voice of alsa-utils", "[audi
 
 TEST_CASE("static MFCC matches a live sptk run on a random-pitch tone", "[audio][mfcc]") {
   if (!motion::test::require_tool(std::system("command -v sptk >/dev/null 2>&1") == 0, "sptk")) return;
-  const fs::path dir = motion::testing::scratch_path("mfcc");
+  const fs::path dir = ::motion::testing::scratch_path("mfcc");
   fs::create_directories(dir);
   // 0.8 s chirp + noise at 8 kHz, given to SPTK as raw float in 16-bit scale.
   torch::manual_seed(3);

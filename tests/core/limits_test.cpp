@@ -27,7 +27,7 @@ namespace {
 constexpr int64_t kBudget = 100ll << 20;  // issue's bound: 100 MB over the start-up footprint
 
 fs::path scratch(const std::string& name) {
-  fs::path d = motion::testing::scratch_path("limits");
+  fs::path d = ::motion::testing::scratch_path("limits");
   fs::create_directories(d);
   return d / name;
 }

@@ -57,7 +57,7 @@ TEST_CASE("hashes are stable, content-based and distinguish inputs", "[hash]") {
   // XXH3-128 of the empty input, from the xxHash reference (xxhsum -H2 on an empty file).
   CHECK(hash_bytes("") == "99aa06d3014798d86001c324468d497f");
   CHECK(hash_bytes("a") != hash_bytes("b"));
-  const auto dir = motion::testing::scratch_path("hash");
+  const auto dir = ::motion::testing::scratch_path("hash");
   std::filesystem::create_directories(dir);
   const std::string p = (dir / "hello.txt").string();
   { std::ofstream(p) << "hello"; }

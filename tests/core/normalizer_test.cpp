@@ -47,7 +47,7 @@ TEST_CASE("normaliser statistics, apply and invert", "[core][normalizer]") {
 }
 
 TEST_CASE("normaliser files: JSON and NPY round trips, bad files", "[core][normalizer]") {
-  const fs::path dir = motion::testing::scratch_path("norm");
+  const fs::path dir = ::motion::testing::scratch_path("norm");
   fs::create_directories(dir);
   torch::Tensor x = torch::randn({50, 3}, torch::kFloat64);
   auto n = core::Normalizer::fit(x);
@@ -154,7 +154,7 @@ TEST_CASE("normaliser std floor: below min_std is constant, at or above it is ke
 }
 
 TEST_CASE("normaliser files written by earlier versions load", "[core][normalizer]") {
-  const fs::path dir = motion::testing::scratch_path("norm_old");
+  const fs::path dir = ::motion::testing::scratch_path("norm_old");
   fs::create_directories(dir);
   // feature_normalizer.json / motion_normalizer.json of a training run folder, as written
   // (nlohmann dump(1): keys sorted, one space indent).

@@ -18,7 +18,7 @@ using namespace motion::core;
 
 namespace {
 fs::path scratch(const std::string& name) {
-  fs::path d = motion::testing::scratch_path("test");
+  fs::path d = ::motion::testing::scratch_path("test");
   fs::create_directories(d);
   return d / name;
 }

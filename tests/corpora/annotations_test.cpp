@@ -14,7 +14,7 @@ using namespace motion::data;
 namespace {
 
 std::string scratch(const std::string& name) {
-  fs::path d = motion::testing::scratch_path("corpora_ann");
+  fs::path d = ::motion::testing::scratch_path("corpora_ann");
   fs::create_directories(d);
   return (d / name).string();
 }

@@ -13,7 +13,7 @@ namespace fs = std::filesystem;
 using motion::data::FeatureCache;
 
 TEST_CASE("feature cache: reuse, keys follow content and config, concurrent writers", "[cache]") {
-  fs::path d = motion::testing::scratch_path("corpora_cache");
+  fs::path d = ::motion::testing::scratch_path("corpora_cache");
   fs::remove_all(d);
   fs::create_directories(d);
   const std::string audio = (d / "a.wav").string();

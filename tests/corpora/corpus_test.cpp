@@ -17,7 +17,7 @@ using namespace motion::data;
 namespace {
 
 fs::path fresh(const std::string& name) {
-  fs::path d = motion::testing::scratch_path("corpora_" + name);
+  fs::path d = ::motion::testing::scratch_path("corpora_" + name);
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

@@ -30,7 +30,7 @@ using namespace motion::data;
 namespace {
 
 fs::path fresh(const std::string& name) {
-  fs::path d = motion::testing::scratch_path("corpora_datagen_" + name);
+  fs::path d = ::motion::testing::scratch_path("corpora_datagen_" + name);
   fs::remove_all(d);
   return d;
 }

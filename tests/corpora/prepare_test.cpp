@@ -24,7 +24,7 @@ using namespace motion::data;
 namespace {
 
 fs::path fresh(const std::string& name) {
-  fs::path d = motion::testing::scratch_path("corpora_prepare_" + name);
+  fs::path d = ::motion::testing::scratch_path("corpora_prepare_" + name);
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

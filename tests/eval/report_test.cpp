@@ -22,7 +22,7 @@ namespace fs = std::filesystem;
 
 namespace {
 fs::path scratch(const std::string& name) {
-  auto p = motion::testing::scratch_path("eval_test_" + name);
+  auto p = ::motion::testing::scratch_path("eval_test_" + name);
   fs::remove_all(p);
   return p;
 }

@@ -45,7 +45,7 @@ TEST_CASE("t-SNE separates clearly separated clusters", "[tsne]") {
   if (!motion::test::require_tool(motion::test::python_has(MOTION_PYTHON, "numpy sklearn"),
                                   "numpy and scikit-learn (" + std::string(MOTION_PYTHON) + ")"))
     return;
-  auto dir = motion::testing::scratch_path("tsne");
+  auto dir = ::motion::testing::scratch_path("tsne");
   fs::create_directories(dir);
   motion::core::write_npy((dir / "x.npy").string(), x);
   motion::core::write_npy((dir / "y.npy").string(), e);

@@ -24,7 +24,7 @@ namespace fs = std::filesystem;
 namespace {
 
 fs::path scratch(const std::string& name) {
-  auto p = motion::testing::scratch_path("viewer_test") / name;
+  auto p = ::motion::testing::scratch_path("viewer_test") / name;
   fs::create_directories(p.parent_path());
   fs::remove_all(p);
   return p;

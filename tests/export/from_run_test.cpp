@@ -37,7 +37,7 @@ namespace ex = ::motion::exporting;
 namespace {
 
 std::string scratch_dir(const std::string& name) {
-  auto dir = motion::testing::scratch_path("from_run_test") / name;
+  auto dir = ::motion::testing::scratch_path("from_run_test") / name;
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir.string();

@@ -24,7 +24,7 @@ using exporting::PipelineSpec;
 namespace {
 
 std::string scratch(const std::string& name) {
-  auto dir = motion::testing::scratch_path("int8_test");
+  auto dir = ::motion::testing::scratch_path("int8_test");
   std::filesystem::create_directories(dir);
   return (dir / name).string();
 }

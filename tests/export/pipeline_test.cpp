@@ -25,7 +25,7 @@ using exporting::Stage;
 namespace {
 
 std::string scratch(const std::string& name) {
-  auto dir = motion::testing::scratch_path("export_test");
+  auto dir = ::motion::testing::scratch_path("export_test");
   std::filesystem::create_directories(dir);
   return (dir / name).string();
 }

@@ -18,7 +18,7 @@ using exporting::Streamer;
 namespace {
 
 std::string model_file(const exporting::PipelineSpec& spec, const std::string& name) {
-  auto dir = motion::testing::scratch_path("stream_test");
+  auto dir = ::motion::testing::scratch_path("stream_test");
   std::filesystem::create_directories(dir);
   const std::string path = (dir / name).string();
   exporting::export_model(spec, path);

@@ -31,7 +31,7 @@ const std::map<std::string, Target>& targets() {
 }  // namespace
 
 TEST_CASE("fuzz seeds and regression inputs replay cleanly", "[fuzz]") {
-  const fs::path scratch = motion::testing::scratch_path("fuzz_replay");
+  const fs::path scratch = ::motion::testing::scratch_path("fuzz_replay");
   fs::create_directories(scratch);
   for (const auto& [name, target] : targets()) {
     const fs::path dir = fs::path(MOTION_TEST_DATA_DIR) / "fuzz" / name;

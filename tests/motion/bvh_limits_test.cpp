@@ -22,7 +22,7 @@ namespace {
 constexpr int64_t kBudget = 100ll << 20;
 
 fs::path scratch(const std::string& name) {
-  fs::path d = motion::testing::scratch_path("bvh_limits");
+  fs::path d = ::motion::testing::scratch_path("bvh_limits");
   fs::create_directories(d);
   return d / name;
 }

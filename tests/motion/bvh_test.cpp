@@ -25,7 +25,7 @@ const char* kWalk = MOTION_TEST_DATA_DIR "/motion/pymo_walk_120fps.bvh";
 double max_abs(const torch::Tensor& x) { return x.abs().max().item<double>(); }
 
 fs::path scratch(const std::string& name) {
-  auto dir = motion::testing::scratch_path("bvh_test");
+  auto dir = ::motion::testing::scratch_path("bvh_test");
   fs::create_directories(dir);
   return dir / name;
 }

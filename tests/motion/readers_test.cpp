@@ -21,7 +21,7 @@ namespace {
 double max_abs(const torch::Tensor& x) { return x.abs().max().item<double>(); }
 
 std::string write_text(const std::string& name, const std::string& text) {
-  auto dir = motion::testing::scratch_path("readers_test");
+  auto dir = ::motion::testing::scratch_path("readers_test");
   fs::create_directories(dir);
   auto p = (dir / name).string();
   std::ofstream(p) << text;

@@ -33,7 +33,7 @@ namespace {
 
 fs::path scratch() {
   static const fs::path dir = [] {
-    auto d = motion::testing::scratch_path("server_test");
+    auto d = ::motion::testing::scratch_path("server_test");
     fs::remove_all(d);
     fs::create_directories(d);
     return d;

@@ -20,7 +20,7 @@ namespace {
 
 std::vector<sv::ModelEntry> head_models() {
   static std::vector<sv::ModelEntry> models = [] {
-    const auto dir = motion::testing::scratch_path("session_test");
+    const auto dir = ::motion::testing::scratch_path("session_test");
     fs::create_directories(dir);
     torch::manual_seed(5);
     ex::export_model(motion::test::small_spec(false), (dir / "head.pt").string());

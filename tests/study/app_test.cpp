@@ -17,7 +17,7 @@
 #include "libmotion/study/store.h"
 
 namespace st = motion::study;
-using motion::testing::ScratchDir;
+using ::motion::testing::ScratchDir;
 
 namespace {
 

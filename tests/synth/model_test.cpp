@@ -247,7 +247,7 @@ TEST_CASE("beat gestures peak at the pitch accents", "[synth][body]") {
 }
 
 TEST_CASE("a corpus is byte-identical for a seed and complete in every layout", "[synth][corpus]") {
-  const fs::path tmp = motion::testing::scratch_path("synth_test");
+  const fs::path tmp = ::motion::testing::scratch_path("synth_test");
   fs::remove_all(tmp);
   for (Layout layout : {Layout::kUoe, Layout::kIemocap, Layout::kTrinity}) {
     CorpusOptions o;

@@ -26,7 +26,7 @@ namespace mm = motion::motion;
 namespace {
 
 fs::path fresh(const std::string& name) {
-  const fs::path p = motion::testing::scratch_path("synth_" + name);
+  const fs::path p = ::motion::testing::scratch_path("synth_" + name);
   fs::remove_all(p);
   return p;
 }

@@ -23,7 +23,7 @@ namespace fs = std::filesystem;
 namespace {
 
 fs::path fresh(const std::string& name) {
-  fs::path d = motion::testing::scratch_path("cccae_corpus_" + name);
+  fs::path d = ::motion::testing::scratch_path("cccae_corpus_" + name);
   fs::remove_all(d);
   return d;
 }

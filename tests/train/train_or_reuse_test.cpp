@@ -22,7 +22,7 @@ using namespace motion;
 namespace {
 
 std::string fresh_dir(const std::string& name) {
-  auto d = motion::testing::scratch_path("reuse_test_" + name);
+  auto d = ::motion::testing::scratch_path("reuse_test_" + name);
   fs::remove_all(d);
   fs::create_directories(d);
   return d.string();

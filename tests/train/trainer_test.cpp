@@ -29,7 +29,7 @@ namespace fs = std::filesystem;
 namespace {
 
 std::string fresh_dir(const std::string& name) {
-  auto d = motion::testing::scratch_path("train_test_" + name);
+  auto d = ::motion::testing::scratch_path("train_test_" + name);
   fs::remove_all(d);
   fs::create_directories(d);
   return d.string();
