@@ -16,7 +16,7 @@ set(MOTION_SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=undefined
 set(MOTION_FUZZ_SOURCES
   core/atomic_file.cpp core/config.cpp core/error.cpp core/limits.cpp core/line_reader.cpp
   core/tensor_io.cpp motion/bvh.cpp motion/clip.cpp motion/readers.cpp motion/rotations.cpp
-  audio/io.cpp)
+  audio/io.cpp core/normalizer.cpp data/annotations.cpp)
 list(TRANSFORM MOTION_FUZZ_SOURCES PREPEND ${MOTION_ROOT}/libmotion/)
 add_library(motion_fuzz_lib STATIC ${MOTION_FUZZ_SOURCES})
 target_include_directories(motion_fuzz_lib PUBLIC ${MOTION_ROOT} ${MOTION_ROOT}/tests)
@@ -26,7 +26,7 @@ target_link_options(motion_fuzz_lib PUBLIC -fsanitize=address,undefined)
 target_precompile_headers(motion_fuzz_lib PRIVATE <torch/torch.h> <string> <vector>)
 
 # One executable per harness: fuzz/<name>.cpp -> fuzz_<name>.
-foreach(name bvh csv npy yaml audio iemocap uoe)
+foreach(name bvh csv npy yaml audio iemocap uoe transcripts normalizer)
   add_executable(fuzz_${name} ${name}.cpp)
   target_link_libraries(fuzz_${name} PRIVATE motion_fuzz_lib)
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)

@@ -15,7 +15,7 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${MOTION_FUZZ_BUILD_DIR:-$root/build-fuzz}
 seconds=${2:-60}
-all=(bvh csv npy yaml audio iemocap uoe)
+all=(bvh csv npy yaml audio iemocap uoe transcripts normalizer)
 if [ $# -ge 1 ] && [ "$1" != all ]; then harnesses=("$1"); else harnesses=("${all[@]}"); fi
 for h in "${harnesses[@]}"; do
   [ -f "$root/fuzz/$h.cpp" ] || { echo "fuzz: no harness '$h' (have: ${all[*]})" >&2; exit 2; }
@@ -45,7 +45,7 @@ for h in "${harnesses[@]}"; do
   cp -n "$root/tests/data/fuzz/$h"/* "$corpus"/ 2>/dev/null || true
   rm -f "$corpus/README.md"
   dict=()
-  case $h in uoe|iemocap) d=$root/fuzz/csv.dict ;; *) d=$root/fuzz/$h.dict ;; esac
+  case $h in uoe|iemocap) d=$root/fuzz/csv.dict ;; transcripts|normalizer) d=$root/fuzz/json.dict ;; *) d=$root/fuzz/$h.dict ;; esac
   [ -f "$d" ] && dict=(-dict="$d")
   before=$(ls "$findings" | wc -l)
   log=$build/logs/$h.$(date -u +%Y%m%dT%H%M%S).log

@@ -19,7 +19,9 @@
 #include "libmotion/audio/io.h"
 #include "libmotion/core/config.h"
 #include "libmotion/core/error.h"
+#include "libmotion/core/normalizer.h"
 #include "libmotion/core/tensor_io.h"
+#include "libmotion/data/annotations.h"
 #include "libmotion/motion/bvh.h"
 #include "libmotion/motion/readers.h"
 
@@ -171,6 +173,52 @@ inline void uoe(const uint8_t* data, size_t size, const std::string& scratch) {
     ::motion::motion::read_uoe_head(p);
   } catch (const ::motion::Error&) {
   }
+}
+
+// Speech annotations (data/annotations.h): the input as a Trinity transcript (JSON), an IEMOCAP
+// transcription (either actor wearing the markers) and a UoE turns CSV. What reads must be a
+// list of intervals with finite times, 0 <= start <= end, and a speaker of 0 or 1.
+inline void transcripts(const uint8_t* data, size_t size, const std::string& scratch) {
+  auto check = [](const std::vector<::motion::data::Interval>& v, const char* what) {
+    for (const auto& i : v)
+      if (!std::isfinite(i.start) || !std::isfinite(i.end) || !(i.start >= 0) || !(i.end >= i.start) ||
+          (i.speaker != 0 && i.speaker != 1))
+        throw Finding(std::string(what) + ": an interval the reader should have rejected");
+  };
+  const std::string json = scratch + "/input.json", txt = scratch + "/input.txt", csv = scratch + "/input_turns.csv";
+  write_bytes(json, data, size);
+  write_bytes(txt, data, size);
+  write_bytes(csv, data, size);
+  try {
+    check(::motion::data::read_trinity_transcript(json), "Trinity transcript");
+  } catch (const ::motion::Error&) {
+  }
+  for (char wearer : {'F', 'M'}) try {
+      check(::motion::data::read_iemocap_transcription(txt, wearer), "IEMOCAP transcription");
+    } catch (const ::motion::Error&) {
+    }
+  try {
+    check(::motion::data::read_turns_csv(csv), "turns CSV");
+  } catch (const ::motion::Error&) {
+  }
+}
+
+// A run folder's normaliser JSON (core/normalizer.h): what loads is saved and must load back
+// with the same mean and standard deviation.
+inline void normalizer(const uint8_t* data, size_t size, const std::string& scratch) {
+  const std::string p = scratch + "/input.json";
+  write_bytes(p, data, size);
+  ::motion::core::Normalizer n;
+  try {
+    n = ::motion::core::Normalizer::load(p);
+  } catch (const ::motion::Error&) {
+    return;
+  }
+  const std::string back = scratch + "/written.json";
+  n.save(back);
+  const auto m = ::motion::core::Normalizer::load(back);
+  if (!same(m.mean(), n.mean()) || !same(m.std(), n.std()))
+    throw Finding("normaliser changed in a save/load round trip");
 }
 
 }  // namespace motion::fuzz

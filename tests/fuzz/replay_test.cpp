@@ -23,7 +23,8 @@ const std::map<std::string, Target>& targets() {
   static const std::map<std::string, Target> t = {
       {"bvh", motion::fuzz::bvh},         {"csv", motion::fuzz::csv},   {"npy", motion::fuzz::npy},
       {"yaml", motion::fuzz::yaml},       {"audio", motion::fuzz::audio}, {"iemocap", motion::fuzz::iemocap},
-      {"uoe", motion::fuzz::uoe}};
+      {"uoe", motion::fuzz::uoe},         {"transcripts", motion::fuzz::transcripts},
+      {"normalizer", motion::fuzz::normalizer}};
   return t;
 }
 
