@@ -9,7 +9,11 @@
 namespace motion::core {
 
 ConfigNode::ConfigNode(YAML::Node node, std::string file, std::string path)
-    : node_(std::move(node)), file_(std::move(file)), path_(std::move(path)) {}
+    : node_(std::move(node)), file_(std::move(file)), path_(std::move(path)) {
+  // yaml-cpp's lookup of an absent key in a const map gives an invalid node, whose type
+  // queries throw YAML::InvalidNode; held here as an undefined node, it is simply absent.
+  if (!node_.IsDefined()) node_ = YAML::Node(YAML::NodeType::Undefined);
+}
 
 ConfigNode ConfigNode::load_file(const std::string& path) {
   std::ifstream in(path);
@@ -125,7 +129,16 @@ std::vector<ConfigNode> ConfigNode::elements() const {
 std::vector<std::string> ConfigNode::keys() const {
   std::vector<std::string> out;
   if (!node_.IsMap()) return out;
-  for (const auto& kv : node_) out.push_back(kv.first.as<std::string>());
+  for (const auto& kv : node_) {
+    // Configuration keys are names: a null, sequence or map key ("~: x", "? [a]: x") is
+    // rejected here rather than looked up as a string it is not (docs/limits.md).
+    if (!kv.first.IsScalar()) {
+      const auto m = kv.first.Mark();
+      throw ConfigError(file_, m.is_null() ? 0 : m.line + 1, path_, "a map key must be a plain name, not a " +
+                                                                        std::string(kv.first.IsNull() ? "null" : "collection"));
+    }
+    out.push_back(kv.first.Scalar());
+  }
   return out;
 }
 

@@ -129,6 +129,9 @@ void parse_joint(Lexer& lx, Bvh& bvh, int64_t parent, HierarchyState& st, int64_
     while (!j.name.empty() && std::isspace(static_cast<unsigned char>(j.name.back()))) j.name.pop_back();
   }
   if (j.name.empty()) lx.fail("joint without a name");
+  // A brace in a name would be read as the block's opening brace when the file is written
+  // and read again ("ROOT Hip{ {" names the joint "Hip{").
+  if (j.name.find_first_of("{}") != std::string::npos) lx.fail("joint name '" + j.name + "' contains a brace");
   if (!st.names.insert(j.name).second) lx.fail("duplicate joint name '" + j.name + "'");
   if (!brace) lx.expect("{");
   lx.expect("OFFSET");
