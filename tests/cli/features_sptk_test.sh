@@ -10,6 +10,9 @@ set -euo pipefail
 : "${MOTION:?}" "${MOTION_SOURCE_DIR:?}"
 . "$MOTION_SOURCE_DIR/tests/cli/common.sh"
 enter_scratch
+need numpy "$MOTION_PYTHON" -c "import numpy"
+need sptk command -v sptk
+need sox command -v sox
 IN="$MOTION_SOURCE_DIR/tests/data/audio/speech16k.wav"   # espeak-ng speech (make_references.sh)
 
 pcm() { sox -D "$1" -r "$2" -t raw -e signed -b 16 -c 1 - | sptk x2x +sf; }  # -D: no dither (deterministic)

@@ -7,6 +7,9 @@ set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SOURCE_DIR:?}" "${MOTION_SCRATCH:?}"
 . "$MOTION_SOURCE_DIR/tests/cli/common.sh"
 enter_scratch
+need numpy "$MOTION_PYTHON" -c "import numpy"
+need chromium test -x /usr/bin/chromium
+need chromedriver test -x /usr/bin/chromedriver
 here=$MOTION_SOURCE_DIR/tests/cli
 wav=$MOTION_SOURCE_DIR/tests/data/audio/speech16k.wav
 "$MOTION_PYTHON" "$here/viewer_fixtures.py" .
