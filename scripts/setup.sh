@@ -10,7 +10,7 @@ build_pkgs=(
   libtorch-dev libopenblas0-pthread
   libsndfile1-dev libsoxr-dev libyaml-cpp-dev libspdlog-dev libfmt-dev
   catch2 libcli11-dev nlohmann-json3-dev libxxhash-dev libbenchmark-dev libsleef-dev
-  libjs-three libboost-dev libsqlite3-dev
+  libjs-three libboost-dev libsqlite3-dev libgloo-dev
 )
 # Reference tools and data the tests compare against.
 test_pkgs=(

@@ -4,6 +4,9 @@
 // Exit status 130 after SIGINT/SIGTERM (a checkpoint is saved; continue with --resume).
 // --stop-at-step N stops the process (SIGSTOP) right after optimiser step N, before that
 // step's checkpoint, so that a test or a debugger acts at a known point; SIGCONT continues.
+// Data-parallel (docs/distributed.md): `--world-size N --rank R --master host:port` on each of N
+// processes, or torchrun's environment (RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT) when the
+// flags are absent: `torchrun --no_python --nproc_per_node 2 -r 2 -t 2 motion train ...`.
 #include <spdlog/spdlog.h>
 
 #include <csignal>
@@ -18,6 +21,10 @@ struct Opts {
   bool progress = false;
   bool no_progress = false;
   int64_t stop_at_step = 0;
+  int world_size = 0;
+  int rank = 0;
+  std::string master;
+  double timeout = 60;
 };
 
 motion::app::Registrar reg(
@@ -37,7 +44,31 @@ motion::app::Registrar reg(
       sub.add_option("--stop-at-step", o->stop_at_step,
                      "Stop the process (SIGSTOP) after optimiser step N; SIGCONT continues")
           ->check(CLI::PositiveNumber);
+      sub.add_option("--world-size", o->world_size,
+                     "Processes of a data-parallel run (default: WORLD_SIZE, else 1)")
+          ->check(CLI::PositiveNumber);
+      sub.add_option("--rank", o->rank, "This process's rank, 0..world-size-1 (with --world-size)")
+          ->check(CLI::NonNegativeNumber);
+      sub.add_option("--master", o->master,
+                     "host:port of rank 0's rendezvous store (with --world-size; default "
+                     "127.0.0.1:29500)");
+      sub.add_option("--dist-timeout", o->timeout,
+                     "Seconds a rank waits at rendezvous or for a peer in a collective before it "
+                     "stops with an error")
+          ->check(CLI::PositiveNumber);
       return [o] {
+        if (o->world_size > 0) {
+          o->run.dist = {};
+          o->run.dist.world_size = o->world_size;
+          o->run.dist.rank = o->rank;
+          if (!o->master.empty()) o->run.dist.set_master(o->master);
+        } else {
+          if (o->rank != 0 || !o->master.empty())
+            throw motion::UsageError("--rank and --master need --world-size");
+          o->run.dist = motion::dist::GroupOptions::from_env();
+        }
+        o->run.dist.timeout_seconds = o->timeout;
+        o->run.dist.validate();
         if (o->progress) o->run.progress = 1;
         if (o->no_progress) o->run.progress = 0;
         if (o->stop_at_step > 0)

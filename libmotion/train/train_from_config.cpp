@@ -7,9 +7,11 @@
 #include <spdlog/sinks/basic_file_sink.h>
 
 #include <algorithm>
+#include <chrono>
 
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/config.h"
+#include "libmotion/core/hash.h"
 #include "libmotion/core/error.h"
 #include "libmotion/core/logging.h"
 #include "libmotion/core/normalizer.h"
@@ -21,6 +23,7 @@
 #include "libmotion/nn/layers.h"
 #include "libmotion/nn/run_sequence.h"
 #include "libmotion/nn/weights.h"
+#include "libmotion/train/data_parallel.h"
 
 namespace motion::train {
 namespace fs = std::filesystem;
@@ -221,6 +224,33 @@ class LogFile {
   spdlog::sink_ptr sink_;
 };
 
+// What every rank of a data-parallel run must agree on: the resolved configuration without
+// its file paths (they may differ between machines) and the data as loaded (item counts,
+// normaliser statistics, target variance).
+std::string run_fingerprint(const core::ConfigNode& cfg, int world_size,
+                            const std::vector<torch::Tensor>& data, const std::string& counts) {
+  YAML::Node root = YAML::Clone(cfg.raw());
+  if (YAML::Node d = root["data"]; d.IsMap()) {
+    for (const char* k : {"split", "embedding_run", "train", "valid"})
+      if (d[k].IsDefined() && !d[k].IsMap()) d.remove(k);
+    if (YAML::Node c = d["corpus"]; c.IsMap()) {
+      c.remove("root");
+      if (c["load"].IsMap()) c["load"].remove("cache_dir");
+    }
+  }
+  YAML::Emitter e;
+  e << root;
+  std::string h = core::hash_bytes(std::string(e.c_str()) + "\nworld_size " +
+                                   std::to_string(world_size) + "\n" + counts);
+  for (const auto& t : data) {
+    if (!t.defined()) continue;
+    auto c = t.to(torch::kFloat).contiguous();
+    h = core::hash_combine(h, core::hash_bytes(std::string(static_cast<const char*>(c.data_ptr()),
+                                                           c.nbytes())));
+  }
+  return h;
+}
+
 }  // namespace
 
 RunSummary run_training(const RunOptions& ro) {
@@ -296,9 +326,12 @@ RunSummary run_training(const RunOptions& ro) {
 
   // Output folder and the resume rules.
   fs::create_directories(ro.out);
-  LogFile log_file(ro.out + "/train.log");
+  const bool rank0 = ro.dist.rank == 0;
+  LogFile log_file(ro.out + (rank0 ? std::string("/train.log")
+                                   : "/train.rank" + std::to_string(ro.dist.rank) + ".log"));
+  if (!rank0) topt.progress = 0;
   const std::string ckpt = ro.out + "/checkpoint.pt";
-  const bool has_ckpt = fs::exists(ckpt);
+  const bool has_ckpt = rank0 && fs::exists(ckpt);  // rank 0's folder decides
   if (has_ckpt && !ro.resume)
     throw UsageError(ro.out + " already holds a run (checkpoint.pt): pass --resume to continue "
                               "it or choose another --out");
@@ -367,10 +400,24 @@ RunSummary run_training(const RunOptions& ro) {
   }
   model->set_target_variance(train_set.target_variance());
 
-  core::write_file_atomic(ro.out + "/config.yaml", [&](std::ostream& o) { o << resolved << "\n"; });
-  if (nx.fitted()) nx.save(ro.out + "/feature_normalizer.json");
-  if (ny.fitted()) ny.save(ro.out + "/motion_normalizer.json");
+  std::shared_ptr<DataParallel> dp;
+  if (ro.dist.distributed()) {
+    const auto fp = run_fingerprint(
+        cfg, ro.dist.world_size,
+        {nx.fitted() ? nx.mean() : torch::Tensor(), nx.fitted() ? nx.std() : torch::Tensor(),
+         ny.fitted() ? ny.mean() : torch::Tensor(), ny.fitted() ? ny.std() : torch::Tensor(),
+         train_set.target_variance()},
+        std::to_string(train_set.size()) + " " + std::to_string(valid_set ? valid_set->size() : 0));
+    dp = std::make_shared<DataParallel>(
+        std::make_shared<dist::ProcessGroup>(ro.dist, fp, "configuration and data"));
+  }
+  if (rank0) {
+    core::write_file_atomic(ro.out + "/config.yaml", [&](std::ostream& o) { o << resolved << "\n"; });
+    if (nx.fitted()) nx.save(ro.out + "/feature_normalizer.json");
+    if (ny.fitted()) ny.save(ro.out + "/motion_normalizer.json");
+  }
   Trainer trainer(model, topt, ro.out);
+  if (dp) trainer.set_data_parallel(dp);
   trainer.set_config_text(resolved);
   if (ro.step_hook) trainer.set_step_hook(ro.step_hook);
   if (nx.fitted()) {
@@ -380,6 +427,21 @@ RunSummary run_training(const RunOptions& ro) {
   if (ny.fitted()) {
     trainer.set_extra("motion_mean", ny.mean());
     trainer.set_extra("motion_std", ny.std());
+  }
+  if (dp) {
+    // Rank 0's checkpoint (or none) on every rank.
+    std::string bytes = has_ckpt ? core::read_file(ckpt) : std::string();
+    dp->group().broadcast_bytes(bytes);
+    if (!bytes.empty() && !rank0) {
+      const std::string mine = ro.out + "/.checkpoint.rank" + std::to_string(ro.dist.rank) + ".pt";
+      core::write_file_atomic(mine, [&](std::ostream& o) { o << bytes; });
+      struct Remove {
+        std::string f;
+        ~Remove() { fs::remove(f); }
+      } remove{mine};
+      trainer.resume(mine);
+      spdlog::info("train: resumed from rank 0's {}", ckpt);
+    }
   }
   if (has_ckpt) {
     trainer.resume(ckpt);
@@ -394,10 +456,13 @@ RunSummary run_training(const RunOptions& ro) {
                topt.to_string());
 
   RunSummary out;
+  const auto fit_start = std::chrono::steady_clock::now();
   {
     InterruptGuard guard;
     out.fit = trainer.fit(train_set, valid_set.get());
   }
+  const double fit_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - fit_start).count();
   const bool sigint = interrupt_requested();
   clear_interrupt();
   nlohmann::json j;
@@ -407,6 +472,15 @@ RunSummary run_training(const RunOptions& ro) {
   j["train_items"] = train_set.size();
   if (valid_set) j["valid_items"] = valid_set->size();
   j["steps"] = out.fit.steps;
+  j["world_size"] = ro.dist.world_size;
+  j["rank_steps"] = dp ? dp->gather(out.fit.steps) : std::vector<int64_t>{out.fit.steps};
+  // Wall time of the training loop (this run's steps, validation and checkpoints) and, with
+  // several ranks, rank 0's time in the gradient all-reduce (bench/dist_bench.sh).
+  j["fit_seconds"] = fit_seconds;
+  if (dp) {
+    j["allreduce_seconds"] = dp->reduce_seconds();
+    j["allreduce_bytes"] = dp->reduce_bytes();
+  }
   j["interrupted"] = out.fit.interrupted || sigint;
   j["early_stopped"] = out.fit.early_stopped;
   if (valid_set) {
@@ -415,7 +489,7 @@ RunSummary run_training(const RunOptions& ro) {
   }
   if (!out.fit.last.stage.empty()) j["last_epoch"] = nlohmann::json::parse(out.fit.last.to_json());
   out.metrics = j;
-  if (!j["interrupted"].get<bool>())
+  if (!j["interrupted"].get<bool>() && rank0)
     core::write_file_atomic(ro.out + "/final_metrics.json",
                             [&](std::ostream& o) { o << j.dump(2) << "\n"; });
   return out;

@@ -47,6 +47,7 @@
 #include <string>
 #include <vector>
 
+#include "libmotion/dist/process_group.h"
 #include "libmotion/train/trainer.h"
 
 namespace motion::train {
@@ -60,6 +61,13 @@ struct RunOptions {
   // Called after every optimiser step with the global step count (Trainer::set_step_hook);
   // returning false stops the run at once without saving.
   std::function<bool(int64_t)> step_hook;
+  // world_size > 1: this process is one rank of a data-parallel run (docs/distributed.md).
+  // Every rank loads the data and builds the network itself; they meet after that (rendezvous
+  // with a fingerprint of the configuration without its paths, and of the data: item counts,
+  // normaliser statistics, target variance). Rank 0 alone writes the run folder (and decides
+  // about --resume, sending the checkpoint to the others); rank R > 0 logs to train.rankR.log.
+  // final_metrics.json then holds world_size and rank_steps (each rank's optimiser steps).
+  dist::GroupOptions dist;
 };
 
 struct RunSummary {

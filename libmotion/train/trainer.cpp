@@ -19,6 +19,7 @@
 #include "libmotion/core/progress.h"
 #include "libmotion/nn/grad_buffers.h"
 #include "libmotion/nn/weights.h"
+#include "libmotion/train/data_parallel.h"
 #include "libmotion/train/optim.h"
 
 namespace motion::train {
@@ -168,15 +169,6 @@ std::string stage_name(int64_t stage) {
   return stage < 0 ? std::string("full") : "pretrain" + std::to_string(stage);
 }
 
-nn::LossTerms batch_loss(nn::NetworkImpl& m, const Batch& b) {
-  return b.mask.defined() ? m.masked_loss(b.input, b.target, b.mask) : m.loss(b.input, b.target);
-}
-
-// What a batch's loss is an average over: its items, or its loss frames (sequence items).
-double batch_weight(const Batch& b) {
-  return b.mask.defined() ? b.mask.sum().item<double>() : static_cast<double>(b.input.size(0));
-}
-
 torch::Tensor epoch_order(int64_t n, const TrainerOptions& o, int64_t phase, int64_t epoch) {
   if (!o.shuffle) return torch::arange(n, torch::kLong);
   // splitmix-style mixing of (seed, phase, epoch) into one generator seed.
@@ -216,7 +208,10 @@ std::vector<std::string> split_lines(const std::string& s) {
 
 }  // namespace
 
+bool Trainer::writer() const { return !dp_ || dp_->rank() == 0; }
+
 void Trainer::save_checkpoint() {
+  if (!writer()) return;
   auto& p = *pos_;
   torch::serialize::OutputArchive ar;
   torch::serialize::OutputArchive m;
@@ -251,6 +246,7 @@ void Trainer::save_checkpoint() {
   }
   ar.write("extra_names", c10::IValue(extra_names));
   ar.write("config", c10::IValue(config_text_));
+  ar.write("world_size", c10::IValue(static_cast<int64_t>(dp_ ? dp_->world_size() : 1)));
   core::AtomicOutput out(checkpoint_path());
   ar.save_to(out.temp_path());
   out.commit();
@@ -318,6 +314,13 @@ bool Trainer::resume(const std::string& path_in) {
     }
     c10::IValue cfg;
     if (ar.try_read("config", cfg)) config_text_ = cfg.toStringRef();
+    c10::IValue ws;
+    const int64_t saved_ws = ar.try_read("world_size", ws) ? ws.toInt() : 1;
+    const int64_t world = dp_ ? dp_->world_size() : 1;
+    if (saved_ws != world)
+      throw UsageError(path + ": the checkpoint was written by " + std::to_string(saved_ws) +
+                       " process(es); resume it with the same world size, not " +
+                       std::to_string(world) + " (docs/distributed.md)");
     p.optimizer.reset();
     if (p.optimizer_phase >= 0) {
       auto st = stages(*model_, options_);
@@ -333,6 +336,7 @@ bool Trainer::resume(const std::string& path_in) {
     throw IoError(path, std::string("cannot resume from this checkpoint: ") +
                             e.what_without_backtrace());
   }
+  if (!writer()) return true;
   // Keep exactly the metrics lines of the epochs the checkpoint has finished.
   const std::string log = run_dir_ + "/metrics.jsonl";
   std::vector<std::string> lines;
@@ -357,8 +361,8 @@ FitResult Trainer::fit(const Dataset& train, const Dataset* valid) {
   const bool fresh = p.step == 0 && p.phase == 0 && p.epoch == 0 && p.batch == 0;
   if (options_.deterministic) at::globalContext().setDeterministicAlgorithms(true, false);
   if (fresh) torch::manual_seed(options_.seed);
-  const int64_t n = train.size();
-  if (n < 1) throw ShapeError("training set is empty");
+  const int64_t n = dp_ ? dp_->shard_size(train.size()) : train.size();
+  if (n < 1) throw ShapeError("training set is empty" + std::string(dp_ ? " (or smaller than the world size)" : ""));
   const int64_t bs = options_.batch_size;
   const int64_t nb = options_.drop_last ? std::max<int64_t>(1, n / bs) : (n + bs - 1) / bs;
   const std::string log = run_dir_ + "/metrics.jsonl";
@@ -368,17 +372,24 @@ FitResult Trainer::fit(const Dataset& train, const Dataset* valid) {
     torch::NoGradGuard g;
     model_->eval();
     const int64_t nv = d.size();
-    const int64_t chunks = std::max<int64_t>(1, nv / bs);
+    // Validation batches of the whole minibatch (all ranks), as one process at W·b cuts them.
+    const int64_t chunks = std::max<int64_t>(1, nv / (dp_ ? bs * dp_->world_size() : bs));
     double sum = 0, rows = 0;
     std::map<std::string, double> tsum;
-    for (auto& idx : torch::arange(nv, torch::kLong).chunk(chunks)) {
-      auto b = d.get(idx);
+    const auto parts = torch::arange(nv, torch::kLong).chunk(chunks);
+    for (size_t i = 0; i < parts.size(); ++i) {
+      // Sharded by whole batches; a rank without one runs batch 0 at weight 0 (same term keys).
+      const bool mine = !dp_ || static_cast<int64_t>(i) % dp_->world_size() == dp_->rank();
+      const bool stand_in = !mine && i == 0 && dp_->rank() >= static_cast<int64_t>(parts.size());
+      if (!mine && !stand_in) continue;
+      auto b = d.get(parts[i]);
       auto l = batch_loss(*model_, b);
-      const double r = batch_weight(b);
+      const double r = stand_in ? 0.0 : batch_weight(b);
       sum += l.total.item<double>() * r;
       for (auto& [k, v] : l.terms) tsum[k] += v.item<double>() * r;
       rows += r;
     }
+    if (dp_) dp_->reduce_sums(sum, rows, tsum);
     rows = std::max(rows, 1.0);
     for (auto& [k, v] : tsum) terms[k] = v / rows;
     model_->train();
@@ -397,7 +408,8 @@ FitResult Trainer::fit(const Dataset& train, const Dataset* valid) {
     auto params = model_->stage_parameters();
     while (p.epoch < epochs && !p.early_stopped) {
       const auto t0 = std::chrono::steady_clock::now();
-      auto order = epoch_order(n, options_, p.phase, p.epoch);
+      auto order = epoch_order(train.size(), options_, p.phase, p.epoch);
+      if (dp_) order = dp_->shard(order);
       core::Progress bar(stage_name(stage) + " " + std::to_string(p.epoch + 1) + "/" +
                              std::to_string(epochs),
                          nb, options_.progress);
@@ -407,13 +419,14 @@ FitResult Trainer::fit(const Dataset& train, const Dataset* valid) {
         auto idx = order.slice(0, p.batch * bs, std::min(n, (p.batch + 1) * bs));
         auto b = train.get(idx);
         p.optimizer->zero_grad_to_none();
-        auto l = batch_loss(*model_, b);
+        auto l = dp_ ? dp_->loss(*model_, b, interrupt_requested()) : batch_loss(*model_, b);
         check_finite(l.total, p.step);
         l.total.backward();
+        if (dp_) dp_->reduce_gradients(params);
         if (options_.clip_grad_norm > 0)
           torch::nn::utils::clip_grad_norm_(params, options_.clip_grad_norm);
         p.optimizer->step();
-        const double r = batch_weight(b);
+        const double r = dp_ ? dp_->weight() : batch_weight(b);
         p.loss_sum += l.total.item<double>() * r;
         for (auto& [k, v] : l.terms) p.term_sums[k] += v.item<double>() * r;
         p.rows += r;
@@ -426,7 +439,7 @@ FitResult Trainer::fit(const Dataset& train, const Dataset* valid) {
           result.steps = p.step;
           return result;
         }
-        if (interrupt_requested()) {
+        if (dp_ ? dp_->stop_requested() : interrupt_requested()) {
           p.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
           save_checkpoint();
           result.interrupted = true;
@@ -454,7 +467,7 @@ FitResult Trainer::fit(const Dataset& train, const Dataset* valid) {
           p.best = watched;
           p.best_epoch = m.epoch;
           p.bad_epochs = 0;
-          if (valid != nullptr) nn::save_weights(*model_, run_dir_ + "/best.pt");
+          if (valid != nullptr && writer()) nn::save_weights(*model_, run_dir_ + "/best.pt");
         } else {
           ++p.bad_epochs;
           if (options_.patience > 0 && p.bad_epochs >= options_.patience) p.early_stopped = true;
@@ -462,7 +475,7 @@ FitResult Trainer::fit(const Dataset& train, const Dataset* valid) {
       }
       m.seconds = p.seconds +
                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      {
+      if (writer()) {
         std::ofstream out(log, std::ios::app);
         out << m.to_json() << "\n";
         if (!out) throw IoError(log, "cannot append the metrics line");
@@ -491,7 +504,7 @@ FitResult Trainer::fit(const Dataset& train, const Dataset* valid) {
   if (options_.restore_best && valid != nullptr && p.best_epoch > 0 &&
       std::filesystem::exists(run_dir_ + "/best.pt"))
     nn::load_weights(*model_, run_dir_ + "/best.pt");
-  nn::save_weights(*model_, run_dir_ + "/model.pt");
+  if (writer()) nn::save_weights(*model_, run_dir_ + "/model.pt");
   return result;
 }
 

@@ -77,6 +77,8 @@ struct FitResult {
   EpochMetrics last;
 };
 
+class DataParallel;
+
 class Trainer {
  public:
   // run_dir must exist (IoError otherwise); the network is trained in place.
@@ -91,6 +93,11 @@ class Trainer {
   // Called after every optimiser step with the global step count; returning false stops at
   // once *without* saving (tests use it to simulate a crash).
   void set_step_hook(std::function<bool(int64_t)> hook) { hook_ = std::move(hook); }
+  // Data-parallel training as one rank of a group (train/data_parallel.h): sharded epochs,
+  // whole-minibatch losses, gradients summed over the ranks before the optimiser step,
+  // validation sharded by batches and summed; rank 0 alone writes the run folder. A checkpoint
+  // records the world size; resuming it with another one is a UsageError.
+  void set_data_parallel(std::shared_ptr<DataParallel> dp) { dp_ = std::move(dp); }
 
   // Trains from the current position (fresh, or as loaded by resume()). Validation data is
   // optional (nullptr: early stopping watches the training loss).
@@ -116,6 +123,8 @@ class Trainer {
   std::string config_text_;
   std::function<bool(int64_t)> hook_;
   std::shared_ptr<Position> pos_;
+  std::shared_ptr<DataParallel> dp_;
+  bool writer() const;  // this process writes the run folder (rank 0, or no group)
 };
 
 // SIGINT handling for long runs: while an InterruptGuard lives, SIGINT (and SIGTERM) set a flag
