@@ -3,6 +3,7 @@
 #include <torch/torch.h>
 
 #include "libmotion/core/error.h"
+#include "libmotion/nn/batch_shards.h"
 
 namespace motion::nn {
 
@@ -20,14 +21,12 @@ torch::Tensor reconstruction_error(const torch::Tensor& recon, const torch::Tens
   return r == Reconstruction::kSum ? e.sum() : e.mean();
 }
 
-torch::Tensor reconstruction_error(const torch::Tensor& recon, const torch::Tensor& input,
-                                   Reconstruction r, const BatchShards* shards) {
-  if (shards == nullptr) return reconstruction_error(recon, input, r);
-  auto total = shards->sum((recon - input).pow(2).sum());
-  if (r == Reconstruction::kSum) return total;
-  const auto n = shards->sum(torch::tensor(static_cast<double>(input.numel()), total.options()));
-  return total / n;
+namespace {
+// Eq. 3.1's reconstruction term over the whole minibatch (nn/batch_shards.h).
+torch::Tensor recon_error(const torch::Tensor& recon, const torch::Tensor& input, Reconstruction r) {
+  return sharded_reconstruction_error(recon, input, r == Reconstruction::kSum);
 }
+}  // namespace
 
 CccaeImpl::CccaeImpl(const CccaeOptions& options) : options_(options) {
   if (options_.input_dim() <= 0 || options_.bottleneck() <= 0)
@@ -85,21 +84,20 @@ LossTerms CccaeImpl::loss_with_view(const torch::Tensor& input, const torch::Ten
     const int64_t n = encoder_->num_layers();
     auto h = encoder_->forward_range(input, 0, stage_ + 1);
     auto r = decoder_->forward_range(h, n - 1 - stage_, n);
-    out.total = reconstruction_error(r, input, options_.reconstruction(), batch_shards());
+    out.total = recon_error(r, input, options_.reconstruction());
     out.terms.emplace_back("recon", out.total.detach());
     return out;
   }
   auto z = encode(input);
-  auto recon =
-      reconstruction_error(decoder_->forward(z), input, options_.reconstruction(), batch_shards());
+  auto recon = recon_error(decoder_->forward(z), input, options_.reconstruction());
   out.total = recon;
   out.terms.emplace_back("recon", recon.detach());
   if (options_.alpha() > 0) {
     if (!view.defined() || view.dim() != 2 || view.size(0) != input.size(0))
       throw ShapeError("cccae: the CCA view must be [B, dy] with B = " +
                        std::to_string(input.size(0)));
-    auto c = cca_loss(gather_rows(batch_shards(), z),
-                      gather_rows(batch_shards(), view.to(z.dtype())), options_.cca());  // = −Σρ
+    // Under data parallelism, the CCA of the whole minibatch (docs/distributed.md).
+    auto c = cca_loss(gather_rows(z), gather_rows(view.to(z.dtype())), options_.cca());  // = −Σρ
     out.total = out.total + options_.alpha() * c;
     out.terms.emplace_back("cca", -c.detach());
   }

@@ -29,11 +29,6 @@ Reconstruction reconstruction_from_string(const std::string& s);  // UsageError 
 // ‖recon − input‖² reduced as `r`: a sum over every element, or their mean.
 torch::Tensor reconstruction_error(const torch::Tensor& recon, const torch::Tensor& input,
                                    Reconstruction r);
-// The same over the whole minibatch of a data-parallel step (recon and input are this rank's
-// rows; the gradient flows into them alone): the sum of every rank's sum, or that divided by
-// the number of elements of all ranks. `shards` null = the one-process form above.
-torch::Tensor reconstruction_error(const torch::Tensor& recon, const torch::Tensor& input,
-                                   Reconstruction r, const BatchShards* shards);
 
 struct CccaeOptions {
   CccaeOptions(int64_t input_dim = 100) : input_dim_(input_dim) {}  // NOLINT
@@ -68,9 +63,6 @@ class CccaeImpl : public NetworkImpl {
   // Loss against an explicit view, used by the double DCCCAE.
   LossTerms loss_with_view(const torch::Tensor& input, const torch::Tensor& view);
   torch::Tensor predict(const torch::Tensor& input) override { return encode(input); }
-  // Eq. 3.1's CCA term and summed reconstruction need the whole minibatch: under data
-  // parallelism both views are all-gathered (docs/distributed.md), exactly as one process.
-  bool couples_batch() const override { return true; }
 
   // Stacked-autoencoder pre-training: stage s (0-based) trains encoder layers 0..s and the
   // mirrored decoder layers, a shallower AE with bottleneck hidden[s]; no CCA term.

@@ -3,6 +3,7 @@
 #include <torch/torch.h>
 
 #include "libmotion/core/error.h"
+#include "libmotion/nn/batch_shards.h"
 
 namespace motion::nn {
 
@@ -63,16 +64,17 @@ LossTerms DoubleDcccaeImpl::loss(const torch::Tensor& input, const torch::Tensor
                      c10::str(input.sizes()) + " and " + c10::str(target.sizes()));
   auto zw = wave_->encode(input);
   auto zm = motion_->encode(target);
-  const BatchShards* sh = batch_shards();
-  auto rw = reconstruction_error(wave_->decode(zw), input, o.reconstruction(), sh);
-  auto rm = reconstruction_error(motion_->decode(zm), target, o.reconstruction(), sh);
+  // Under data parallelism, every term over the whole minibatch (nn/batch_shards.h).
+  const bool sum = o.reconstruction() == Reconstruction::kSum;
+  auto rw = sharded_reconstruction_error(wave_->decode(zw), input, sum);
+  auto rm = sharded_reconstruction_error(motion_->decode(zm), target, sum);
   LossTerms out;
   out.total = rw + rm;
   out.terms.emplace_back("recon_wave", rw.detach());
   out.terms.emplace_back("recon_motion", rm.detach());
   auto add = [&](const char* name, double w, const torch::Tensor& a, const torch::Tensor& b) {
     if (w <= 0) return;
-    auto c = cca_loss(gather_rows(sh, a), gather_rows(sh, b), o.cca());
+    auto c = cca_loss(gather_rows(a), gather_rows(b), o.cca());
     out.total = out.total + w * c;
     out.terms.emplace_back(name, -c.detach());
   };

@@ -69,8 +69,6 @@ class DoubleDcccaeImpl : public NetworkImpl {
   LossTerms loss(const torch::Tensor& input, const torch::Tensor& target) override;
   // The wave embedding [B, wave_embedding] of a stacked-waveform batch.
   torch::Tensor predict(const torch::Tensor& input) override { return wave_->encode(input); }
-  // The CCA terms and summed reconstructions need the whole minibatch (docs/distributed.md).
-  bool couples_batch() const override { return true; }
   // The wave AE's CCA view of a block batch [B, motion_input_dim] -> [B, wave_view_dim].
   torch::Tensor wave_view(const torch::Tensor& block) const;
 

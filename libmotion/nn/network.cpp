@@ -10,10 +10,6 @@
 
 namespace motion::nn {
 
-torch::Tensor gather_rows(const BatchShards* shards, const torch::Tensor& local) {
-  return shards != nullptr ? shards->gather_rows(local) : local;
-}
-
 namespace {
 
 // Per-dimension weights 1 / max(var_d, 1e-12) in double (all 1 without a variance).

@@ -36,20 +36,6 @@ struct LossTerms {
   std::vector<std::pair<std::string, torch::Tensor>> terms;
 };
 
-// Data-parallel training (docs/distributed.md): a minibatch split across W processes, each
-// holding a slice of its rows. The trainer (train/data_parallel.h) implements this.
-class BatchShards {
- public:
-  virtual ~BatchShards() = default;
-  virtual int64_t world_size() const = 0;
-  // Every rank's `local` [b_r, ...] stacked along dim 0 in rank order, where the local rows are
-  // `local` itself (the gradient flows into them) and the others are constants.
-  virtual torch::Tensor gather_rows(const torch::Tensor& local) const = 0;
-  // The sum over the ranks of a 0-dim `local`, with the gradient of `local` alone:
-  // local + (Σ_r local_r − local) with the bracket a constant.
-  virtual torch::Tensor sum(const torch::Tensor& local) const = 0;
-};
-
 class NetworkImpl : public torch::nn::Module {
  public:
   ~NetworkImpl() override = default;
@@ -77,22 +63,7 @@ class NetworkImpl : public torch::nn::Module {
   // are normalised by the ground-truth variance; the trainer sets it from the training set.
   // Networks without such a loss ignore it.
   virtual void set_target_variance(const torch::Tensor& variance) {}
-
-  // Data parallelism. A network whose loss is a mean over its items (or masked frames) leaves
-  // couples_batch() false: the trainer weights each rank's loss by its share of the items. One
-  // whose loss needs the whole minibatch (the CCA term, a sum over the batch) returns true and,
-  // while batch_shards() is set, computes the loss of the whole (all ranks') minibatch from
-  // BatchShards so that the gradients summed over the ranks are the single-process gradient.
-  virtual bool couples_batch() const { return false; }
-  void set_batch_shards(const BatchShards* shards) { shards_ = shards; }
-  const BatchShards* batch_shards() const { return shards_; }
-
- private:
-  const BatchShards* shards_ = nullptr;
 };
-
-// `local` gathered over the ranks (BatchShards::gather_rows), or `local` without shards.
-torch::Tensor gather_rows(const BatchShards* shards, const torch::Tensor& local);
 
 // MSE normalised by the ground-truth variance (thesis ch. 4; NMSE in docs/metrics.md):
 // mean over dims d of mean over items of (pred−target)²/var_d. pred, target [..., D];

@@ -28,20 +28,11 @@ torch::Tensor DataParallel::shard(const torch::Tensor& order) const {
   return order.slice(0, rank(), rank() + m * world_size(), world_size());
 }
 
-namespace {
-// While it lives the network computes whole-minibatch losses over `shards`.
-struct ShardsGuard {
-  nn::NetworkImpl& m;
-  ShardsGuard(nn::NetworkImpl& model, const nn::BatchShards* s) : m(model) { m.set_batch_shards(s); }
-  ~ShardsGuard() { m.set_batch_shards(nullptr); }
-};
-}  // namespace
-
 nn::LossTerms DataParallel::loss(nn::NetworkImpl& model, const Batch& b, bool stop) {
-  const bool coupled = model.couples_batch();
+  const bool coupled = nn::couples_batch(model);
   nn::LossTerms l;
   {
-    ShardsGuard g(model, coupled ? this : nullptr);
+    nn::BatchShardsScope scope(coupled ? this : nullptr);
     l = batch_loss(model, b);
   }
   const double w = batch_weight(b);

@@ -11,7 +11,7 @@
 // - Loss: the loss of the whole (all ranks') minibatch, equal on every rank, with the gradient
 //   flowing through this rank's rows only; the gradients are then summed over the ranks
 //   (bucketed all-reduce), which gives the single-process gradient. A network whose loss is a
-//   mean over items or masked frames (nn::NetworkImpl::couples_batch() false) is weighted by
+//   mean over items or masked frames (nn::couples_batch() false) is weighted by
 //   this rank's share of them; the CCCAE and the double DCCCAE gather the two CCA views and sum
 //   the reconstruction themselves (nn::BatchShards).
 // - Stop requests (SIGINT/SIGTERM on any rank) are exchanged with the loss, so every rank stops
@@ -23,7 +23,7 @@
 #include <vector>
 
 #include "libmotion/dist/process_group.h"
-#include "libmotion/nn/network.h"
+#include "libmotion/nn/batch_shards.h"
 #include "libmotion/train/dataset.h"
 
 namespace motion::train {
