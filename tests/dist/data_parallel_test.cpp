@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <ATen/CPUGeneratorImpl.h>
 #include <torch/torch.h>
 
 #include <chrono>
@@ -32,8 +33,8 @@ namespace {
 constexpr int64_t kBatch = 32;
 
 std::shared_ptr<nn::NetworkImpl> network(const std::string& kind) {
-  const char* yaml = kind == "fnn"    ? "{type: regressor, feature_dim: 6, output_dim: 3, hidden: [16, 8]}"
-                     : kind == "lstm" ? "{type: regressor, feature_dim: 6, output_dim: 3, hidden: [lstm8, 8], sequence_length: 10}"
+  const char* yaml = kind == "fnn"    ? "{type: regressor, feature_dim: 6, context: 0, output_dim: 3, hidden: [16, 8]}"
+                     : kind == "lstm" ? "{type: regressor, feature_dim: 6, context: 0, output_dim: 3, hidden: [lstm8, 8], sequence_length: 10}"
                                       : "{type: cccae, input_dim: 6, hidden: [8], bottleneck: 2}";
   torch::manual_seed(3);
   auto m = nn::build_network(core::ConfigNode::load_string(yaml));
@@ -133,17 +134,25 @@ TEST_CASE("2 ranks at batch B/2 train the weights of 1 process at batch B (float
       if (pid == 0) ::_exit(run(kind, j.batch, j.rank, port, j.out));
       kids.push_back(pid);
     }
+    // Every child is reaped (killed after 120 s) before anything is checked, so that none
+    // outlives the scratch folder.
     const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+    std::vector<int> statuses;
+    bool late = false;
     for (pid_t pid : kids) {
       int status = 0;
       while (::waitpid(pid, &status, WNOHANG) == 0) {
-        if (std::chrono::steady_clock::now() > until) {
+        if (!late && std::chrono::steady_clock::now() > until) {
+          late = true;
           for (pid_t k : kids) ::kill(k, SIGKILL);
-          FAIL(kind << ": a training process did not finish within 120 s");
         }
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
       }
-      INFO(kind);
+      statuses.push_back(status);
+    }
+    INFO(kind);
+    REQUIRE_FALSE(late);
+    for (int status : statuses) {
       REQUIRE(WIFEXITED(status));
       REQUIRE(WEXITSTATUS(status) == 0);
     }
@@ -152,7 +161,8 @@ TEST_CASE("2 ranks at batch B/2 train the weights of 1 process at batch B (float
     const auto dir = [&](const std::string& s) { return scratch.str(kind + "_" + s); };
     const double same = difference(kind, dir("two"), dir("one"));
     const double other = difference(kind, dir("half"), dir("one"));
-    INFO(kind << ": 2 ranks x B/2 vs 1 x B " << same << ", 1 x B/2 vs 1 x B " << other);
+    WARN(kind << ": largest relative difference, 2 ranks x B/2 vs 1 x B " << same
+              << ", 1 x B/2 vs 1 x B " << other);
     CHECK(same <= 1e-10);
     CHECK(other > 1e-4);
     CHECK_FALSE(std::filesystem::exists(dir("two_rank1") + "/model.pt"));  // rank 0 alone writes
