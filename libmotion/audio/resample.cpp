@@ -5,6 +5,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
+#include <mutex>
+#include <utility>
 #include <vector>
 
 #include "libmotion/core/error.h"
@@ -65,6 +68,52 @@ void drain(soxr_t s, const float* in, size_t n, double ratio, std::vector<float>
   }
 }
 
+// StreamResampler::delay_seconds(): the largest n * to / from - out(n) over n, pushing silence
+// one sample at a time (out(n), the output after n input samples, does not depend on the chunks).
+double measure_hold_back(double from, double to) {
+  const soxr_io_spec_t io = soxr_io_spec(SOXR_FLOAT32_I, SOXR_FLOAT32_I);
+  const soxr_quality_spec_t quality = soxr_quality_spec(SOXR_HQ, 0);
+  soxr_error_t err = nullptr;
+  soxr_t twin = soxr_create(from, to, 1, &err, &io, &quality, nullptr);
+  if (err || !twin) throw Error(std::string("StreamResampler: libsoxr failed: ") + (err ? err : "no resampler"));
+  const double ratio = to / from;
+  const float zero = 0.0f;
+  std::vector<float> out;
+  int64_t in = 0, got = 0;
+  double hold = 0, window_s = from < to ? 60.0 : 2.0;
+  try {
+    while (static_cast<double>(in) < window_s * from) {
+      out.clear();
+      drain(twin, &zero, 1, ratio, out);
+      ++in;
+      got += static_cast<int64_t>(out.size());
+      hold = std::max(hold, static_cast<double>(in) * ratio - static_cast<double>(got));
+      if (from >= to) window_s = std::clamp(8.0 * hold / to, window_s, 20.0);  // a few blocks
+    }
+  } catch (...) {
+    soxr_delete(twin);
+    throw;
+  }
+  soxr_delete(twin);
+  // Between the measured release points the hold varies by less than one input sample.
+  return std::ceil(hold + std::max(1.0, ratio)) / to;
+}
+
+// measure_hold_back, once per rate pair (a bounded cache: clients may declare any rate).
+double hold_back_seconds(double from, double to) {
+  static std::mutex mutex;
+  static std::map<std::pair<double, double>, double> cache;
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    const auto it = cache.find({from, to});
+    if (it != cache.end()) return it->second;
+  }
+  const double d = measure_hold_back(from, to);
+  std::lock_guard<std::mutex> lock(mutex);
+  if (cache.size() < 256) cache[{from, to}] = d;
+  return d;
+}
+
 }  // namespace
 
 StreamResampler::StreamResampler(double from, double to) : from_(from), to_(to) {
@@ -72,25 +121,12 @@ StreamResampler::StreamResampler(double from, double to) : from_(from), to_(to) 
     throw ShapeError("StreamResampler: sample rates must be positive, got " + std::to_string(from) +
                      " -> " + std::to_string(to));
   if (from == to) return;
+  delay_s_ = hold_back_seconds(from, to);
   const soxr_io_spec_t io = soxr_io_spec(SOXR_FLOAT32_I, SOXR_FLOAT32_I);
   const soxr_quality_spec_t quality = soxr_quality_spec(SOXR_HQ, 0);  // as resample()
   soxr_error_t err = nullptr;
   soxr_ = soxr_create(from, to, 1, &err, &io, &quality, nullptr);
   if (err || !soxr_) throw Error(std::string("StreamResampler: libsoxr failed: ") + (err ? err : "no resampler"));
-  soxr_t twin = soxr_create(from, to, 1, &err, &io, &quality, nullptr);
-  if (err || !twin) soxr_delete(soxr_);
-  if (err || !twin) throw Error(std::string("StreamResampler: libsoxr failed: ") + (err ? err : "no resampler"));
-  const std::vector<float> second(static_cast<size_t>(std::ceil(from)), 0.0f);
-  std::vector<float> out;
-  try {
-    drain(twin, second.data(), second.size(), to / from, out);
-  } catch (...) {
-    soxr_delete(twin);
-    soxr_delete(soxr_);
-    throw;
-  }
-  soxr_delete(twin);
-  delay_s_ = std::max(0.0, static_cast<double>(second.size()) / from - static_cast<double>(out.size()) / to);
 }
 
 StreamResampler::~StreamResampler() {

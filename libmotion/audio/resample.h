@@ -35,9 +35,14 @@ class StreamResampler {
   torch::Tensor push(const torch::Tensor& x);
   // Ends the input; returns the remaining output samples.
   torch::Tensor finish();
-  // How much input, in seconds, the resampler holds back before it releases the output for it
-  // (its filter's look-ahead and block), measured once at construction by running one second of
-  // silence through a twin resampler (0 when from == to).
+  // The most input, in seconds, the resampler ever holds back: after n input samples at least
+  // n * to / from - delay_seconds() * to output samples have come out, whatever the chunking
+  // (libsoxr's filter look-ahead plus the block it releases its output in: 0.23 s from 16 kHz,
+  // 0.35 s from 44.1 kHz, 0.32 s from 48 kHz to 4 kHz; 0 when from == to). Measured once per
+  // rate pair and process by pushing silence one sample at a time through a twin resampler
+  // (libsoxr's output count depends only on the input count, not on the chunking) over 2-20 s
+  // (60 s when upsampling, whose blocks are longer), rounded up to whole output samples plus
+  // one input sample; docs/serve.md ("Latency") gives the figures for each libsoxr recipe.
   double delay_seconds() const { return delay_s_; }
 
  private:

@@ -2,6 +2,10 @@
 #include <catch2/catch.hpp>
 #include <torch/torch.h>
 
+#include <algorithm>
+#include <tuple>
+#include <vector>
+
 #include "libmotion/audio/resample.h"
 #include "libmotion/core/error.h"
 
@@ -56,4 +60,32 @@ TEST_CASE("the stream resampler passes equal rates through and reports its delay
   down.finish();
   CHECK_THROWS_AS(down.push(x), motion::UsageError);
   CHECK_THROWS_AS(au::StreamResampler(0, 4000), motion::ShapeError);
+}
+
+TEST_CASE("the stream resampler releases its output within delay_seconds() of its input", "[resample][stream]") {
+  // After n input samples at least n * to / from - delay_seconds() * to output samples are out,
+  // whatever the chunks; the bound is also close: within 2 output samples of the largest hold
+  // seen in one-sample pushes (libsoxr releases its output in blocks, so the hold peaks just
+  // before a block comes out; the bound adds at most one input sample to the largest hold).
+  torch::manual_seed(4);
+  for (auto [from, to, chunk] : std::vector<std::tuple<double, double, int64_t>>{
+           {16000, 4000, 1}, {16000, 4000, 640}, {44100, 4000, 37}, {44100, 4000, 1764}, {48000, 4000, 1920},
+           {8000, 4000, 37}, {16000, 2000, 640}, {2000, 4000, 80}, {3000, 16000, 37}}) {
+    CAPTURE(from, to, chunk);
+    const double seconds = chunk == 1 ? 3 : 8;
+    const torch::Tensor x = tone(static_cast<int64_t>(from * seconds), from);
+    au::StreamResampler r(from, to);
+    const double bound = r.delay_seconds() * to;  // output samples
+    CHECK(bound > 0);
+    double most = 0;
+    int64_t out = 0;
+    for (int64_t pos = 0; pos < x.size(0); pos += chunk) {
+      const int64_t end = std::min(pos + chunk, x.size(0));
+      out += r.push(x.slice(0, pos, end)).size(0);
+      const double hold = static_cast<double>(end) * to / from - static_cast<double>(out);
+      most = std::max(most, hold);
+      if (hold > bound) FAIL("after " << end << " samples only " << out << " out, hold " << hold << " > " << bound);
+    }
+    if (chunk == 1) CHECK(bound - most <= std::max(1.0, to / from) + 1);
+  }
 }

@@ -9,7 +9,9 @@
 #include <boost/asio/read.hpp>
 #include <boost/asio/write.hpp>
 
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -179,6 +181,51 @@ TEST_CASE("motion received over the socket equals motion synth --stream, head an
   for (size_t pos = 0; pos < pcm.size(); pos += 640) got.append(c.send_int16(pcm.data() + pos, std::min<size_t>(640, pcm.size() - pos)));
   got.append(c.end());
   check_frames(got, expect, 100);
+}
+
+TEST_CASE("every frame arrives within the announced latency, counted in samples", "[serve][server][latency]") {
+  // After the client has sent s samples at rate r and read the server's answer to that chunk,
+  // every frame t with t / fps <= s / r - latency_s must be in hand: the announcement bounds the
+  // model's latency and what the resampler holds back, whatever the wall clock does. With fixed
+  // latency the bound is tight: announcing one frame less fails at some chunk.
+  Running srv({});
+  for (const std::string name : {"head", "body"}) {
+    const ex::Model& model = *(name == "head" ? models()[0] : models()[1]).model;
+    const double fps = model.fps();
+    for (const double rate : {model.sample_rate(), 16000.0, 44100.0, 48000.0}) {
+      for (const bool fixed : {true, false}) {
+        if (!fixed && rate != 16000.0) continue;
+        CAPTURE(name, rate, fixed);
+        const torch::Tensor wave = motion::test::test_waveform(static_cast<int64_t>(rate * 5), rate, 6);
+        sv::Client c("127.0.0.1", srv.port(), 10);
+        const auto ready = c.start({{"model", name}, {"format", "float32"}, {"sample_rate", rate}, {"fixed_latency", fixed}});
+        const double latency = ready["latency_s"].get<double>();
+        CHECK(latency == Approx(ready["model_latency_s"].get<double>() + ready["resampler_delay_s"].get<double>()));
+        if (rate == model.sample_rate()) CHECK(ready["resampler_delay_s"] == 0.0);
+        // Frames t with t / fps <= s / rate - lat: how many the client must hold after s samples.
+        auto due = [&](int64_t s, double lat) -> int64_t {
+          const double t = (static_cast<double>(s) / rate - lat) * fps;
+          return t < 0 ? 0 : static_cast<int64_t>(std::floor(t + 1e-9)) + 1;
+        };
+        const int64_t chunk = std::llround(0.040 * rate);
+        int64_t received = 0, late = 0, one_frame_less_fails = 0;
+        for (int64_t pos = 0; pos < wave.size(0); pos += chunk) {
+          const int64_t n = std::min(chunk, wave.size(0) - pos);
+          const sv::Frames f = c.send_float32(wave.data_ptr<float>() + pos, static_cast<size_t>(n));
+          for (size_t i = 0; i < f.size(); ++i) REQUIRE(f.index[i] == received + static_cast<int64_t>(i));
+          received += static_cast<int64_t>(f.size());
+          if (received < due(pos + n, latency)) {
+            if (late++ == 0) UNSCOPED_INFO("after " << pos + n << " samples " << received << " frames, due " << due(pos + n, latency));
+          }
+          if (received < due(pos + n, latency - 1 / fps)) ++one_frame_less_fails;
+        }
+        CHECK(late == 0);
+        if (fixed) CHECK(one_frame_less_fails > 0);
+        CHECK(received > 0);
+        c.end();
+      }
+    }
+  }
 }
 
 TEST_CASE("faults on loopback leave the server up and the other sessions exact", "[serve][server][faults]") {
