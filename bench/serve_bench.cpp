@@ -11,7 +11,9 @@
 // (time t / fps) was spoken — a chunk is sent when its last sample has been captured — to the
 // frame's arrival; that is the model's fixed latency plus chunking, compute and transport.
 // N streams are sustained when the p99 chunk latency over all of them is under the chunk
-// duration. One JSON line per (model, N), then a summary line per model.
+// duration. Server compute: the server's own time per audio message (decoding, resampling,
+// synthesis, encoding; /metrics over the last 10 s of the level). One JSON line per (model, N),
+// then a summary line per model.
 #include <spdlog/spdlog.h>
 #include <torch/torch.h>
 
@@ -70,7 +72,7 @@ void one_stream(uint16_t port, const std::string& model, double rate, double fps
 
 struct Level {
   int streams = 0;
-  double chunk_p50 = 0, chunk_p99 = 0, e2e_p50 = 0, e2e_p99 = 0, compute_p99 = 0;
+  double chunk_p50 = 0, chunk_p99 = 0, e2e_p50 = 0, e2e_p99 = 0, compute_p50 = 0, compute_p99 = 0;
   bool sustained = false;
   std::string error;
 };
@@ -97,7 +99,9 @@ Level run_level(sv::Server& server, const sv::ModelEntry& m, int n, double secon
   l.chunk_p99 = sv::percentile(chunk, 0.99);
   l.e2e_p50 = sv::percentile(e2e, 0.5);
   l.e2e_p99 = sv::percentile(e2e, 0.99);
-  l.compute_p99 = server.metrics()["chunk_compute_ms"]["p99"].get<double>();
+  const nlohmann::json compute = server.metrics()["chunk_compute_ms"];  // the last 10 s of this level
+  l.compute_p50 = compute["p50"].get<double>();
+  l.compute_p99 = compute["p99"].get<double>();
   l.sustained = l.error.empty() && l.chunk_p99 < chunk_ms;
   return l;
 }
@@ -138,7 +142,7 @@ int main(int argc, char** argv) {
       const Level l = run_level(server, m, n, seconds, chunk_ms);
       std::cout << nlohmann::json{{"model", m.name}, {"streams", n}, {"chunk_ms", chunk_ms}, {"seconds", seconds},
                                   {"chunk_latency_ms", {{"p50", l.chunk_p50}, {"p99", l.chunk_p99}}},
-                                  {"server_compute_p99_ms", l.compute_p99},
+                                  {"server_compute_ms", {{"p50", l.compute_p50}, {"p99", l.compute_p99}}},
                                   {"end_to_end_ms", {{"p50", l.e2e_p50}, {"p99", l.e2e_p99}}},
                                   {"latency_s", m.model->meta()["latency_s"]},
                                   {"sustained", l.sustained}, {"error", l.error}}
