@@ -9,7 +9,7 @@
   resumed URL DB OUT           after a restart the two pages are stored and the rater goes on at page 2
   synth CSV STUDY STRICT       a larger answers CSV (and STRICT, the study with max_difference 30) with ties, zero differences and one inattentive rater
   scipy CSV STUDY RESULTS      results.json against scipy.stats (ttest_rel, wilcoxon, binomtest,
-                               t.interval) and Holm by hand, to 1e-9
+                               t.interval) and Holm by hand, to 1e-9 (the t intervals to 1e-7)
 """
 import csv
 import http.client
@@ -299,11 +299,11 @@ def holm(ps):
     return out
 
 
-def close(got, want, what):
+def close(got, want, what, tol=1e-9):
     if want is None or (isinstance(want, float) and math.isnan(want)):
         assert got is None, (what, got, want)
         return
-    assert abs(got - want) <= 1e-9 * max(1.0, abs(want)), (what, got, want, got - want)
+    assert abs(got - want) <= tol * max(1.0, abs(want)), (what, got, want, got - want)
 
 
 def scipy_check(path, study_path, results):
@@ -331,8 +331,12 @@ def scipy_check(path, study_path, results):
         close(c["mean"], float(np.mean(x)), "mean " + c["condition"])
         close(c["median"], float(np.median(x)), "median " + c["condition"])
         lo, hi = stats.t.interval(0.95, len(x) - 1, loc=np.mean(x), scale=stats.sem(x))
-        close(c["ci95"][0], lo, "ci low " + c["condition"])
-        close(c["ci95"][1], hi, "ci high " + c["condition"])
+        # The t quantile comes from Boost.Math's inverse incomplete beta in C++ and from
+        # scipy's stdtrit here: they agree to about 1e-9, not to the last bits (a run gave
+        # 2.0e-09 on a bound near 1), so the bounds are compared to 1e-7; a wrong level or
+        # degrees of freedom moves them by percent.
+        close(c["ci95"][0], lo, "ci low " + c["condition"], tol=1e-7)
+        close(c["ci95"][1], hi, "ci high " + c["condition"], tol=1e-7)
     tps, wps = [], []
     for pr, got in zip(m["pairs"], res["pairs"]):
         a = np.array([sc[pr[0]] for sc in kept.values() if pr[0] in sc and pr[1] in sc])
