@@ -8,12 +8,13 @@
 
 namespace motion::core {
 
+// yaml-cpp's lookup of an absent key in a const map gives an invalid node, whose type queries
+// (and assignment to it) throw YAML::InvalidNode; held as an undefined node, it is simply absent.
+// The handle is chosen at construction: YAML::Node's operator= assigns content, not the handle.
 ConfigNode::ConfigNode(YAML::Node node, std::string file, std::string path)
-    : node_(std::move(node)), file_(std::move(file)), path_(std::move(path)) {
-  // yaml-cpp's lookup of an absent key in a const map gives an invalid node, whose type
-  // queries throw YAML::InvalidNode; held here as an undefined node, it is simply absent.
-  if (!node_.IsDefined()) node_ = YAML::Node(YAML::NodeType::Undefined);
-}
+    : node_(node.IsDefined() ? std::move(node) : YAML::Node(YAML::NodeType::Undefined)),
+      file_(std::move(file)),
+      path_(std::move(path)) {}
 
 ConfigNode ConfigNode::load_file(const std::string& path) {
   std::ifstream in(path);
