@@ -9,25 +9,16 @@ the process's peak resident memory. Single-threaded. --hour: one hour of audio i
 seconds, peak memory: the Python twin of BM_SynthHour. int8 files (format_version 2) are
 loaded with the quantized engine their meta.json names selected.
 """
-import json
 import resource
 import sys
 import time
-import zipfile
 
 import numpy as np
 import torch
 
+from torchscript_model import load  # bench/torchscript_model.py
+
 torch.set_num_threads(1)  # and OPENBLAS_NUM_THREADS=1 from export_bench.sh
-
-
-def load(path):
-    with zipfile.ZipFile(path) as z:
-        meta = json.loads(z.read([n for n in z.namelist() if n.endswith("/extra/meta.json")][0]))
-    engine = meta.get("quantization", {}).get("engine")
-    if engine:
-        torch.backends.quantized.engine = engine
-    return torch.jit.load(path), meta
 
 
 def signal(seconds):

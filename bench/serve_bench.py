@@ -16,21 +16,13 @@ import json
 import math
 import os
 import time
-import zipfile
 
 import numpy as np
 import torch
 
+from torchscript_model import load  # bench/torchscript_model.py
+
 torch.set_num_threads(1)
-
-
-def load(path):
-    with zipfile.ZipFile(path) as z:
-        meta = json.loads(z.read([n for n in z.namelist() if n.endswith("/extra/meta.json")][0]))
-    engine = meta.get("quantization", {}).get("engine")
-    if engine:
-        torch.backends.quantized.engine = engine
-    return torch.jit.load(path), meta
 
 
 def empty(d):
@@ -90,12 +82,28 @@ class FrameMap:
     finish = push
 
 
-class Context:
+class History:
+    """Input rows kept from frame `start` on; `n` rows received so far."""
+
+    def __init__(self):
+        self.hist, self.start, self.n = None, 0, 0
+
+    def add(self, x):
+        self.hist = x if self.hist is None else torch.cat([self.hist, x])
+        self.n += x.shape[0]
+
+    def keep_from(self, keep):
+        if keep > self.start:
+            self.hist, self.start = self.hist[keep - self.start:].clone(), keep
+
+
+class Context(History):
     """Output u needs input u + right; the stage's forward on a slice, only new rows passed on."""
 
     def __init__(self, m, left, right):
+        super().__init__()
         self.m, self.l, self.r = m, left, right
-        self.hist, self.start, self.n, self.next = None, 0, 0, 0
+        self.next = 0
 
     def emit(self, u1, d):
         if u1 <= self.next:
@@ -104,13 +112,8 @@ class Context:
         y = self.m(self.hist[a - self.start:b - self.start])
         out = y[self.next - a:u1 - a]
         self.next = u1
-        keep = max(0, self.next - self.l)
-        self.hist, self.start = self.hist[keep - self.start:].clone(), keep
+        self.keep_from(max(0, self.next - self.l))
         return out
-
-    def add(self, x):
-        self.hist = x if self.hist is None else torch.cat([self.hist, x])
-        self.n += x.shape[0]
 
     def push(self, x):
         self.add(x)
@@ -140,12 +143,13 @@ class Sums:
         return out
 
 
-class WindowFilter:
+class WindowFilter(History):
     """Post-filter windows of N frames every H, filtered once complete and overlap-added."""
 
     def __init__(self, m, window, hop):
+        super().__init__()
         self.m, self.w, self.hop, self.weights = m, window, hop, m.weights
-        self.hist, self.sums, self.start, self.n, self.k, self.next = None, None, 0, 0, 0, 0
+        self.sums, self.k, self.next = None, 0, 0
 
     def run(self, k1):
         if k1 <= self.k:
@@ -168,14 +172,8 @@ class WindowFilter:
             return empty(d)
         out = self.sums.take(self.next, t1)
         self.next = t1
-        keep = self.k * self.hop
-        if keep > self.start:
-            self.hist, self.start = self.hist[keep - self.start:].clone(), keep
+        self.keep_from(self.k * self.hop)
         return out
-
-    def add(self, x):
-        self.hist = x if self.hist is None else torch.cat([self.hist, x])
-        self.n += x.shape[0]
 
     def push(self, x):
         self.add(x)

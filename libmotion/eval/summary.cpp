@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <string>
+#include <utility>
 
 #include "libmotion/core/error.h"
 
@@ -79,6 +80,31 @@ nlohmann::json Summary::to_json() const {
           {"beat_alignment_ref", beat_alignment_ref}};
 }
 
+namespace {
+
+// The summary's per-recording means, by their results.json key (the TWV and counts aside).
+const std::vector<std::pair<const char*, double Summary::*>>& mean_fields() {
+  static const std::vector<std::pair<const char*, double Summary::*>> f = {
+      {"nmse", &Summary::nmse},
+      {"local_cca", &Summary::local_cca},
+      {"mse", &Summary::mse},
+      {"speed", &Summary::speed},
+      {"acceleration", &Summary::acceleration},
+      {"jerk", &Summary::jerk},
+      {"speed_ref", &Summary::speed_ref},
+      {"acceleration_ref", &Summary::acceleration_ref},
+      {"jerk_ref", &Summary::jerk_ref},
+      {"hellinger_speed", &Summary::hellinger_speed},
+      {"hellinger_acceleration", &Summary::hellinger_acceleration},
+      {"hellinger_jerk", &Summary::hellinger_jerk},
+      {"mae", &Summary::mae},
+      {"beat_alignment", &Summary::beat_alignment},
+      {"beat_alignment_ref", &Summary::beat_alignment_ref}};
+  return f;
+}
+
+}  // namespace
+
 Summary Summary::from_json(const nlohmann::json& j) {
   auto num = [](const nlohmann::json& o, const char* key) {
     if (!o.is_object() || !o.contains(key)) throw UsageError(std::string("summary: missing key '") + key + "'");
@@ -94,9 +120,6 @@ Summary Summary::from_json(const nlohmann::json& j) {
   };
   Summary s;
   s.sequences = count(j, "sequences");
-  s.nmse = num(j, "nmse");
-  s.local_cca = num(j, "local_cca");
-  s.mse = num(j, "mse");
   if (!j.is_object() || !j.contains("twv")) throw UsageError("summary: missing key 'twv'");
   const auto& t = j.at("twv");
   s.twv.p_miss = num(t, "p_miss");
@@ -105,18 +128,7 @@ Summary Summary::from_json(const nlohmann::json& j) {
   s.twv.n_true = count(t, "n_true");
   s.twv.n_correct = count(t, "n_correct");
   s.twv.n_spurious = count(t, "n_spurious");
-  s.speed = num(j, "speed");
-  s.acceleration = num(j, "acceleration");
-  s.jerk = num(j, "jerk");
-  s.speed_ref = num(j, "speed_ref");
-  s.acceleration_ref = num(j, "acceleration_ref");
-  s.jerk_ref = num(j, "jerk_ref");
-  s.hellinger_speed = num(j, "hellinger_speed");
-  s.hellinger_acceleration = num(j, "hellinger_acceleration");
-  s.hellinger_jerk = num(j, "hellinger_jerk");
-  s.mae = num(j, "mae");
-  s.beat_alignment = num(j, "beat_alignment");
-  s.beat_alignment_ref = num(j, "beat_alignment_ref");
+  for (const auto& [key, field] : mean_fields()) s.*field = num(j, key);
   return s;
 }
 
@@ -138,12 +150,10 @@ Summary mean_over(const std::vector<Summary>& per_subject) {
   m.twv.p_miss = mean([](const Summary& s) { return s.twv.p_miss; });
   m.twv.p_fa = mean([](const Summary& s) { return s.twv.p_fa; });
   m.twv.twv = mean([](const Summary& s) { return s.twv.twv; });
-  for (double Summary::*f :
-       {&Summary::nmse, &Summary::local_cca, &Summary::mse, &Summary::speed, &Summary::acceleration, &Summary::jerk,
-        &Summary::speed_ref, &Summary::acceleration_ref, &Summary::jerk_ref, &Summary::hellinger_speed,
-        &Summary::hellinger_acceleration, &Summary::hellinger_jerk, &Summary::mae, &Summary::beat_alignment,
-        &Summary::beat_alignment_ref})
+  for (const auto& key_field : mean_fields()) {
+    const auto f = key_field.second;
     m.*f = mean([f](const Summary& s) { return s.*f; });
+  }
   return m;
 }
 
