@@ -1,28 +1,24 @@
 // Training throughput of the thesis's networks at their batch sizes: one training step as the
-// trainer makes it (FusedAdam, gradients dropped instead of zeroed and the dense layers' weight
-// gradients recycled, forward, loss, backward, Adam step) per iteration. Counters: frames_per_s on wall time (UseRealTime), cpu_ms =
+// trainer makes it (FusedAdam, gradients dropped instead of zeroed, forward, loss, backward,
+// Adam step) per iteration. Counters: frames_per_s on wall time (UseRealTime), cpu_ms =
 // process CPU time per step (all threads; the figure to compare while the machine is loaded),
 // frames_per_cpu_s, and for the FNN M and the matmul GFLOP/s on both clocks. BM_FnnM_Phases
 // splits the FNN step into drop/zero gradients, forward + loss, backward, Adam (wall and CPU ms
-// each), with torch::optim::Adam (arg 0) and FusedAdam (arg 1); BM_FnnM_Gemms times the step's matrix
-// products alone; BM_FnnM_PeakRatio the step and the 2048² matmul in turn, for their ratio;
-// BM_WeightGradBeta what the BLAS's zeroing of fresh weight gradients costs;
-// BM_NormalizedMse the frame-to-sequence loss alone, plain expression (arg 0)
-// and fused (arg 1). Argument intra_op: threads.
-// Python counterpart: bench/train_bench.py; bench/train_bench.sh runs both, side by side.
+// each), with torch::optim::Adam (arg 0) and FusedAdam (arg 1); BM_FnnM_Gemms times the step's
+// matrix products alone; BM_FnnM_PeakRatio the step and the 2048² matmul in turn, for their
+// ratio; BM_NormalizedMse the frame-to-sequence loss alone, plain expression (arg 0) and fused
+// (arg 1). Argument intra_op: threads.
+// Python counterpart: bench/train_bench.py; bench/train_bench.sh runs both, interleaved.
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
 #include <time.h>
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <vector>
 
-#include "libmotion/core/allocator.h"
-#include "libmotion/core/parallel.h"
-#include "libmotion/core/threads.h"
+#include "libmotion/cpu/blas_threads.h"
 #include "libmotion/nn/cccae.h"
 #include "libmotion/nn/double_dcccae.h"
 #include "libmotion/nn/frame_to_sequence.h"
@@ -109,7 +105,6 @@ void run_steps(benchmark::State& state, NetworkImpl& net, const torch::Tensor& x
                const torch::Tensor& y, int64_t frames_per_step, double flops_per_step = 0) {
   torch::set_num_threads(static_cast<int>(state.range(0)));
   FusedAdam opt(net.parameters(), torch::optim::AdamOptions(2e-4));
-  opt.set_recycle_gradients(true);
   net.train();
   auto step = [&] { return train_step(net, opt, x, y); };
   step();  // warm-up (allocates the Adam state)
@@ -133,7 +128,7 @@ void BM_FnnM(benchmark::State& state) {  // ch. 3 regressor M on a 30-dim featur
 
 // Where the FNN step's time goes, per phase, in wall ms (*_ms) and process CPU ms (*_cpu_ms).
 // Arg fused 0: torch::optim::Adam with zero_grad() (zeroed gradients, accumulated into);
-// 1: FusedAdam, gradients dropped. Arg opt_threads: FusedAdam's update threads.
+// 1: FusedAdam, gradients dropped. One intra-op thread.
 void BM_FnnM_Phases(benchmark::State& state) {
   torch::set_num_threads(1);
   torch::manual_seed(0);
@@ -143,8 +138,6 @@ void BM_FnnM_Phases(benchmark::State& state) {
   const bool fused = state.range(0) == 1;
   torch::optim::Adam plain(net.parameters(), torch::optim::AdamOptions(2e-4));
   FusedAdam fast(net.parameters(), torch::optim::AdamOptions(2e-4));
-  fast.set_threads(static_cast<int>(state.range(1)));
-  fast.set_recycle_gradients(true);
   double cpu[4] = {0, 0, 0, 0}, wall[4] = {0, 0, 0, 0};
   auto step = [&](bool timed) {
     double c = cpu_seconds(), w = wall_seconds();
@@ -213,38 +206,6 @@ void BM_FnnM_Gemms(benchmark::State& state) {
   set_counters(state, timed_cpu(state, [&] { gemms.run(); }), 0, dense_step_flops(kFnnSizes, b));
 }
 
-// What the BLAS's β = 0 pass costs in the weight gradients of the FNN's three large layers
-// (batch 256): C = Gᵀ·x into a preallocated C with β = 0 (the BLAS first zeroes C, as every
-// fresh gradient is made) and with β = 1 (accumulated onto C, no zeroing pass), the two in turn
-// in every iteration. Counters: medians of the three products' summed wall ms for each β.
-void BM_WeightGradBeta(benchmark::State& state) {
-  torch::set_num_threads(1);
-  torch::manual_seed(0);
-  const int64_t b = 256;
-  struct Grad {
-    torch::Tensor g, x, c;
-  };
-  std::vector<Grad> grads;
-  for (size_t i = 0; i < 3; ++i) {
-    const int64_t n = kFnnSizes[i], k = kFnnSizes[i + 1];
-    grads.push_back({torch::randn({b, k}), torch::randn({b, n}), torch::zeros({k, n})});
-  }
-  auto pass = [&](double beta) {
-    const double t0 = wall_seconds();
-    for (auto& g : grads) torch::addmm_out(g.c, g.c, g.g.t(), g.x, beta, 1.0);
-    return wall_seconds() - t0;
-  };
-  pass(0);
-  pass(1);
-  std::vector<double> t0, t1;
-  for (auto _ : state) {
-    t0.push_back(pass(0));
-    t1.push_back(pass(1));
-  }
-  state.counters["beta0_ms"] = 1e3 * median(t0);
-  state.counters["beta1_ms"] = 1e3 * median(t1);
-}
-
 void BM_LstmMR(benchmark::State& state) {  // ch. 4 MR: 32 runs of 100 frames (ours)
   torch::manual_seed(0);
   RegressorImpl net(RegressorOptions::mr(30));
@@ -292,59 +253,6 @@ void BM_NormalizedMse(benchmark::State& state) {
   state.counters["cpu_ms"] = 1e3 * cpu / static_cast<double>(state.iterations());
 }
 
-// FNN M's first two layers (1530 → 4096 → 2048, tanh, batch 256), forward + backward without
-// the optimiser, three ways in turn within every iteration, so that all three see the same
-// machine (its speed drifts by 15-30 % between runs): the plain torch::nn::functional::linear +
-// torch::tanh, and nn::dense (bias rows, tanh, tanh's gradient and the bias gradient fused) on
-// 1 and on 2 element-wise threads. Counters: median wall ms of each forward and backward.
-void BM_DenseTanh(benchmark::State& state) {
-  torch::set_num_threads(1);
-  torch::manual_seed(0);
-  auto x = torch::randn({256, 1530});
-  auto w1 = (torch::randn({4096, 1530}) * 0.02).requires_grad_(true);
-  auto b1 = torch::zeros({4096}).requires_grad_(true);
-  auto w2 = (torch::randn({2048, 4096}) * 0.02).requires_grad_(true);
-  auto b2 = torch::zeros({2048}).requires_grad_(true);
-  auto g = torch::randn({256, 2048});
-  const int saved = motion::core::elementwise_threads();
-  std::vector<double> times[3][2];
-  auto pass = [&](int mode, bool timed) {
-    motion::core::set_elementwise_threads(mode == 2 ? 2 : 1);
-    auto layer = [mode](const torch::Tensor& h, const torch::Tensor& w, const torch::Tensor& b) {
-      return mode > 0 ? dense(h, w, b, Activation::kTanh)
-                      : torch::tanh(torch::nn::functional::linear(h, w, b));
-    };
-    for (auto* p : {&w1, &b1, &w2, &b2}) p->mutable_grad() = torch::Tensor();
-    const double t0 = wall_seconds();
-    auto y = layer(layer(x, w1, b1), w2, b2);
-    const double t1 = wall_seconds();
-    y.backward(g);
-    const double t2 = wall_seconds();
-    if (timed) {
-      times[mode][0].push_back(t1 - t0);
-      times[mode][1].push_back(t2 - t1);
-    }
-  };
-  for (int m = 0; m < 3; ++m) pass(m, false);
-  for (auto _ : state)
-    for (int m = 0; m < 3; ++m) pass(m, true);
-  motion::core::set_elementwise_threads(saved);
-  const char* names[3] = {"plain", "dense1", "dense2"};
-  for (int m = 0; m < 3; ++m)
-    for (int k = 0; k < 2; ++k) {
-      state.counters[std::string(names[m]) + (k ? "_bwd_ms" : "_fwd_ms")] = 1e3 * median(times[m][k]);
-    }
-}
-
-// One call of core::parallel_chunks with two empty chunks on 2 threads: what handing work to
-// the waiting helper and waiting for it back costs (wall time per call).
-void BM_HelperCall(benchmark::State& state) {
-  std::atomic<int64_t> sink{0};
-  for (auto _ : state)
-    motion::core::parallel_chunks(2, 2, [&sink](int64_t c) { sink.fetch_add(c); });
-  benchmark::DoNotOptimize(sink.load());
-}
-
 void BM_DoubleDcccae(benchmark::State& state) {  // ch. 5 embedding, batch 4096
   torch::manual_seed(0);
   DoubleDcccaeImpl net(DoubleDcccaeOptions{});
@@ -354,38 +262,24 @@ void BM_DoubleDcccae(benchmark::State& state) {  // ch. 5 embedding, batch 4096
 // The FNN M step (one intra-op thread, as BM_FnnM) and the 2048² matmul of BM_MatmulPeak in
 // turn in every iteration, each timed on its own: on a host whose speed drifts by 15-30 %
 // between runs, the ratio of the two is then measured over the same minutes. Arg products 0:
-// the step as the trainer makes it, and after the matmul the same step of a second, identical
-// network whose optimiser does not recycle gradients (train/optim.h); products 1: the step's
-// matrix products alone (as BM_FnnM_Gemms). Counters: the medians of the wall ms, their
-// GFLOP/s, and peak_pct = the median over iterations of (step GFLOP/s) / (matmul GFLOP/s of
-// the same iteration) in %; *_fresh the same for the step without recycled gradients.
+// the step as the trainer makes it; 1: the step's matrix products alone (as BM_FnnM_Gemms).
+// Counters: the medians of the wall ms, their GFLOP/s, and peak_pct = the median over
+// iterations of (step GFLOP/s) / (matmul GFLOP/s of the same iteration) in %.
 void BM_FnnM_PeakRatio(benchmark::State& state) {
   torch::set_num_threads(1);
   const bool products = state.range(0) == 1;
   const int64_t b = state.range(1), n = 2048;
-  struct Net {
-    RegressorImpl net;
-    FusedAdam opt;
-    explicit Net(bool recycle)
-        : net(RegressorOptions::m(30)), opt(net.parameters(), torch::optim::AdamOptions(2e-4)) {
-      opt.set_recycle_gradients(recycle);
-      net.train();
-    }
-  };
-  std::unique_ptr<Net> nets[2];
-  for (int k = 0; k < (products ? 0 : 2); ++k) {
-    torch::manual_seed(0);  // the same weights for both
-    nets[k] = std::make_unique<Net>(k == 0);
-  }
+  torch::manual_seed(0);
+  RegressorImpl net(RegressorOptions::m(30));
+  FusedAdam opt(net.parameters(), torch::optim::AdamOptions(2e-4));
+  net.train();
   auto x = torch::randn({b, 1530}), y = torch::randn({b, 3});
   FnnGemms gemms(products ? b : 1);
-  auto step = [&](int k) {
-    if (products) {
+  auto step = [&] {
+    if (products)
       gemms.run();
-      return;
-    }
-    auto& [net, opt] = *nets[k];
-    benchmark::DoNotOptimize(train_step(net, opt, x, y).data_ptr());
+    else
+      benchmark::DoNotOptimize(train_step(net, opt, x, y).data_ptr());
   };
   auto ma = torch::randn({n, n}), mb = torch::randn({n, n}), mc = torch::empty({n, n});
   auto matmul = [&] {
@@ -397,28 +291,21 @@ void BM_FnnM_PeakRatio(benchmark::State& state) {
     f();
     return wall_seconds() - t0;
   };
-  step(0);
-  if (!products) step(1);
+  step();
   matmul();
   const double step_flops = dense_step_flops(kFnnSizes, b), mm_flops = 2.0 * n * n * n;
-  std::vector<double> step_s[2], mm_s, pct[2];
+  std::vector<double> step_s, mm_s, pct;
   for (auto _ : state) {
-    step_s[0].push_back(timed([&] { step(0); }));
+    step_s.push_back(timed(step));
     mm_s.push_back(timed(matmul));
-    if (!products) step_s[1].push_back(timed([&] { step(1); }));
-    for (int k = 0; k < (products ? 1 : 2); ++k)
-      pct[k].push_back(100.0 * (step_flops / step_s[k].back()) / (mm_flops / mm_s.back()));
+    pct.push_back(100.0 * (step_flops / step_s.back()) / (mm_flops / mm_s.back()));
   }
-  const double mm = median(mm_s);
+  const double mm = median(mm_s), sm = median(step_s);
   state.counters["matmul_ms"] = 1e3 * mm;
   state.counters["matmul_GFLOP_per_s"] = mm_flops / mm / 1e9;
-  for (int k = 0; k < (products ? 1 : 2); ++k) {
-    const std::string suffix = k ? "_fresh" : "";
-    const double sm = median(step_s[k]);
-    state.counters["step_ms" + suffix] = 1e3 * sm;
-    state.counters["step_GFLOP_per_s" + suffix] = step_flops / sm / 1e9;
-    state.counters["peak_pct" + suffix] = median(pct[k]);
-  }
+  state.counters["step_ms"] = 1e3 * sm;
+  state.counters["step_GFLOP_per_s"] = step_flops / sm / 1e9;
+  state.counters["peak_pct"] = median(pct);
 }
 
 void BM_MatmulPeak(benchmark::State& state) {  // float32 [2048, 2048] x [2048, 2048]
@@ -439,31 +326,22 @@ void BM_MatmulPeak(benchmark::State& state) {  // float32 [2048, 2048] x [2048, 
 
 // Wall-clock rates (UseRealTime): intra-op threads run outside the benchmark thread.
 BENCHMARK(BM_MatmulPeak)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Cccae)->ArgName("intra_op")->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Cccae)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 // batch 256 is the recipes' (ours); 1024 shows what the per-step costs that grow with the
 // weights, not the batch (Adam, OpenBLAS packing the weight matrices), amount to.
 BENCHMARK(BM_FnnM)->ArgNames({"intra_op", "batch"})->Args({1, 256})->Args({2, 256})->Args({1, 1024})->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FnnM_Gemms)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FnnM_PeakRatio)->ArgNames({"products", "batch"})->Args({0, 256})->Args({1, 256})->Args({0, 1024})->MinTime(4)->UseRealTime()->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_WeightGradBeta)->UseRealTime()->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_FnnM_Phases)->ArgNames({"fused", "opt_threads"})->Args({0, 1})->Args({1, 1})->Args({1, 2})->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FnnM_Phases)->ArgName("fused")->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LstmMR)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Iterations(3)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LstmMR2)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Iterations(3)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_PostFilter)->ArgName("intra_op")->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_FrameToSequence)->ArgName("intra_op")->Arg(1)->UseRealTime()->Iterations(5)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PostFilter)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FrameToSequence)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Iterations(5)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_NormalizedMse)->ArgName("fused")->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_DenseTanh)->UseRealTime()->MinTime(3)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_HelperCall)->UseRealTime()->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_DoubleDcccae)->ArgName("intra_op")->Arg(1)->UseRealTime()->Iterations(1)->Unit(benchmark::kMillisecond);
-// The allocator and the fused Adam's threads as the library's processes set them
-// (core/allocator.h, core/threads.h): MOTION_MALLOC=system measures with the C library's
-// allocator, MOTION_OPTIMIZER_THREADS=N with N update threads (intra-op threads are per case).
+BENCHMARK(BM_DoubleDcccae)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Iterations(1)->Unit(benchmark::kMillisecond);
+// The BLAS's own thread count (OpenBLAS: one per CPU unless OPENBLAS_NUM_THREADS says otherwise).
 int main(int argc, char** argv) {
-  const std::string alloc = motion::core::install_caching_allocator();
-  benchmark::AddCustomContext("allocator", alloc);
-  const int optimizer = motion::core::ThreadConfig::from_env().optimizer;
-  motion::core::set_optimizer_threads(optimizer);
-  benchmark::AddCustomContext("optimizer_threads", std::to_string(optimizer));
+  benchmark::AddCustomContext("blas_threads", std::to_string(motion::cpu::blas_threads()));
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();

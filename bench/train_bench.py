@@ -6,7 +6,8 @@ target variance of ones, as the C++ networks' target_variance buffer) and Adam s
 timed on the wall clock and in process CPU time (all threads).
 The CCA term is Deep CCA with autograd through eigh in float64 (the usual Python
 implementation). Threads: MOTION_INTRA_OP_THREADS (default 1) unless a benchmark sets 2.
-Usage: /usr/bin/python3 bench/train_bench.py [--only A,B] [--skip C] [--json FILE]"""
+Usage: /usr/bin/python3 bench/train_bench.py [--only A,B] [--skip C] [--threads 1,2] [--json FILE]
+(bench/train_bench.sh runs one case and thread count per call, in turn with its C++ twin)."""
 import argparse
 import json
 import os
@@ -205,7 +206,7 @@ MR2 = [("lstm", 256), 2048, 1024, 512, 256, ("lstm", 64)]
 def cases():
     r = torch.randn
     fnn = dense_step_flops([1530] + FNN + [3], 256)
-    yield "Cccae", [1], lambda: (Cccae([100, 512, 256, 30]), r(256, 100), r(256, 3)), 256, 0, {}
+    yield "Cccae", [1, 2], lambda: (Cccae([100, 512, 256, 30]), r(256, 100), r(256, 3)), 256, 0, {}
     yield "FnnM", [1, 2], lambda: (Regressor(1530, FNN), r(256, 1530), r(256, 3)), 256, fnn, {}
     # The same step with PyTorch's faster options (multi-tensor Adam, gradients set to None).
     yield ("FnnM_foreach", [1], lambda: (Regressor(1530, FNN), r(256, 1530), r(256, 3)), 256, fnn,
@@ -214,22 +215,24 @@ def cases():
            3200, 0, {})
     yield ("LstmMR2", [1, 2], lambda: (Regressor(1530, MR2), r(32, 100, 1530), r(32, 100, 3)),
            3200, 0, {})
-    yield ("PostFilter", [1], lambda: (Mse(mlp([150, 256, 64, 256, 150]), 150),) + (r(256, 150),) * 2,
+    yield ("PostFilter", [1, 2], lambda: (Mse(mlp([150, 256, 64, 256, 150]), 150),) + (r(256, 150),) * 2,
            256, 0, {})
-    yield ("FrameToSequence", [1],
+    yield ("FrameToSequence", [1, 2],
            lambda: (Mse(nn.Sequential(mlp([256, 512, 512, 90]), mlp([90, 256, 512, 1350])), 1350),
                     r(4096, 256), r(4096, 1350)), 4096, 0, {})
-    yield "DoubleDcccae", [1], lambda: (DoubleDcccae(), r(4096, 3500), r(4096, 1350)), 4096, 0, {}
+    yield "DoubleDcccae", [1, 2], lambda: (DoubleDcccae(), r(4096, 3500), r(4096, 1350)), 4096, 0, {}
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--only", default="", help="comma-separated case names")
     ap.add_argument("--skip", default="", help="comma-separated case names")
+    ap.add_argument("--threads", default="", help="comma-separated intra-op thread counts")
     ap.add_argument("--json", default="", help="also write the results as JSON lines here")
     args = ap.parse_args()
     only = set(filter(None, args.only.split(",")))
     skip = set(filter(None, args.skip.split(",")))
+    only_threads = {int(t) for t in filter(None, args.threads.split(","))}
     out = open(args.json, "w") if args.json else None
 
     def emit(rec):
@@ -242,7 +245,7 @@ def main():
             out.write(json.dumps(rec) + "\n")
             out.flush()
 
-    for th in (1, 2):
+    for th in (1, 2) if not only or "MatmulPeak" in only else ():
         torch.set_num_threads(th)
         w, c = matmul_peak()
         emit({"name": "MatmulPeak", "threads": th, "GFLOP_per_s": w, "GFLOP_per_cpu_s": c})
@@ -254,6 +257,8 @@ def main():
         if (only and name not in only) or name in skip:
             continue
         for th in threads:
+            if only_threads and th not in only_threads:
+                continue
             torch.set_num_threads(th)
             torch.manual_seed(0)
             net, x, y = make()

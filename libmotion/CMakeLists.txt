@@ -12,21 +12,17 @@ target_include_directories(motion PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(motion
   PUBLIC torch yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE PkgConfig::sndfile PkgConfig::soxr PkgConfig::xxhash PkgConfig::sleef SQLite::SQLite3)
+  PRIVATE PkgConfig::sndfile PkgConfig::soxr PkgConfig::xxhash SQLite::SQLite3)
 target_compile_options(motion PRIVATE ${MOTION_WARNINGS})
 if(MOTION_USE_PCH)
   target_precompile_headers(motion PRIVATE <torch/torch.h> <string> <vector> <memory>)
 endif()
 # The Adam update loop: no LibTorch, so no precompiled header; -fno-math-errno lets the square
-# root vectorise (train/adam_kernel.h).
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/train/adam_kernel.cpp PROPERTIES
-  SKIP_PRECOMPILE_HEADERS ON COMPILE_OPTIONS "-fno-math-errno")
-# The dense layers' element-wise passes: no LibTorch either; -O3 vectorises the loops whose
-# trip counts are only known at run time; SLEEF's vector tanh (nn/dense_kernel.h).
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/nn/dense_kernel.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/core/parallel.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/nn/dense_kernel.cpp PROPERTIES
-  COMPILE_OPTIONS "-fno-math-errno;-O3")
+# root vectorise (cpu/adam_kernel.h).
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/cpu/adam_kernel.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/cpu/blas_threads.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/cpu/adam_kernel.cpp PROPERTIES
+  COMPILE_OPTIONS "-fno-math-errno")
 
 # The browser viewer (eval/viewer.h): three.js r111 from Debian's libjs-three and the page's own
 # files under eval/viewer/ are compiled into the library, so `motion view` writes self-contained

@@ -9,7 +9,7 @@ build_pkgs=(
   g++ cmake ninja-build ccache pkg-config
   libtorch-dev libopenblas0-pthread
   libsndfile1-dev libsoxr-dev libyaml-cpp-dev libspdlog-dev libfmt-dev
-  catch2 libcli11-dev nlohmann-json3-dev libxxhash-dev libbenchmark-dev libsleef-dev
+  catch2 libcli11-dev nlohmann-json3-dev libxxhash-dev libbenchmark-dev
   libjs-three libboost-dev libsqlite3-dev
 )
 # Reference tools and data the tests compare against.

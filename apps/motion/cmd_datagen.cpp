@@ -1,5 +1,7 @@
 // `motion datagen`: writes a synthetic corpus in the UoE, IEMOCAP or Trinity layout
 // (libmotion/data/synth/corpus.h, docs/synthetic_corpora.md).
+#include <ATen/Parallel.h>
+
 #include <chrono>
 
 #include "command.h"
@@ -49,6 +51,8 @@ motion::app::Registrar reg(
         c.sample_rate = o->sample_rate;
         c.truth = o->truth;
         c.jobs = o->jobs;
+        // The recordings run on LibTorch's intra-op threads (data/synth/corpus.h).
+        if (o->jobs > at::get_num_threads()) at::set_num_threads(o->jobs);
         const auto t0 = std::chrono::steady_clock::now();
         const auto s = motion::data::synth::write_corpus(o->out, c);
         const double sec =

@@ -1,8 +1,9 @@
-// `motion info`: versions, the BLAS library actually loaded, thread settings.
+// `motion info`: versions, the BLAS library actually loaded, thread settings and the
+// measured default thread settings of each network.
 #include <torch/torch.h>
 
 #include "command.h"
-#include "libmotion/core/allocator.h"
+#include "libmotion/cpu/blas_threads.h"
 #include "libmotion/core/threads.h"
 #include "libmotion/core/version.h"
 
@@ -19,11 +20,14 @@ motion::app::Registrar reg("info", "Print versions, the loaded BLAS and thread s
                                j["torch"] = TORCH_VERSION;
                                j["blas"] = motion::core::loaded_blas_name();
                                j["blas_path"] = motion::core::loaded_blas_path();
-                               j["allocator"] = motion::core::allocator_summary();
                                j["threads"] = {{"intra_op", torch::get_num_threads()},
                                                {"inter_op", torch::get_num_interop_threads()},
-                                               {"optimizer", motion::core::optimizer_threads()},
-                                               {"elementwise", motion::core::elementwise_threads()}};
+                                               {"blas", motion::cpu::blas_threads()}};
+                               // The defaults per network (core/threads.h), as measured.
+                               nlohmann::json per;
+                               for (const auto& [name, intra] : motion::core::network_thread_defaults())
+                                 per[name] = {{"intra_op", intra}};
+                               j["default_threads"] = per;
                                motion::app::print_json(j);
                                return 0;
                              };

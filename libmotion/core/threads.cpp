@@ -1,43 +1,36 @@
 #include "libmotion/core/threads.h"
 
-#include "libmotion/core/allocator.h"
-
 #include <torch/torch.h>
 
-#include <algorithm>
-#include <atomic>
 #include <cstdlib>
 #include <fstream>
 #include <string>
-#include <thread>
 
 namespace motion::core {
 
-namespace {
-std::atomic<int> g_optimizer_threads{ThreadConfig::default_optimizer_threads()};
-std::atomic<int> g_elementwise_threads{ThreadConfig::default_optimizer_threads()};
-}  // namespace
+const std::vector<std::pair<std::string, int>>& network_thread_defaults() {
+  // bench/train_bench.sh, 3 interleaved rounds (docs/performance.md, "Threads"): one intra-op
+  // thread was the faster for every step; OpenBLAS's own threads use the second core.
+  static const std::vector<std::pair<std::string, int>> table{
+      {"cccae", 1}, {"regressor_m", 1}, {"regressor_mr", 1}, {"regressor_mr2", 1},
+      {"postfilter", 1}, {"frame_to_sequence", 1}, {"double_dcccae", 1}};
+  return table;
+}
 
-void set_optimizer_threads(int threads) { g_optimizer_threads = std::max(1, threads); }
-int optimizer_threads() { return g_optimizer_threads; }
-void set_elementwise_threads(int threads) { g_elementwise_threads = std::max(1, threads); }
-int elementwise_threads() { return g_elementwise_threads; }
-
-int ThreadConfig::default_optimizer_threads() {
-  return std::thread::hardware_concurrency() >= 2 ? 2 : 1;
+ThreadConfig ThreadConfig::for_network(const std::string& network) {
+  ThreadConfig c;
+  for (const auto& [name, intra] : network_thread_defaults())
+    if (name == network) c.intra_op = intra;
+  return c;
 }
 
 ThreadConfig ThreadConfig::from_config(const ConfigNode& node) {
   ThreadConfig c;
-  node.check_keys({"intra_op", "inter_op", "optimizer", "elementwise"});
+  node.check_keys({"intra_op", "inter_op"});
   node.get("intra_op", c.intra_op);
   node.get("inter_op", c.inter_op);
-  node.get("optimizer", c.optimizer);
-  node.get("elementwise", c.elementwise);
   if (c.intra_op < 1) node.fail("intra_op", "must be >= 1");
   if (c.inter_op < 1) node.fail("inter_op", "must be >= 1");
-  if (c.optimizer < 1) node.fail("optimizer", "must be >= 1");
-  if (c.elementwise < 1) node.fail("elementwise", "must be >= 1");
   return c;
 }
 
@@ -53,8 +46,6 @@ ThreadConfig ThreadConfig::from_env(ThreadConfig base) {
   };
   read("MOTION_INTRA_OP_THREADS", base.intra_op);
   read("MOTION_INTER_OP_THREADS", base.inter_op);
-  read("MOTION_OPTIMIZER_THREADS", base.optimizer);
-  read("MOTION_ELEMENTWISE_THREADS", base.elementwise);
   base.validate();
   return base;
 }
@@ -62,19 +53,11 @@ ThreadConfig ThreadConfig::from_env(ThreadConfig base) {
 void ThreadConfig::validate() const {
   if (intra_op < 1) throw ConfigError("", 0, "threads.intra_op", "must be >= 1");
   if (inter_op < 1) throw ConfigError("", 0, "threads.inter_op", "must be >= 1");
-  if (optimizer < 1) throw ConfigError("", 0, "threads.optimizer", "must be >= 1");
-  if (elementwise < 1) throw ConfigError("", 0, "threads.elementwise", "must be >= 1");
 }
 
 void ThreadConfig::apply() const {
   validate();
-  // Once per process, from the environment (allocator.h): the processes that set up threads
-  // are the ones that train and synthesise.
-  static const bool allocator_set = (install_caching_allocator(), true);
-  (void)allocator_set;
   torch::set_num_threads(intra_op);
-  set_optimizer_threads(optimizer);
-  set_elementwise_threads(elementwise);
   // The inter-op pool can only be sized once, before it starts; later calls are ignored.
   static bool inter_set = false;
   if (!inter_set) {
@@ -87,8 +70,7 @@ void ThreadConfig::apply() const {
 }
 
 std::string ThreadConfig::to_string() const {
-  return "intra_op=" + std::to_string(intra_op) + " inter_op=" + std::to_string(inter_op) +
-         " optimizer=" + std::to_string(optimizer) + " elementwise=" + std::to_string(elementwise);
+  return "intra_op=" + std::to_string(intra_op) + " inter_op=" + std::to_string(inter_op);
 }
 
 std::string loaded_blas_path() {

@@ -62,9 +62,9 @@ torch::Tensor MlpImpl::forward_range(const torch::Tensor& x, int64_t begin, int6
   for (int64_t i = begin; i < end; ++i) {
     const auto& l = layers_[static_cast<size_t>(i)];
     if (i + 1 == num_layers()) {
-      h = dense(h, l->weight, l->bias, options_.output_activation());
+      h = apply_activation(options_.output_activation(), l->forward(h));
     } else {
-      h = dense(h, l->weight, l->bias, options_.activation());
+      h = apply_activation(options_.activation(), l->forward(h));
       if (options_.dropout() > 0) h = torch::dropout(h, options_.dropout(), is_training());
     }
   }

@@ -23,15 +23,6 @@ Activation parse_activation(const std::string& name);
 std::string activation_name(Activation a);
 torch::Tensor apply_activation(Activation a, const torch::Tensor& x);
 
-// One dense layer and its activation: a(x·wᵀ + b) for x [..., in], w [out, in], b [out] or
-// undefined. For tanh on CPU float32/float64 the bias rows, the tanh and, in backward, tanh's
-// gradient with the bias gradient are fused passes on core::elementwise_threads() threads
-// (nn/dense_kernel.h); the values equal torch::tanh(linear(x, w, b)) bit for bit (for
-// contiguous or 2-D x), the gradients agree to rounding. Other activations: the plain LibTorch
-// expression.
-torch::Tensor dense(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b,
-                    Activation a);
-
 struct MlpOptions {
   MlpOptions(std::vector<int64_t> sizes) : sizes_(std::move(sizes)) {}  // NOLINT
   // Layer widths including input and output: {in, h1, ..., out}; at least two entries.

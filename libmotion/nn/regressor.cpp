@@ -3,6 +3,7 @@
 #include <torch/torch.h>
 
 #include "libmotion/core/error.h"
+#include "libmotion/cpu/lstm.h"
 
 namespace motion::nn {
 
@@ -98,14 +99,27 @@ std::pair<torch::Tensor, RecurrentState> RegressorImpl::forward_with_state(
   for (int64_t i = 0; i < layers; ++i) {
     const auto idx = static_cast<size_t>(i);
     if (lstm_[idx]) {
-      torch::optional<std::tuple<torch::Tensor, torch::Tensor>> s;
-      if (!state.empty()) s = state[k];
-      auto r = lstm_[idx]->forward(h, s);
-      h = std::get<0>(r);
-      next.push_back(std::get<1>(r));
+      if (!h.device().is_cpu()) {
+        torch::optional<std::tuple<torch::Tensor, torch::Tensor>> s;
+        if (!state.empty()) s = state[k];
+        auto r = lstm_[idx]->forward(h, s);
+        h = std::get<0>(r);
+        next.push_back(std::get<1>(r));
+      } else {
+        // cpu/lstm.h: the same layer with batched weight gradients (libmotion/cpu/README.md).
+        const auto w = lstm_[idx]->all_weights();  // w_ih, w_hh, b_ih, b_hh
+        torch::Tensor h0, c0;
+        if (!state.empty()) {
+          h0 = std::get<0>(state[k]).squeeze(0);
+          c0 = std::get<1>(state[k]).squeeze(0);
+        }
+        auto [y, hn, cn] = cpu::lstm_layer(h, h0, c0, w[0], w[1], w[2], w[3]);
+        h = y;
+        next.emplace_back(hn.unsqueeze(0), cn.unsqueeze(0));
+      }
       ++k;
     } else {
-      h = dense(h, linear_[idx]->weight, linear_[idx]->bias, o.activation());
+      h = apply_activation(o.activation(), linear_[idx]->forward(h));
       if (o.dropout() > 0) h = torch::dropout(h, o.dropout(), is_training());
     }
   }

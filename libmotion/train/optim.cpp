@@ -1,16 +1,30 @@
 #include "libmotion/train/optim.h"
 
+#include <ATen/Parallel.h>
 #include <c10/util/string_utils.h>
 #include <torch/torch.h>
 
 #include <cmath>
 #include <vector>
 
-#include "libmotion/core/threads.h"
-#include "libmotion/nn/grad_buffers.h"
-#include "libmotion/train/adam_kernel.h"
+#include "libmotion/cpu/adam_kernel.h"
 
 namespace motion::train {
+
+namespace {
+
+// Below this many elements per thread, at::parallel_for uses fewer threads.
+constexpr int64_t kMinElementsPerThread = int64_t{1} << 18;
+
+template <typename T>
+void update(const std::vector<cpu::AdamSpan<T>>& spans) {
+  int64_t total = 0;
+  for (const auto& s : spans) total += s.n;
+  at::parallel_for(0, total, kMinElementsPerThread,
+                   [&spans](int64_t b, int64_t e) { cpu::adam_update(spans, b, e); });
+}
+
+}  // namespace
 
 torch::Tensor FusedAdam::step(LossClosure closure) {
   torch::NoGradGuard no_grad;
@@ -19,9 +33,8 @@ torch::Tensor FusedAdam::step(LossClosure closure) {
     at::AutoGradMode enable_grad(true);
     loss = closure();
   }
-  std::vector<detail::AdamSpan<float>> f32;
-  std::vector<detail::AdamSpan<double>> f64;
-  std::vector<torch::Tensor> recycled;  // parameters whose gradient is zeroed and given back
+  std::vector<cpu::AdamSpan<float>> f32;
+  std::vector<cpu::AdamSpan<double>> f64;
   for (auto& group : param_groups_) {
     auto& o = static_cast<torch::optim::AdamOptions&>(group.options());
     for (auto& p : group.params()) {
@@ -67,34 +80,21 @@ torch::Tensor FusedAdam::step(LossClosure closure) {
       const double bc2 = 1 - std::pow(b2, static_cast<double>(s.step()));
       const double step_size = o.lr() / bc1;
       const double inv = 1 / std::sqrt(bc2);
-      // Only a gradient nothing else holds (neither the tensor nor its memory) and that is
-      // not itself part of a graph (create_graph), of a weight a dense layer asked for.
-      const bool zero = recycle_ && grad.use_count() == 1 && grad.storage().use_count() == 1 &&
-                        !grad.requires_grad() && nn::grad_buffers::wanted(p);
-      if (zero) recycled.push_back(p);
       if (p.scalar_type() == torch::kFloat)
         f32.push_back({p.data_ptr<float>(), grad.data_ptr<float>(), s.exp_avg().data_ptr<float>(),
                        s.exp_avg_sq().data_ptr<float>(), p.numel(), float(b1), float(b2),
-                       float(step_size), float(inv), float(o.eps()), float(o.weight_decay()),
-                       zero});
+                       float(step_size), float(inv), float(o.eps()), float(o.weight_decay())});
       else
         f64.push_back({p.data_ptr<double>(), grad.data_ptr<double>(),
                        s.exp_avg().data_ptr<double>(), s.exp_avg_sq().data_ptr<double>(),
-                       p.numel(), b1, b2, step_size, inv, o.eps(), o.weight_decay(), zero});
+                       p.numel(), b1, b2, step_size, inv, o.eps(), o.weight_decay()});
     }
   }
   // All fusable parameters in one go, so that the threads split the whole update evenly.
-  const int n = threads();
-  if (!f32.empty()) detail::adam_update(f32, n);
-  if (!f64.empty()) detail::adam_update(f64, n);
-  for (auto& p : recycled) {
-    nn::grad_buffers::give(p, std::move(p.mutable_grad()));
-    p.mutable_grad().reset();
-  }
+  if (!f32.empty()) update(f32);
+  if (!f64.empty()) update(f64);
   return loss;
 }
-
-int FusedAdam::threads() const { return threads_ > 0 ? threads_ : core::optimizer_threads(); }
 
 void FusedAdam::zero_grad_to_none() {
   for (auto& group : param_groups_)

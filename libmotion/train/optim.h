@@ -9,11 +9,12 @@
 //   m ← β1·m + (1−β1)·g;  v ← β2·v + (1−β2)·g²
 //   p ← p − lr/(1−β1^t) · m / (√v / √(1−β2^t) + ε)
 //
-// float32 / float64 contiguous CPU tensors take the fused path (train/adam_kernel.h: one
-// vectorised loop over all of them, split across threads() threads); anything else (and
-// amsgrad) falls back to torch::optim::Adam's update, one tensor at a time. The result does not
-// depend on the thread count. zero_grad() here drops the gradients (set to none)
-// instead of zeroing them, so backward writes fresh gradients rather than adding to zeros.
+// float32 / float64 contiguous CPU tensors take the fused path (cpu/adam_kernel.h: one
+// vectorised loop over all of them, split by at::parallel_for over LibTorch's intra-op
+// threads); anything else (and amsgrad) falls back to torch::optim::Adam's update, one tensor
+// at a time. The result does not depend on the thread count. zero_grad_to_none() drops the
+// gradients (set to none) instead of zeroing them, so backward writes fresh gradients rather
+// than adding to zeros.
 #include <torch/optim/adam.h>
 
 namespace motion::train {
@@ -24,20 +25,6 @@ class FusedAdam : public torch::optim::Adam {
   torch::Tensor step(LossClosure closure = nullptr) override;
   // Gradients set to undefined (the next backward allocates them).
   void zero_grad_to_none();
-  // Threads of this optimiser's update; 0 (the default) follows core::optimizer_threads()
-  // (process-wide, set by core::ThreadConfig::apply from threads.optimizer).
-  void set_threads(int threads) { threads_ = threads < 0 ? 0 : threads; }
-  int threads() const;
-  // Recycled gradients (default off): step() then writes zeros behind each gradient it reads
-  // of a weight that nn::dense asked to get back (nn/grad_buffers.h), gives that buffer back
-  // and leaves the parameter without a gradient, as zero_grad_to_none() would; the next
-  // backward adds the weight gradient onto it instead of the BLAS zeroing a fresh one. Same
-  // values. Gradients that something else still holds are left alone.
-  void set_recycle_gradients(bool on) { recycle_ = on; }
-
- private:
-  int threads_ = 0;
-  bool recycle_ = false;
 };
 
 }  // namespace motion::train

@@ -17,7 +17,6 @@
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/error.h"
 #include "libmotion/core/progress.h"
-#include "libmotion/nn/grad_buffers.h"
 #include "libmotion/nn/weights.h"
 #include "libmotion/train/optim.h"
 
@@ -196,12 +195,11 @@ void check_finite(const torch::Tensor& loss, int64_t step) {
 }
 
 // The optimiser of one training phase over `params`: FusedAdam with the run's learning rate and
-// weight decay, recycling the dense layers' weight gradients (train/optim.h).
+// weight decay (train/optim.h).
 std::unique_ptr<FusedAdam> make_optimizer(std::vector<torch::Tensor> params,
                                           const TrainerOptions& o) {
   auto opt = std::make_unique<FusedAdam>(
       std::move(params), torch::optim::AdamOptions(o.learning_rate).weight_decay(o.weight_decay));
-  opt->set_recycle_gradients(true);
   return opt;
 }
 
@@ -347,11 +345,6 @@ bool Trainer::resume(const std::string& path_in) {
 }
 
 FitResult Trainer::fit(const Dataset& train, const Dataset* valid) {
-  // The optimiser recycles the dense layers' weight-gradient buffers (train/optim.h); they
-  // are dropped when fit() returns, however it returns.
-  struct DropGradBuffers {
-    ~DropGradBuffers() { nn::grad_buffers::clear(); }
-  } drop_grad_buffers;
   auto& p = *pos_;
   const auto st = stages(*model_, options_);
   const bool fresh = p.step == 0 && p.phase == 0 && p.epoch == 0 && p.batch == 0;

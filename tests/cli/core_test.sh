@@ -19,10 +19,15 @@ j = json.loads(sys.argv[1])
 assert j["libmotion"] and j["torch"].startswith("1.13"), j
 assert "openblas" in j["blas"], "BLAS is not OpenBLAS: %s" % j
 assert j["threads"]["intra_op"] >= 1 and j["threads"]["inter_op"] >= 1, j
+assert j["threads"]["blas"] >= 1, j  # OpenBLAS's own thread count
+d = j["default_threads"]
+assert set(d) == {"cccae", "regressor_m", "regressor_mr", "regressor_mr2", "postfilter",
+                  "frame_to_sequence", "double_dcccae"}, d
+assert all(v["intra_op"] in (1, 2) for v in d.values()), d
 PY
-[ "$(MOTION_INTRA_OP_THREADS=2 "$MOTION" info | grep -c '"intra_op": 2')" = 1 ] || fail "env threads"
-[ "$(MOTION_ELEMENTWISE_THREADS=1 "$MOTION" info | grep -c '"elementwise": 1')" = 1 ] || fail "env elementwise threads"
-[ "$(MOTION_OPTIMIZER_THREADS=3 "$MOTION" info | grep -c '"optimizer": 3')" = 1 ] || fail "env optimizer threads"
+info2=$(MOTION_INTRA_OP_THREADS=2 "$MOTION" info)
+"$MOTION_PYTHON" -c 'import json, sys; assert json.loads(sys.argv[1])["threads"]["intra_op"] == 2' "$info2" \
+  || fail "env threads"
 
 set +e
 "$MOTION" nosuchcommand 2>err.txt; rc=$?

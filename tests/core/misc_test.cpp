@@ -30,26 +30,16 @@ TEST_CASE("thread config applies and rejects bad values", "[threads]") {
   CHECK(torch::get_num_threads() == 1);
   auto bad = ConfigNode::load_string("intra_op: 0\n", "t.yaml");
   CHECK_THROWS_WITH(ThreadConfig::from_config(bad), "t.yaml:1: intra_op: must be >= 1");
-  auto opt = ConfigNode::load_string("intra_op: 1\noptimizer: 2\n", "t.yaml");
-  c = ThreadConfig::from_config(opt);
-  CHECK(c.optimizer == 2);
-  c.apply();
-  CHECK(optimizer_threads() == 2);
-  c.optimizer = 1;
-  c.apply();
-  CHECK(optimizer_threads() == 1);
-  auto bad_opt = ConfigNode::load_string("optimizer: 0\n", "t.yaml");
-  CHECK_THROWS_WITH(ThreadConfig::from_config(bad_opt), "t.yaml:1: optimizer: must be >= 1");
-  auto ew = ConfigNode::load_string("elementwise: 1\n", "t.yaml");
-  c = ThreadConfig::from_config(ew);
-  CHECK(c.elementwise == 1);
-  c.apply();
-  CHECK(elementwise_threads() == 1);
-  c.elementwise = 2;
-  c.apply();
-  CHECK(elementwise_threads() == 2);
-  auto bad_ew = ConfigNode::load_string("elementwise: 0\n", "t.yaml");
-  CHECK_THROWS_WITH(ThreadConfig::from_config(bad_ew), "t.yaml:1: elementwise: must be >= 1");
+  // The thread keys that went with the hand-written thread pool are unknown keys now.
+  auto old = ConfigNode::load_string("intra_op: 1\noptimizer: 2\n", "t.yaml");
+  CHECK_THROWS_WITH(ThreadConfig::from_config(old), Catch::Contains("optimizer"));
+  // Every network the defaults name gets its count; any other name the plain default.
+  for (const auto& [name, intra] : network_thread_defaults()) {
+    INFO(name);
+    CHECK(ThreadConfig::for_network(name).intra_op == intra);
+  }
+  CHECK(network_thread_defaults().size() == 7);
+  CHECK(ThreadConfig::for_network("no such network").intra_op == ThreadConfig().intra_op);
 }
 
 TEST_CASE("hashes are stable, content-based and distinguish inputs", "[hash]") {

@@ -1,5 +1,6 @@
 #include "libmotion/data/synth/corpus.h"
 
+#include <ATen/Parallel.h>
 #include <torch/torch.h>
 
 #include <nlohmann/json.hpp>
@@ -12,7 +13,6 @@
 #include <filesystem>
 #include <functional>
 #include <mutex>
-#include <thread>
 
 #include "libmotion/audio/io.h"
 #include "libmotion/core/atomic_file.h"
@@ -157,11 +157,13 @@ void run_tasks(const std::vector<Task>& tasks, int jobs, std::vector<std::vector
       }
     }
   };
-  const int n = std::max(1, std::min<int>(jobs, static_cast<int>(tasks.size())));
-  std::vector<std::thread> threads;
-  for (int k = 1; k < n; ++k) threads.emplace_back(worker);
-  worker();
-  for (auto& th : threads) th.join();
+  // Up to `jobs` workers on LibTorch's intra-op threads (at::parallel_for, the library's one
+  // threading mechanism: core/threads.h), each taking the next task from the shared counter.
+  const int64_t n = std::max<int64_t>(
+      1, std::min<int64_t>({jobs, static_cast<int64_t>(tasks.size()), at::get_num_threads()}));
+  at::parallel_for(0, n, 1, [&](int64_t b, int64_t e) {
+    for (int64_t k = b; k < e; ++k) worker();
+  });
   if (error) std::rethrow_exception(error);
 }
 

@@ -40,7 +40,8 @@ struct CorpusOptions {
   uint64_t seed = 1;
   double sample_rate = 0;   // Hz; 0 = the layout's default (uoe, iemocap 16000; trinity 44100)
   bool truth = false;       // also write the generating prosody
-  int jobs = 1;             // recordings generated in parallel (output is identical for any value)
+  int jobs = 1;             // recordings generated in parallel, on up to this many of LibTorch's
+                            // intra-op threads (output is identical for any value)
   ProsodyConfig prosody;
   SpeechConfig speech;
   HeadConfig head;
