@@ -9,8 +9,9 @@
 namespace motion::core {
 
 const std::vector<std::pair<std::string, int>>& network_thread_defaults() {
-  // bench/train_bench.sh, 3 interleaved rounds (docs/performance.md, "Threads"): one intra-op
-  // thread was the faster for every step; OpenBLAS's own threads use the second core.
+  // docs/performance.md, "Threads": one intra-op thread, OpenBLAS's own threads on the second
+  // core (MR2 1.7x less CPU per step than at 2 threads in paired rounds); a network measured
+  // faster at 2 gets 2 here.
   static const std::vector<std::pair<std::string, int>> table{
       {"cccae", 1}, {"regressor_m", 1}, {"regressor_mr", 1}, {"regressor_mr2", 1},
       {"postfilter", 1}, {"frame_to_sequence", 1}, {"double_dcccae", 1}};

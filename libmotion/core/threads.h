@@ -29,8 +29,8 @@ struct ThreadConfig {
   std::string to_string() const;
 };
 
-// (network, intra-op threads): for each training step of bench/train_bench.sh, the intra-op
-// thread count that was fastest in its interleaved rounds (docs/performance.md, "Threads").
+// (network, intra-op threads): the default intra-op thread count of each thesis network's
+// training step, as measured (docs/performance.md, "Threads").
 const std::vector<std::pair<std::string, int>>& network_thread_defaults();
 
 // The BLAS library actually mapped into this process (from /proc/self/maps), as a path,

@@ -1,6 +1,6 @@
 #pragma once
 // One LSTM layer over whole runs of frames, as the chapter-4 regressors MR and MR2 train it
-// (thesis ch. 4, §4.2: a unidirectional LSTM layer in place of a dense one), with its own
+// (thesis ch. 4: a unidirectional LSTM layer in place of a dense one), with its own
 // forward and backward pass (libmotion/cpu/README.md: why, and what it gains).
 //
 // The same function as torch::lstm for one layer, batch first, gates in LibTorch's order
