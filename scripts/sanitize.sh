@@ -43,10 +43,10 @@ fi
 if [ "$what" = all ] || [ "$what" = tsan ]; then
   dir=${MOTION_TSAN_BUILD_DIR:-$root/build-tsan}
   configure "$dir" "-fsanitize=thread"
-  # The threaded parts: the shared allocator, thread settings, the fused Adam update, the
-  # element-wise kernels on several threads, the feature cache's concurrent writers and the
-  # corpus generation jobs through the loader.
-  tests=${MOTION_TSAN_TESTS:-"test_core:[allocator],[threads] test_train:[optim] test_nn:[dense] test_corpora:[cache],[datagen]"}
+  # The threaded parts: thread settings, the fused Adam update on at::parallel_for, the LSTM
+  # layer's BLAS thread switch, the feature cache's concurrent writers and the corpus
+  # generation jobs through the loader.
+  tests=${MOTION_TSAN_TESTS:-"test_core:[threads] test_train:[optim] test_cpu:[lstm] test_corpora:[cache],[datagen]"}
   targets=()
   for t in $tests; do targets+=(--target "${t%%:*}"); done
   cmake --build "$dir" -j "$jobs" "${targets[@]}" >&2

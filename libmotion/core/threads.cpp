@@ -18,13 +18,6 @@ const std::vector<std::pair<std::string, int>>& network_thread_defaults() {
   return table;
 }
 
-ThreadConfig ThreadConfig::for_network(const std::string& network) {
-  ThreadConfig c;
-  for (const auto& [name, intra] : network_thread_defaults())
-    if (name == network) c.intra_op = intra;
-  return c;
-}
-
 ThreadConfig ThreadConfig::from_config(const ConfigNode& node) {
   ThreadConfig c;
   node.check_keys({"intra_op", "inter_op"});

@@ -16,8 +16,6 @@ struct ThreadConfig {
   int intra_op = 1;  // torch::set_num_threads
   int inter_op = 1;  // torch::set_num_interop_threads (only before any parallel work)
 
-  // The defaults for one of the networks of network_thread_defaults() (any other: as above).
-  static ThreadConfig for_network(const std::string& network);
   // keys: intra_op, inter_op
   static ThreadConfig from_config(const ConfigNode& node);
   // Environment overrides: MOTION_INTRA_OP_THREADS, MOTION_INTER_OP_THREADS.

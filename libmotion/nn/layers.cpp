@@ -60,7 +60,7 @@ torch::Tensor MlpImpl::forward_range(const torch::Tensor& x, int64_t begin, int6
               layers_[static_cast<size_t>(begin)]->weight.size(1));
   torch::Tensor h = x;
   for (int64_t i = begin; i < end; ++i) {
-    const auto& l = layers_[static_cast<size_t>(i)];
+    auto& l = layers_[static_cast<size_t>(i)];
     if (i + 1 == num_layers()) {
       h = apply_activation(options_.output_activation(), l->forward(h));
     } else {

@@ -33,13 +33,13 @@ TEST_CASE("thread config applies and rejects bad values", "[threads]") {
   // The thread keys that went with the hand-written thread pool are unknown keys now.
   auto old = ConfigNode::load_string("intra_op: 1\noptimizer: 2\n", "t.yaml");
   CHECK_THROWS_WITH(ThreadConfig::from_config(old), Catch::Contains("optimizer"));
-  // Every network the defaults name gets its count; any other name the plain default.
+  // The measured defaults (docs/performance.md, "Threads") are those of ThreadConfig: one
+  // intra-op thread for every thesis network.
+  CHECK(network_thread_defaults().size() == 7);
   for (const auto& [name, intra] : network_thread_defaults()) {
     INFO(name);
-    CHECK(ThreadConfig::for_network(name).intra_op == intra);
+    CHECK(intra == ThreadConfig().intra_op);
   }
-  CHECK(network_thread_defaults().size() == 7);
-  CHECK(ThreadConfig::for_network("no such network").intra_op == ThreadConfig().intra_op);
 }
 
 TEST_CASE("hashes are stable, content-based and distinguish inputs", "[hash]") {
