@@ -227,7 +227,8 @@ void BM_PostFilter(benchmark::State& state) {  // 150-256-64-256-150, batch 256 
 
 void BM_FrameToSequence(benchmark::State& state) {  // ch. 5 regressor, batch 4096
   torch::manual_seed(0);
-  FrameToSequenceImpl net(FrameToSequenceOptions{});
+  // Blocks of 30 frames (§5.4.2.2's reading, docs/fidelity.md), as bench/train_bench.py.
+  FrameToSequenceImpl net(FrameToSequenceOptions{}.motion_frames(30));
   run_steps(state, net, torch::randn({4096, 256}), torch::randn({4096, 1350}), 4096);
 }
 
@@ -255,7 +256,7 @@ void BM_NormalizedMse(benchmark::State& state) {
 
 void BM_DoubleDcccae(benchmark::State& state) {  // ch. 5 embedding, batch 4096
   torch::manual_seed(0);
-  DoubleDcccaeImpl net(DoubleDcccaeOptions{});
+  DoubleDcccaeImpl net(DoubleDcccaeOptions{}.motion_frames(30));  // as BM_FrameToSequence
   run_steps(state, net, torch::randn({4096, 3500}), torch::randn({4096, 1350}), 4096);
 }
 
