@@ -134,7 +134,7 @@ void BM_Fgd(benchmark::State& state) {
   torch::manual_seed(3);
   auto net = std::make_shared<motion::nn::PostFilterAeImpl>(
       motion::nn::PostFilterOptions().window(30).hop(15).dim(45).hidden({256}).bottleneck(32));
-  const motion::eval::FgdExtractor fx(net, motion::core::Normalizer(ref.mean(0), ref.std(0)));
+  const motion::eval::FgdExtractor fx(net->chunk_encoder(), motion::core::Normalizer(ref.mean(0), ref.std(0)));
   motion::eval::FgdResult r;
   for (auto _ : state) r = motion::eval::compare_features(fx.features(ref, 15), fx.features(pred, 15));
   char buf[96];

@@ -16,6 +16,7 @@
 #include "libmotion/eval/report.h"
 #include "libmotion/eval/streams.h"
 #include "libmotion/motion/bvh.h"
+#include "libmotion/train/chunk_encoder_run.h"
 
 namespace {
 
@@ -100,8 +101,10 @@ motion::app::Registrar reg(
         eo.peaks = o->peaks == "angle"     ? motion::eval::PeakSignal::kAngle
                    : o->peaks == "columns" ? motion::eval::PeakSignal::kColumns
                                            : motion::eval::PeakSignal::kAuto;
-        if (!o->fgd_model.empty())
-          eo.fgd_extractor = std::make_shared<const motion::eval::FgdExtractor>(motion::eval::FgdExtractor::load(o->fgd_model));
+        if (!o->fgd_model.empty()) {
+          auto run = motion::train::load_chunk_encoder(o->fgd_model);
+          eo.fgd_extractor = std::make_shared<const motion::eval::FgdExtractor>(std::move(run.encoder), std::move(run.motion_norm));
+        }
         eo.fgd_raw = o->fgd_raw;
         eo.fgd_chunk = o->fgd_chunk;
         eo.fgd_hop = o->fgd_hop;

@@ -13,6 +13,7 @@
 #include "libmotion/core/tensor_io.h"
 #include "libmotion/eval/fgd.h"
 #include "libmotion/eval/streams.h"
+#include "libmotion/train/chunk_encoder_run.h"
 
 namespace {
 
@@ -54,7 +55,8 @@ motion::app::Registrar reg(
           int64_t chunk = o->chunk;
           std::optional<motion::eval::FgdExtractor> fx;
           if (!o->model.empty()) {
-            fx = motion::eval::FgdExtractor::load(o->model);
+            auto run = motion::train::load_chunk_encoder(o->model);
+            fx.emplace(std::move(run.encoder), std::move(run.motion_norm));
             chunk = fx->chunk_length();
           }
           const int64_t hop = o->hop > 0 ? o->hop : std::max<int64_t>(1, chunk / 2);

@@ -9,7 +9,7 @@
 
 #include "libmotion/core/error.h"
 #include "libmotion/eval/metrics.h"
-#include "libmotion/nn/postfilter.h"
+#include "libmotion/motion/smoothing.h"
 
 namespace motion::eval {
 
@@ -32,7 +32,7 @@ torch::Tensor mean_joint_speed(const torch::Tensor& x_in, double fps, const Beat
   auto v = (x.slice(0, 1) - x.slice(0, 0, T - 1)) * fps;                // [T−1, D]
   auto s = v.reshape({T - 1, D / o.joint_dims, o.joint_dims}).norm(2, 2).mean(1);  // [T−1]
   if (o.smooth_seconds > 0) {
-    auto g = nn::gaussian_filter(o.smooth_seconds * fps);
+    auto g = motion::gaussian_filter(o.smooth_seconds * fps);
     s = g->apply(s.unsqueeze(1)).squeeze(1);
   }
   return s.contiguous();

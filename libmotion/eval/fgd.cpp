@@ -4,16 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <filesystem>
 
-#include "libmotion/core/config.h"
 #include "libmotion/core/error.h"
 #include "libmotion/eval/metrics.h"
-#include "libmotion/nn/factory.h"
-#include "libmotion/nn/postfilter.h"
-#include "libmotion/nn/weights.h"
-
-namespace fs = std::filesystem;
 
 namespace motion::eval {
 
@@ -73,52 +66,30 @@ double mean_pairwise_distance(const torch::Tensor& items_in) {
   return total / static_cast<double>(n * (n - 1));
 }
 
-FgdExtractor::FgdExtractor(std::shared_ptr<nn::PostFilterAeImpl> net, core::Normalizer norm)
-    : net_(std::move(net)), norm_(std::move(norm)) {
-  if (!net_) throw UsageError("fgd: no network");
-  if (norm_.fitted() && norm_.dims() != net_->options().dim())
+FgdExtractor::FgdExtractor(motion::ChunkEncoder encoder, core::Normalizer norm)
+    : encoder_(std::move(encoder)), norm_(std::move(norm)) {
+  if (!encoder_.encode || encoder_.window < 1 || encoder_.dims < 1 || encoder_.codes < 1)
+    throw UsageError("fgd: no chunk encoder");
+  if (norm_.fitted() && norm_.dims() != encoder_.dims)
     throw ShapeError("fgd: the motion normaliser has " + std::to_string(norm_.dims()) +
-                     " dims, the autoencoder " + std::to_string(net_->options().dim()));
-  net_->eval();
+                     " dims, the chunk encoder " + std::to_string(encoder_.dims));
 }
-
-FgdExtractor FgdExtractor::load(const std::string& dir) {
-  const std::string cfg_file = (fs::path(dir) / "config.yaml").string();
-  const std::string weights = (fs::path(dir) / "model.pt").string();
-  const std::string norm_file = (fs::path(dir) / "motion_normalizer.json").string();
-  for (const auto& f : {cfg_file, weights})
-    if (!fs::exists(f)) throw IoError(f, "missing: " + dir + " is not a finished training run");
-  auto cfg = core::ConfigNode::load_file(cfg_file);
-  const auto model = cfg.child("model");
-  if (!model.defined()) throw IoError(cfg_file, "no model: not a training run configuration");
-  auto base = nn::build_network(model);
-  auto net = std::dynamic_pointer_cast<nn::PostFilterAeImpl>(base);
-  if (!net) model.fail("type", "an FGD feature extractor is a postfilter (chunk autoencoder) run, got '" +
-                                   base->kind() + "'");
-  nn::load_weights(*net, weights);
-  core::Normalizer norm;
-  if (fs::exists(norm_file)) norm = core::Normalizer::load(norm_file);
-  FgdExtractor e(net, norm);
-  e.source_ = dir;
-  return e;
-}
-
-int64_t FgdExtractor::chunk_length() const { return net_->options().window(); }
-int64_t FgdExtractor::dims() const { return net_->options().dim(); }
-int64_t FgdExtractor::feature_dims() const { return net_->options().bottleneck(); }
 
 torch::Tensor FgdExtractor::features(const torch::Tensor& x_in, int64_t hop) const {
   auto x = as_frames(x_in, "fgd");
+  const std::string from = encoder_.source.empty() ? std::string() : " " + encoder_.source;
   if (x.size(1) != dims())
     throw ShapeError("fgd: the stream has " + std::to_string(x.size(1)) + " columns, the feature extractor" +
-                     (source_.empty() ? std::string() : " " + source_) + " was trained on " +
-                     std::to_string(dims()));
+                     from + " was trained on " + std::to_string(dims()));
   if (norm_.fitted()) x = norm_.apply(x);
   const auto chunks = motion_chunks(x, chunk_length(), hop);
   if (chunks.size(0) == 0) return torch::empty({0, feature_dims()}, torch::kFloat64);
-  torch::NoGradGuard ng;
-  const auto dtype = net_->network()->layer(0)->weight.scalar_type();
-  return net_->encode(chunks.to(dtype)).to(torch::kFloat64);
+  auto codes = encoder_.encode(chunks);
+  if (codes.dim() != 2 || codes.size(0) != chunks.size(0) || codes.size(1) != feature_dims())
+    throw ShapeError("fgd: the chunk encoder" + from + " returned " + c10::str(codes.sizes()) + " for " +
+                     std::to_string(chunks.size(0)) + " chunks, expected [" + std::to_string(chunks.size(0)) +
+                     ", " + std::to_string(feature_dims()) + "]");
+  return codes.to(torch::kFloat64);
 }
 
 FgdResult compare_features(const torch::Tensor& ref, const torch::Tensor& pred) {

@@ -5,9 +5,10 @@
 //
 // A stream x [T, D] is cut into chunks of L frames starting at 0, h, 2h, … (every chunk whole;
 // L = 30, 60 or 90 in GENEA), each flattened frame-major to [L·D]. Features are the chunks
-// themselves (raw FGD) or their codes in a learned space: the bottleneck of a motion autoencoder
-// over L-frame chunks (models/fgd_ae.yaml, trained by `motion train`), applied to the chunks
-// standardised with the run's motion statistics.
+// themselves (raw FGD) or their codes in a learned space: any motion::ChunkEncoder, in GENEA the
+// bottleneck of a motion autoencoder over L-frame chunks (models/fgd_ae.yaml, trained by
+// `motion train`, loaded by train::load_chunk_encoder), applied to the chunks standardised with
+// the run's motion statistics.
 //
 // Fréchet distance between the Gaussians N(μ1, Σ1), N(μ2, Σ2) fitted to two feature sets
 // (mean and covariance with N − 1, as numpy.cov):
@@ -26,10 +27,7 @@
 #include <string>
 
 #include "libmotion/core/normalizer.h"
-
-namespace motion::nn {
-class PostFilterAeImpl;
-}
+#include "libmotion/motion/chunk_encoder.h"
 
 namespace motion::eval {
 
@@ -52,26 +50,22 @@ double frechet_distance(const torch::Tensor& features_a, const torch::Tensor& fe
 // Mean pairwise Euclidean distance of the rows of items [N, F], N ≥ 2 (ShapeError otherwise).
 double mean_pairwise_distance(const torch::Tensor& items);
 
-// The learned feature space: the encoder of a trained chunk autoencoder.
+// The learned feature space: a chunk encoder applied to standardised chunks.
 class FgdExtractor {
  public:
-  // A finished `motion train` run of a postfilter-type model (models/fgd_ae.yaml): config.yaml,
-  // model.pt and, when it standardised the motion, motion_normalizer.json. IoError / ConfigError
-  // naming the file otherwise.
-  static FgdExtractor load(const std::string& run_dir);
-  // A network directly (benchmarks, tests); norm may be unfitted (no standardisation).
-  FgdExtractor(std::shared_ptr<nn::PostFilterAeImpl> net, core::Normalizer norm);
+  // norm may be unfitted (no standardisation); fitted, it must have the encoder's dims
+  // (ShapeError otherwise). UsageError for an encoder without a function or with a size < 1.
+  FgdExtractor(motion::ChunkEncoder encoder, core::Normalizer norm);
 
-  int64_t chunk_length() const;  // L, the autoencoder's window
-  int64_t dims() const;          // D per frame
-  int64_t feature_dims() const;  // bottleneck size
+  int64_t chunk_length() const { return encoder_.window; }  // L
+  int64_t dims() const { return encoder_.dims; }            // D per frame
+  int64_t feature_dims() const { return encoder_.codes; }   // code size
   // Codes of the chunks of x [T, D] (D = dims(), ShapeError otherwise): [N, feature_dims()] float64.
   torch::Tensor features(const torch::Tensor& x, int64_t hop) const;
 
  private:
-  std::shared_ptr<nn::PostFilterAeImpl> net_;
+  motion::ChunkEncoder encoder_;
   core::Normalizer norm_;
-  std::string source_;
 };
 
 struct FgdResult {

@@ -280,7 +280,7 @@ PipelineSpec waveform_head_pipeline(const WaveformHeadSystem& sys) {
       Stage::normalize(stat32(sys.embedding_norm.mean()), stat32(sys.embedding_norm.std()), "embedding_norm"));
   spec.stages.push_back(Stage::context(ro.context(), ro.context()));
   spec.stages.push_back(Stage::network(network_layers(*regressor), "regressor"));
-  // nn::overlap_add's weights: w[n] = sin^2(pi (n + 1/2) / N).
+  // motion::overlap_add's weights: w[n] = sin^2(pi (n + 1/2) / N).
   spec.stages.push_back(
       Stage::window_filter(po.window(), po.hop(), network_layers(*post), sine2_weights(po.window()), "postfilter"));
   spec.stages.push_back(

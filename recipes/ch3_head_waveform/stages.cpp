@@ -132,13 +132,13 @@ json postfilter(const Config& c, const data::PreparedData& s, const StageRunner&
   auto net = train::train_or_reuse(model_node(pf), pf.child("train"), s.parts.at("train").at("wave"),
                                    s.parts.at("valid").at("wave"),
                                    runner.run_dir() + "/models/" + s.name + "/postfilter", s.name + "/postfilter");
-  std::vector<std::pair<std::string, std::shared_ptr<nn::MotionFilter>>> filters;
+  std::vector<std::pair<std::string, std::shared_ptr<motion::MotionFilter>>> filters;
   filters.push_back({"none", nullptr});
   filters.push_back({"postfilter", std::make_shared<nn::AutoencoderFilter>(
                                        std::dynamic_pointer_cast<nn::PostFilterAeImpl>(net))});
-  filters.push_back({"moving_average", nn::moving_average_filter(pf.required<int64_t>("moving_average"))});
-  filters.push_back({"gaussian", nn::gaussian_filter(pf.required<double>("gaussian_sigma"))});
-  filters.push_back({"savitzky_golay", nn::savitzky_golay_filter(pf.required<int64_t>("savgol_window"), 3)});
+  filters.push_back({"moving_average", motion::moving_average_filter(pf.required<int64_t>("moving_average"))});
+  filters.push_back({"gaussian", motion::gaussian_filter(pf.required<double>("gaussian_sigma"))});
+  filters.push_back({"savitzky_golay", motion::savitzky_golay_filter(pf.required<int64_t>("savgol_window"), 3)});
   eval::EvalOptions eo;
   eo.fps = c.fps;
   eo.local_cca.window = c.cca_window;

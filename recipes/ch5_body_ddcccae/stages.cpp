@@ -209,7 +209,7 @@ json evaluation(const Context& c, BodyData& data, const std::string& corpus_root
   auto pf_net = train_postfilter(c, data);
   nn::AutoencoderFilter filter(std::dynamic_pointer_cast<nn::PostFilterAeImpl>(pf_net));
   // FGD's feature extractor: a chunk autoencoder of the standardised modelled motion.
-  const eval::FgdExtractor fx(std::dynamic_pointer_cast<nn::PostFilterAeImpl>(train_fgd_extractor(c, data)), {});
+  const eval::FgdExtractor fx(std::dynamic_pointer_cast<nn::PostFilterAeImpl>(train_fgd_extractor(c, data))->chunk_encoder(), {});
   // Onsets of each take's speech (once per file), then those inside each segment, from its start.
   const auto audio = segment_audio(data, corpus_root);
   std::map<std::string, std::vector<double>> take_onsets;

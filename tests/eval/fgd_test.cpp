@@ -109,7 +109,7 @@ TEST_CASE("Learned features are the autoencoder's bottleneck of standardised chu
   net->to(torch::kFloat64);
   const auto x = torch::randn({40, 2}, torch::kFloat64) * 3 + 1;
   const motion::core::Normalizer norm(torch::tensor({1.0, -1.0}, torch::kFloat64), torch::tensor({2.0, 4.0}, torch::kFloat64));
-  FgdExtractor fx(net, norm);
+  FgdExtractor fx(net->chunk_encoder(), norm);
   CHECK(fx.chunk_length() == 6);
   CHECK(fx.feature_dims() == 4);
   const auto f = fx.features(x, 3);
@@ -128,5 +128,9 @@ TEST_CASE("Learned features are the autoencoder's bottleneck of standardised chu
   const auto w = z.slice(0, 0, 6).reshape({1, 12});
   CHECK(torch::allclose(mlp->forward_range(net->encode(w), 2, 4), net->forward(w), 1e-12, 1e-12));
   CHECK_THROWS_AS(fx.features(torch::zeros({40, 3}, torch::kFloat64), 3), motion::ShapeError);
-  CHECK_THROWS_AS(FgdExtractor::load("/nonexistent/fgd-run"), motion::IoError);
+  // An encoder returning the wrong code size is named, not trusted.
+  auto bad = net->chunk_encoder();
+  bad.codes = 5;
+  CHECK_THROWS_AS(FgdExtractor(bad, norm).features(x, 3), motion::ShapeError);
+  CHECK_THROWS_AS(FgdExtractor(motion::motion::ChunkEncoder{}, norm), motion::UsageError);
 }

@@ -1,15 +1,15 @@
-// Overlap-add and the classical filters, against scipy's outputs kept in tests/data/nn
-// (tests/data/nn/make_filters.py regenerates them).
+// motion/smoothing.h: overlap-add and the classical filters, against scipy's outputs kept in
+// tests/data/nn (tests/data/nn/make_filters.py regenerates them).
 #include <catch2/catch.hpp>
 #include <torch/torch.h>
 
 #include "libmotion/core/config.h"
 #include "libmotion/core/error.h"
 #include "libmotion/core/tensor_io.h"
-#include "libmotion/nn/postfilter.h"
+#include "libmotion/motion/smoothing.h"
 
 using namespace motion;
-using namespace motion::nn;
+using namespace motion::motion;
 
 namespace {
 torch::Tensor fixture(const std::string& name) {
@@ -17,7 +17,7 @@ torch::Tensor fixture(const std::string& name) {
 }
 }  // namespace
 
-TEST_CASE("overlap_add with an identity transform reconstructs its input", "[nn][postfilter]") {
+TEST_CASE("overlap_add with an identity transform reconstructs its input", "[smoothing]") {
   auto identity = [](const torch::Tensor& w) { return w; };
   for (int64_t t : {1, 7, 49, 50, 51, 75, 100, 237, 1000}) {
     for (auto wh : {std::pair<int64_t, int64_t>{50, 25}, {50, 50}, {50, 1}, {8, 3}}) {
@@ -40,7 +40,7 @@ TEST_CASE("overlap_add with an identity transform reconstructs its input", "[nn]
   CHECK_THROWS_AS(overlap_add(torch::randn({0, 3}), 50, 25, identity), ShapeError);
 }
 
-TEST_CASE("overlap_add blends neighbouring windows with sin² weights", "[nn][postfilter]") {
+TEST_CASE("overlap_add blends neighbouring windows with sin² weights", "[smoothing]") {
   // Window i replaced by the constant i: at frame f the output is the weighted mean of the
   // window indices covering f, computed here directly.
   const int64_t t = 100, w = 50, hop = 25;
@@ -61,7 +61,7 @@ TEST_CASE("overlap_add blends neighbouring windows with sin² weights", "[nn][po
   }
 }
 
-TEST_CASE("Classical filters match scipy (mode nearest)", "[nn][postfilter]") {
+TEST_CASE("Classical filters match scipy (mode nearest)", "[smoothing]") {
   auto x = fixture("filters_input.npy");
   REQUIRE(x.sizes() == std::vector<int64_t>{200, 3});
   CHECK(torch::allclose(moving_average_filter(7)->apply(x),
@@ -79,7 +79,7 @@ TEST_CASE("Classical filters match scipy (mode nearest)", "[nn][postfilter]") {
   CHECK(gaussian_filter(1.0)->apply(x.to(torch::kFloat)).dtype() == torch::kFloat);
 }
 
-TEST_CASE("Filter configuration is strict", "[nn][postfilter]") {
+TEST_CASE("Filter configuration is strict", "[smoothing]") {
   auto f = make_filter(core::ConfigNode::load_string("type: savitzky_golay\nwindow: 11\n"));
   CHECK(f->name() == "savitzky_golay");
   CHECK(make_filter(core::ConfigNode::load_string("type: none\n"))->name() == "none");
