@@ -1,6 +1,6 @@
 // Motion benchmarks: BVH parsing, forward kinematics, frame-rate conversion, batched
 // rotation conversions, the rigid-body fit. Inputs: the real PyMO walk (MOTION_WALK_BVH env var,
-// default tests/data/motion/pymo_walk_120fps.bvh from the checkout's root) and seeded random rotations/markers.
+// default tests/fixtures/motion/pymo_walk_120fps.bvh from the checkout's root) and seeded random rotations/markers.
 // Counterpart: bench/motion_bench.py; both run by bench/motion_bench.sh.
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
@@ -21,7 +21,7 @@ namespace {
 
 std::string walk_path() {
   const char* env = std::getenv("MOTION_WALK_BVH");
-  return env ? env : "tests/data/motion/pymo_walk_120fps.bvh";
+  return env ? env : "tests/fixtures/motion/pymo_walk_120fps.bvh";
 }
 
 // The walk with its motion repeated 10 times (10640 frames): a file of a few MB.

@@ -61,7 +61,7 @@ def parse_hierarchy(text):
 
 
 def main():
-    walk = os.environ.get("MOTION_WALK_BVH", "tests/data/motion/pymo_walk_120fps.bvh")
+    walk = os.environ.get("MOTION_WALK_BVH", "tests/fixtures/motion/pymo_walk_120fps.bvh")
     text = open(walk).read()
     joints = parse_hierarchy(text)
     head, body = text.split("Frame Time:")

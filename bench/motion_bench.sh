@@ -7,7 +7,7 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 build=${1:-${MOTION_BUILD_DIR:-$root/build}}
 export MOTION_INTRA_OP_THREADS=${MOTION_INTRA_OP_THREADS:-1}
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
-export MOTION_WALK_BVH=${MOTION_WALK_BVH:-$root/tests/data/motion/pymo_walk_120fps.bvh}
+export MOTION_WALK_BVH=${MOTION_WALK_BVH:-$root/tests/fixtures/motion/pymo_walk_120fps.bvh}
 cmake --build "$build" --target bench_motion >&2
 echo "== load average: $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "== C++ (libmotion), median of 3 repetitions"

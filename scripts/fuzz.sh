@@ -6,7 +6,7 @@
 #   bash scripts/fuzz.sh bvh 1800     one harness for 30 minutes
 #   MOTION_FUZZ_BUILD_ONLY=1 bash scripts/fuzz.sh
 #
-# Each run starts from tests/data/fuzz/<name>/ plus the corpus earlier runs kept
+# Each run starts from tests/fixtures/fuzz/<name>/ plus the corpus earlier runs kept
 # (build-fuzz/corpus/<name>/), uses fuzz/<name>.dict when there is one, and counts a finding
 # for a crash, a sanitizer report, a leak, an input over 10 s or over 2 GB. Findings land in
 # build-fuzz/findings/<name>/; a line per run goes to build-fuzz/runs.tsv (harness, seconds,
@@ -42,7 +42,7 @@ status=0
 for h in "${harnesses[@]}"; do
   corpus=$build/corpus/$h findings=$build/findings/$h
   mkdir -p "$corpus" "$findings"
-  cp -n "$root/tests/data/fuzz/$h"/* "$corpus"/ 2>/dev/null || true
+  cp -n "$root/tests/fixtures/fuzz/$h"/* "$corpus"/ 2>/dev/null || true
   rm -f "$corpus/README.md"
   dict=()
   case $h in uoe|iemocap) d=$root/fuzz/csv.dict ;; transcripts|normalizer) d=$root/fuzz/json.dict ;; *) d=$root/fuzz/$h.dict ;; esac

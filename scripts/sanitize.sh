@@ -46,7 +46,7 @@ if [ "$what" = all ] || [ "$what" = tsan ]; then
   # The threaded parts: the shared allocator, thread settings, the fused Adam update, the
   # element-wise kernels on several threads, the feature cache's concurrent writers and the
   # corpus generation jobs through the loader.
-  tests=${MOTION_TSAN_TESTS:-"test_core:[allocator],[threads] test_train:[optim] test_nn:[dense] test_corpora:[cache],[datagen]"}
+  tests=${MOTION_TSAN_TESTS:-"test_core:[allocator],[threads] test_train:[optim] test_nn:[dense] test_data:[cache],[datagen]"}
   targets=()
   for t in $tests; do targets+=(--target "${t%%:*}"); done
   cmake --build "$dir" -j "$jobs" "${targets[@]}" >&2

@@ -24,7 +24,7 @@ foreach(domain ${MOTION_TEST_DOMAINS})
   target_link_libraries(${target} PRIVATE motion Catch2::Catch2)
   target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${target} PRIVATE
-    MOTION_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    MOTION_TEST_FIXTURES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fixtures"
     MOTION_PYTHON="${MOTION_PYTHON}"
     MOTION_CLI="${PROJECT_BINARY_DIR}/bin/motion")
   target_compile_options(${target} PRIVATE ${MOTION_WARNINGS})

@@ -1,7 +1,7 @@
 #pragma once
 // MFCC and log mel filterbank features with the conventions of SPTK 3.9's `mfcc` command, so
 // that the static part equals `sptk frame -l W -p P | sptk mfcc -l W -s kHz -m 12 -n 20 -E` on
-// the same frames (docs/audio.md lists every convention; tests/data/audio holds SPTK's output).
+// the same frames (docs/audio.md lists every convention; tests/fixtures/audio holds SPTK's output).
 //
 // Per frame x (W samples, multiplied by input_scale so that 16-bit audio has SPTK's integer
 // range):

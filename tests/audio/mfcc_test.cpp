@@ -1,4 +1,4 @@
-// MFCC and FBank against SPTK 3.9 (tests/data/audio, made by make_references.sh) and closed
+// MFCC and FBank against SPTK 3.9 (tests/fixtures/audio, made by make_references.sh) and closed
 // forms.
 #include <torch/torch.h>
 
@@ -19,7 +19,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const std::string kData = std::string(MOTION_TEST_DATA_DIR) + "/audio/";
+const std::string kData = std::string(MOTION_TEST_FIXTURES_DIR) + "/audio/";
 
 torch::Tensor read_f32(const std::string& path, int64_t cols) {
   std::ifstream in(path, std::ios::binary);

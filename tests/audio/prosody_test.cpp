@@ -91,9 +91,9 @@ TEST_CASE("tone, silence, tone: voicing follows, smoothing is a 10-frame moving 
 }
 
 TEST_CASE("F0 of espeak-ng speech agrees with SPTK's RAPT where both are voiced", "[audio][prosody]") {
-  auto a = audio::read_audio(std::string(MOTION_TEST_DATA_DIR) + "/audio/speech16k.wav");
+  auto a = audio::read_audio(std::string(MOTION_TEST_FIXTURES_DIR) + "/audio/speech16k.wav");
   torch::Tensor ours = audio::yin(audio::channel(a, 0), a.sample_rate, 100).select(1, 0);
-  std::ifstream in(std::string(MOTION_TEST_DATA_DIR) + "/audio/speech16k.pitch_rapt_p160.f32", std::ios::binary);
+  std::ifstream in(std::string(MOTION_TEST_FIXTURES_DIR) + "/audio/speech16k.pitch_rapt_p160.f32", std::ios::binary);
   std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   torch::Tensor rapt = torch::from_blob(bytes.data(), {static_cast<int64_t>(bytes.size() / 4)}, torch::kFloat32).clone();
   const int64_t T = std::min(ours.size(0), rapt.size(0));

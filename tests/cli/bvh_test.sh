@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # motion bvh info / positions on the real PyMO walk, against a Python reading of the file and
-# Blender's forward kinematics (tests/data/motion/pymo_walk_blender_fk.csv); error exits.
+# Blender's forward kinematics (tests/fixtures/motion/pymo_walk_blender_fk.csv); error exits.
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SOURCE_DIR:?}"
 . "$MOTION_SOURCE_DIR/tests/cli/common.sh"
 enter_scratch
 need numpy "$MOTION_PYTHON" -c "import numpy"
-walk=$MOTION_SOURCE_DIR/tests/data/motion/pymo_walk_120fps.bvh
-fk=$MOTION_SOURCE_DIR/tests/data/motion/pymo_walk_blender_fk.csv
+walk=$MOTION_SOURCE_DIR/tests/fixtures/motion/pymo_walk_120fps.bvh
+fk=$MOTION_SOURCE_DIR/tests/fixtures/motion/pymo_walk_blender_fk.csv
 
 "$MOTION" bvh info "$walk" >info.json
 "$MOTION_PYTHON" - "$walk" info.json <<'PY'

@@ -71,8 +71,8 @@ PY
 "$MOTION" eval --ref ref.csv --pred ref.csv | grep -q '"twv": 1.0' || fail "identical streams do not give TWV 1"
 
 # peaks: AMPD on one column, compared with the library-independent numpy O(N^2) scalogram.
-"$MOTION" peaks --in "$MOTION_SOURCE_DIR/tests/data/eval/walk_channels.csv" --column head_ry >peaks.json
-"$MOTION_PYTHON" - "$MOTION_SOURCE_DIR/tests/data/eval/walk_channels.csv" <<'PY'
+"$MOTION" peaks --in "$MOTION_SOURCE_DIR/tests/fixtures/eval/walk_channels.csv" --column head_ry >peaks.json
+"$MOTION_PYTHON" - "$MOTION_SOURCE_DIR/tests/fixtures/eval/walk_channels.csv" <<'PY'
 import json, sys, numpy as np
 from scipy.signal import detrend
 x = np.genfromtxt(sys.argv[1], delimiter=",", names=True)["head_ry"]

@@ -13,7 +13,7 @@ enter_scratch
 need numpy "$MOTION_PYTHON" -c "import numpy"
 need sptk command -v sptk
 need sox command -v sox
-IN="$MOTION_SOURCE_DIR/tests/data/audio/speech16k.wav"   # espeak-ng speech (make_references.sh)
+IN="$MOTION_SOURCE_DIR/tests/fixtures/audio/speech16k.wav"   # espeak-ng speech (make_references.sh)
 
 pcm() { sox -D "$1" -r "$2" -t raw -e signed -b 16 -c 1 - | sptk x2x +sf; }  # -D: no dither (deterministic)
 pcm "$IN" 4000 | sptk frame -l 100 -p 40 | sptk mfcc -l 100 -s 4 -m 12 -n 20 -E > sptk4k.f32

@@ -3,7 +3,7 @@
 # numpy/scipy implementations written out here: the Fréchet distance against
 # scipy.linalg.sqrtm (1e-6 relative; near-singular covariances included), raw and learned FGD,
 # spectral-flux onsets and kinematic beats on hand-built signals, and GENEA 2020's formulas on
-# a real BVH take (tests/data/motion/pymo_walk_120fps.bvh).
+# a real BVH take (tests/fixtures/motion/pymo_walk_120fps.bvh).
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SOURCE_DIR:?}" "${MOTION_SCRATCH:?}"
 . "$MOTION_SOURCE_DIR/tests/cli/common.sh"
@@ -205,7 +205,7 @@ PY
 
 # 5. GENEA 2020's kinematics on a real take: positions of the BVH at 20 fps, a prediction
 #    made from them, and the formulas of genea_numerical_evaluations written out.
-BVH="$MOTION_SOURCE_DIR/tests/data/motion/pymo_walk_120fps.bvh"
+BVH="$MOTION_SOURCE_DIR/tests/fixtures/motion/pymo_walk_120fps.bvh"
 "$MOTION" bvh positions "$BVH" --fps 20 --out walk20.csv
 "$MOTION_PYTHON" - <<'PY'
 import numpy as np

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # motion serve's live page (/live) end to end in headless Chromium with a fake microphone playing
-# tests/data/audio/speech16k.wav (tests/cli/serve_live_browser.py): the frames the page receives
+# tests/fixtures/audio/speech16k.wav (tests/cli/serve_live_browser.py): the frames the page receives
 # equal `motion synth --stream` of the samples it sent, and the head it shows is each frame's
 # rotation. Also: /live is a self-contained HTML page. Every wait is bounded.
 set -euo pipefail
@@ -30,7 +30,7 @@ assert "window.motionLive" in page and "window.motionViewer" in page and "src=\"
 print("live: /live is a self-contained page of %d bytes" % len(page))
 PY
 timeout 600 "$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/serve_live_browser.py" "$MOTION_SCRATCH" "$port" \
-  "$MOTION_SOURCE_DIR/tests/data/audio/speech16k.wav" "$MOTION" || fail "live page"
+  "$MOTION_SOURCE_DIR/tests/fixtures/audio/speech16k.wav" "$MOTION" || fail "live page"
 grep -q "end: end" serve.log || fail "no session log line ending with the client's end"
 kill -TERM "$server_pid"
 rc=0; wait "$server_pid" || rc=$?

@@ -11,7 +11,7 @@ if ! "$MOTION_PYTHON" -c "import numpy, websockets" 2>/dev/null; then
   fail "python3-numpy and python3-websockets are needed (scripts/setup.sh installs them)"
 fi
 client_bin=$(dirname "$MOTION")/serve_client
-wav="$MOTION_SOURCE_DIR/tests/data/audio/speech16k.wav"
+wav="$MOTION_SOURCE_DIR/tests/fixtures/audio/speech16k.wav"
 
 "$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/export/make_pipeline.py" p lstm > /dev/null
 "$MOTION" export --pipeline p/pipeline.yaml --out head.pt > /dev/null

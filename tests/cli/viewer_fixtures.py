@@ -1,7 +1,7 @@
 """Motion fixtures for the viewer tests, written into a folder (argv[1]).
 
 head_ref.csv, head_pred.csv   time,rx,ry,rz at 20 fps, 118 frames (5.9 s, the length of
-                              tests/data/audio/speech16k.wav): pitch, yaw and roll sinusoids
+                              tests/fixtures/audio/speech16k.wav): pitch, yaw and roll sinusoids
 head_25fps.csv                the same layout at 25 fps (a mismatched frame rate)
 layout.csv                    time,a,b,c (an unknown column layout)
 head.npy                      [118, 3] rotation vectors

@@ -11,7 +11,7 @@ need numpy "$MOTION_PYTHON" -c "import numpy"
 need chromium test -x /usr/bin/chromium
 need chromedriver test -x /usr/bin/chromedriver
 here=$MOTION_SOURCE_DIR/tests/cli
-wav=$MOTION_SOURCE_DIR/tests/data/audio/speech16k.wav
+wav=$MOTION_SOURCE_DIR/tests/fixtures/audio/speech16k.wav
 "$MOTION_PYTHON" "$here/viewer_fixtures.py" .
 
 # expect_error STATUS TEXT ARGS...: exits with STATUS, one stderr line containing TEXT, no v.html.

@@ -1,7 +1,7 @@
 #pragma once
 // What each libFuzzer harness (fuzz/<name>.cpp, docs/fuzzing.md) does with one input, shared
 // with the default tests that replay the harnesses' seeds and regression inputs
-// (tests/fuzz/replay_test.cpp, inputs in tests/data/fuzz/<name>/).
+// (tests/fuzz/replay_test.cpp, inputs in tests/fixtures/fuzz/<name>/).
 //
 // A reader may reject an input only with a ::motion::Error (one message naming the file); any
 // other exception escapes and is a finding, as are crashes, leaks and sanitizer reports. What

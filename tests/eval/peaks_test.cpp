@@ -197,7 +197,7 @@ TEST_CASE("AMPD equals the O(N^2) scalogram on periodic signals", "[peaks]") {
 }
 
 TEST_CASE("AMPD equals the O(N^2) scalogram on real motion channels", "[peaks]") {
-  auto m = motion::core::read_csv(std::string(MOTION_TEST_DATA_DIR) + "/eval/walk_channels.csv").data;
+  auto m = motion::core::read_csv(std::string(MOTION_TEST_FIXTURES_DIR) + "/eval/walk_channels.csv").data;
   REQUIRE(m.size(0) == 1064);
   for (int64_t c = 0; c < m.size(1); ++c) {
     INFO("channel " << c);

@@ -273,7 +273,7 @@ TEST_CASE("Python torch.jit.load gives the C++ output to 1e-5", "[export][python
     core::write_npy(wave, x);
     core::write_npy(expect, exporting::run_reference(spec, x).to(torch::kFloat64));
     const std::string script =
-        (std::filesystem::path(MOTION_TEST_DATA_DIR).parent_path() / "export" / "check_torchscript.py").string();
+        (std::filesystem::path(MOTION_TEST_FIXTURES_DIR).parent_path() / "export" / "check_torchscript.py").string();
     const std::string cmd = std::string(MOTION_PYTHON) + " " + script + " " + path + " " + wave + " " + expect +
                             " > " + scratch("py_" + tag + ".log") + " 2>&1";
     const int status = std::system(cmd.c_str());

@@ -1,4 +1,4 @@
-// Replays every libFuzzer seed and every input a harness once found (tests/data/fuzz/<name>/)
+// Replays every libFuzzer seed and every input a harness once found (tests/fixtures/fuzz/<name>/)
 // through the harness's own check, so each fix stays fixed in the default test run
 // (docs/fuzzing.md). A file that makes a reader throw anything but motion::Error, break a
 // round trip or crash fails here.
@@ -35,7 +35,7 @@ TEST_CASE("fuzz seeds and regression inputs replay cleanly", "[fuzz]") {
   const fs::path scratch = ::motion::testing::scratch_path("fuzz_replay");
   fs::create_directories(scratch);
   for (const auto& [name, target] : targets()) {
-    const fs::path dir = fs::path(MOTION_TEST_DATA_DIR) / "fuzz" / name;
+    const fs::path dir = fs::path(MOTION_TEST_FIXTURES_DIR) / "fuzz" / name;
     int replayed = 0;
     for (const auto& entry : fs::directory_iterator(dir)) {
       std::ifstream in(entry.path(), std::ios::binary);

@@ -1,5 +1,5 @@
 // BVH reading, writing, forward kinematics, joint selection and frame-rate conversion.
-// FK reference: Blender 3.4's BVH importer (tests/data/motion/blender_fk.py).
+// FK reference: Blender 3.4's BVH importer (tests/fixtures/motion/blender_fk.py).
 #include <torch/torch.h>
 
 #include <catch2/catch.hpp>
@@ -20,7 +20,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const char* kWalk = MOTION_TEST_DATA_DIR "/motion/pymo_walk_120fps.bvh";
+const char* kWalk = MOTION_TEST_FIXTURES_DIR "/motion/pymo_walk_120fps.bvh";
 
 double max_abs(const torch::Tensor& x) { return x.abs().max().item<double>(); }
 
@@ -101,7 +101,7 @@ TEST_CASE("forward kinematics of the PyMO walk matches Blender's importer", "[bv
   CHECK(b.frames() == 1064);
   CHECK(b.channel_count() == 72);
   CHECK(std::abs(b.frame_time - 0.008333) < 1e-12);
-  auto ref = motion::core::read_csv(MOTION_TEST_DATA_DIR "/motion/pymo_walk_blender_fk.csv");
+  auto ref = motion::core::read_csv(MOTION_TEST_FIXTURES_DIR "/motion/pymo_walk_blender_fk.csv");
   auto frames = ref.data.select(1, 0).to(torch::kInt64);
   auto pos = positions_clip(b);
   CHECK(pos.fps == Approx(120.0048).epsilon(1e-6));

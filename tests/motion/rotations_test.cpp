@@ -1,4 +1,4 @@
-// Rotations against scipy.spatial.transform.Rotation (tests/data/motion/make_rotations.py).
+// Rotations against scipy.spatial.transform.Rotation (tests/fixtures/motion/make_rotations.py).
 #include <torch/torch.h>
 
 #include <catch2/catch.hpp>
@@ -23,7 +23,7 @@ struct Reference {
 };
 
 const Reference& reference() {
-  static Reference r{motion::core::read_csv(MOTION_TEST_DATA_DIR "/motion/rotations_reference.csv")};
+  static Reference r{motion::core::read_csv(MOTION_TEST_FIXTURES_DIR "/motion/rotations_reference.csv")};
   return r;
 }
 

@@ -272,7 +272,7 @@ TEST_CASE("Defaults are the thesis's readings, in the options and in models/*.ya
           "[nn][cccae][dcccae]") {
   CHECK(CccaeOptions().reconstruction() == Reconstruction::kSum);
   CHECK(DoubleDcccaeOptions().reconstruction() == Reconstruction::kSum);
-  const std::string dir = std::string(MOTION_TEST_DATA_DIR) + "/../../models/";
+  const std::string dir = std::string(MOTION_TEST_FIXTURES_DIR) + "/../../models/";
   for (const char* f : {"cccae.yaml", "ae.yaml"}) {
     INFO(f);
     auto net = std::dynamic_pointer_cast<CccaeImpl>(build_network_file(dir + f));
@@ -467,7 +467,7 @@ TEST_CASE("Post-filter AE: 150-256-64-256-150 over 50-frame windows", "[nn][post
 }
 
 TEST_CASE("Factory: every models/*.yaml builds, unknown keys fail", "[nn][factory]") {
-  const std::string dir = std::string(MOTION_TEST_DATA_DIR) + "/../../models/";
+  const std::string dir = std::string(MOTION_TEST_FIXTURES_DIR) + "/../../models/";
   struct Expect {
     const char* file;
     const char* kind;

@@ -1,5 +1,5 @@
-// Overlap-add and the classical filters, against scipy's outputs kept in tests/data/nn
-// (tests/data/nn/make_filters.py regenerates them).
+// Overlap-add and the classical filters, against scipy's outputs kept in tests/fixtures/nn
+// (tests/fixtures/nn/make_filters.py regenerates them).
 #include <catch2/catch.hpp>
 #include <torch/torch.h>
 
@@ -13,7 +13,7 @@ using namespace motion::nn;
 
 namespace {
 torch::Tensor fixture(const std::string& name) {
-  return core::read_npy(std::string(MOTION_TEST_DATA_DIR) + "/nn/" + name);
+  return core::read_npy(std::string(MOTION_TEST_FIXTURES_DIR) + "/nn/" + name);
 }
 }  // namespace
 

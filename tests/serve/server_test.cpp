@@ -170,7 +170,7 @@ TEST_CASE("motion received over the socket equals motion synth --stream, head an
     }
   }
   // int16 at the file's own rate (16 kHz), resampled by the server as synth resamples the file.
-  const std::string wav = std::string(MOTION_TEST_DATA_DIR) + "/audio/speech16k.wav";
+  const std::string wav = std::string(MOTION_TEST_FIXTURES_DIR) + "/audio/speech16k.wav";
   const torch::Tensor expect = synth_stream("head.pt", wav, 40);
   const torch::Tensor x = motion::audio::read_audio(wav).samples[0];
   std::vector<int16_t> pcm(static_cast<size_t>(x.size(0)));
