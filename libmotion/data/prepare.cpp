@@ -45,13 +45,22 @@ std::map<std::string, Corpus> load_feature_kinds(Layout layout, const std::strin
 
 namespace {
 
+// kind -> its recordings (every kind holds the same recordings in the same order).
+using KindRecordings = std::map<std::string, const std::vector<Recording>*>;
+
+KindRecordings recordings_of(const std::map<std::string, Corpus>& by_kind) {
+  KindRecordings out;
+  for (const auto& [kind, c] : by_kind) out[kind] = &c.recordings;
+  return out;
+}
+
 // Appends segment `seg` of every kind's recording to d.parts[part].
-void add_segment(PreparedData& d, const std::map<std::string, Corpus>& by_kind,
+void add_segment(PreparedData& d, const KindRecordings& by_kind,
                  const std::vector<std::string>& kinds, const std::string& part,
                  const Segment& seg, bool part_in_id) {
-  const auto& base = by_kind.at(kinds.front()).recordings.at(seg.recording);
+  const auto& base = by_kind.at(kinds.front())->at(seg.recording);
   for (const auto& kind : kinds) {
-    const auto& r = by_kind.at(kind).recordings.at(seg.recording);
+    const auto& r = by_kind.at(kind)->at(seg.recording);
     if (r.id != base.id || r.frames() != base.frames())
       throw ShapeError("recording " + base.id + ": feature kinds " + kinds.front() + " and " + kind +
                        " disagree on frames (" + std::to_string(base.frames()) + " vs " +
@@ -72,13 +81,16 @@ void add_segment(PreparedData& d, const std::map<std::string, Corpus>& by_kind,
 
 }  // namespace
 
-void standardise(PreparedData& d, const std::string& ref_kind, bool drop_constant_motion) {
+void standardise(PreparedData& d, const std::string& ref_kind, const PrepareOptions& options) {
   auto& train = d.parts.at("train");
-  for (const auto& [kind, seqs] : train) {
-    std::vector<torch::Tensor> xs;
-    for (const auto& q : seqs) xs.push_back(q.x);
-    d.feature_norm[kind] = core::Normalizer::fit(xs);
-  }
+  if (options.normalize_features)
+    for (const auto& [kind, seqs] : train) {
+      // Kinds without feature columns (motion-only data) have nothing to standardise.
+      if (seqs.empty() || !seqs.front().x.defined() || seqs.front().x.size(1) == 0) continue;
+      std::vector<torch::Tensor> xs;
+      for (const auto& q : seqs) xs.push_back(q.x);
+      d.feature_norm[kind] = core::Normalizer::fit(xs);
+    }
   const auto& ref = train.at(ref_kind);
   {
     std::vector<torch::Tensor> rows;
@@ -90,7 +102,7 @@ void standardise(PreparedData& d, const std::string& ref_kind, bool drop_constan
     // The normalisers' floor: a column below it is constant. The motion normaliser below is
     // fitted on the same frames of the kept columns, so its floor never applies.
     for (int64_t k = 0; k < std.size(0); ++k)
-      if (!drop_constant_motion || std[k].item<double>() >= core::Normalizer::kMinStd)
+      if (!options.drop_constant_motion || std[k].item<double>() >= core::Normalizer::kMinStd)
         keep.push_back(k);
       else
         spdlog::info("motion column {} is constant in the training frames: not modelled",
@@ -108,18 +120,45 @@ void standardise(PreparedData& d, const std::string& ref_kind, bool drop_constan
           if (dropped) q.y = q.y.index_select(1, d.kept);
         }
   }
-  std::vector<torch::Tensor> ys, vs;
-  for (const auto& q : ref) {
-    ys.push_back(q.y);
-    vs.push_back(q.valid);
+  if (options.normalize_motion) {
+    std::vector<torch::Tensor> ys, vs;
+    for (const auto& q : ref) {
+      ys.push_back(q.y);
+      vs.push_back(q.valid);
+    }
+    d.motion_norm = core::Normalizer::fit(ys, vs);
   }
-  d.motion_norm = core::Normalizer::fit(ys, vs);
   for (auto& [part, kinds] : d.parts)
-    for (auto& [kind, seqs] : kinds)
+    for (auto& [kind, seqs] : kinds) {
+      const auto norm = d.feature_norm.find(kind);
       for (auto& q : seqs) {
-        q.x = d.feature_norm[kind].apply(q.x, torch::kFloat32);
-        q.y = d.motion_norm.apply(q.y, torch::kFloat32);
+        if (norm != d.feature_norm.end()) q.x = norm->second.apply(q.x, torch::kFloat32);
+        if (d.motion_norm.fitted()) q.y = d.motion_norm.apply(q.y, torch::kFloat32);
       }
+    }
+}
+
+PreparedData prepare_recordings(const std::vector<Recording>& recordings, const Split& split,
+                                const PrepareOptions& options, const std::string& name) {
+  if (options.kinds.size() != 1)
+    throw UsageError("prepare_recordings: one feature kind, got " +
+                     std::to_string(options.kinds.size()));
+  PreparedData d;
+  d.name = name;
+  const KindRecordings by_kind = {{options.kinds.front(), &recordings}};
+  for (const auto& part : options.parts)
+    for (const auto& seg : split.part(split_part_from_string(part))) {
+      if (seg.recording >= recordings.size())
+        throw UsageError("prepare_recordings: the split names recording " +
+                         std::to_string(seg.recording) + " of " +
+                         std::to_string(recordings.size()));
+      if (d.all_channels.empty()) d.all_channels = recordings[seg.recording].motion_channels;
+      add_segment(d, by_kind, options.kinds, part, seg, options.part_in_id);
+    }
+  if (d.parts["train"][options.kinds.front()].empty())
+    throw UsageError("prepare_recordings: the split leaves no training segment");
+  standardise(d, options.kinds.front(), options);
+  return d;
 }
 
 std::vector<PreparedData> prepare_head_corpus(Layout layout, const std::string& root,
@@ -139,6 +178,7 @@ std::vector<PreparedData> prepare_head_corpus(Layout layout, const std::string& 
   for (auto& [kind, c] : by_kind)
     for (size_t i = 0; i < c.recordings.size(); ++i)
       c.recordings[i].motion = relative_to(c.recordings[i].motion, refs[i]);
+  const auto kind_recordings = recordings_of(by_kind);
   std::map<std::string, PreparedData> subjects;
   for (const auto& part : options.parts)
     for (const auto& seg : splits.part(split_part_from_string(part))) {
@@ -146,14 +186,14 @@ std::vector<PreparedData> prepare_head_corpus(Layout layout, const std::string& 
       PreparedData& s = subjects[base.subject];
       s.name = base.subject;
       if (s.all_channels.empty()) s.all_channels = base.motion_channels;
-      add_segment(s, by_kind, options.kinds, part, seg, options.part_in_id);
+      add_segment(s, kind_recordings, options.kinds, part, seg, options.part_in_id);
     }
   std::vector<PreparedData> out;
   for (auto& [name, s] : subjects) {
     if (s.parts["train"][options.kinds.front()].empty() || s.parts["test"][options.kinds.front()].empty())
       throw ConfigError(split.file(), split.line(), split.path().empty() ? "split" : split.path(),
                         "subject " + name + " has no training or no test recordings");
-    standardise(s, options.kinds.front(), options.drop_constant_motion);
+    standardise(s, options.kinds.front(), options);
     out.push_back(std::move(s));
   }
   return out;
@@ -173,7 +213,7 @@ BodyCorpus prepare_body_corpus(const std::string& root, const LoadConfig& load,
   auto split = make_split(ref.keys(), SplitConfig::from_config(split_node));
   for (const std::string part : {"train", "valid"})
     for (const auto& seg : split.part(split_part_from_string(part)))
-      add_segment(d, by_kind, kinds, part, seg, /*part_in_id=*/true);
+      add_segment(d, recordings_of(by_kind), kinds, part, seg, /*part_in_id=*/true);
   if (d.parts["train"][kinds.front()].empty() || d.parts["valid"][kinds.front()].empty())
     throw ConfigError(split_node.file(), split_node.line(), split_node.path(),
                       "the split leaves no training or no validation frames");
@@ -186,7 +226,9 @@ BodyCorpus prepare_body_corpus(const std::string& root, const LoadConfig& load,
     const auto audio = fs::path(root) / "Audio" / (fs::path(file).stem().string() + ".wav");
     if (fs::exists(audio)) d.held_out_audio.push_back(audio.string());
   }
-  standardise(d, kinds.front(), /*drop_constant_motion=*/true);
+  PrepareOptions body;
+  body.drop_constant_motion = true;
+  standardise(d, kinds.front(), body);
   return d;
 }
 

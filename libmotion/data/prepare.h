@@ -19,6 +19,7 @@
 #include "libmotion/core/normalizer.h"
 #include "libmotion/data/corpus.h"
 #include "libmotion/data/head_reference.h"
+#include "libmotion/data/splits.h"
 
 namespace motion::data {
 
@@ -29,7 +30,7 @@ struct Sequence {
   std::string subject, id;
   torch::Tensor x, y, speaking, valid;
   int64_t begin = 0;
-  double fps = 0;  // frames per second of x and y
+  double fps = 0;  // frames per second of x and y; 0: not known (arrays carry no time base)
 };
 
 // part ("train", "valid", "test") -> feature kind ("wave", "mfcc", ...) -> segments. Every kind
@@ -74,6 +75,11 @@ struct PrepareOptions {
   // docs/fidelity.md item 0), applied to every kind's recordings before the normalisers are
   // fitted, so training targets, predictions and metrics all use it.
   HeadReference head_reference = HeadReference::kRecordingMean;
+  // Standardisation (thesis ch. 3: training-set statistics): false leaves the features (the
+  // motion) as loaded, with no normaliser in PreparedData. Kinds without feature columns are
+  // never standardised.
+  bool normalize_features = true;
+  bool normalize_motion = true;
 };
 
 // Loads `layout` at `root` once per kind of `kinds` with `load` (its feature kind replaced;
@@ -84,10 +90,18 @@ std::map<std::string, Corpus> load_feature_kinds(Layout layout, const std::strin
                                                  const ScanOptions& scan = {});
 
 // Fits the normalisers on data.parts["train"] and applies them to every part: feature kinds
-// separately, motion on the valid frames of the first kind's segments; with
+// separately, motion on the valid frames of `ref_kind`'s segments; with
 // options.drop_constant_motion first sets aside the columns constant there
-// (core::Normalizer::kMinStd). ShapeError when every motion column is constant.
-void standardise(PreparedData& data, const std::string& ref_kind, bool drop_constant_motion);
+// (core::Normalizer::kMinStd). ShapeError when every motion column is constant. Uses only
+// drop_constant_motion, normalize_features and normalize_motion of `options`.
+void standardise(PreparedData& data, const std::string& ref_kind, const PrepareOptions& options);
+
+// Recordings already loaded (one feature kind, options.kinds[0], which names it in `parts`),
+// e.g. after a trainer replaced their features: the segments of options.parts of `split`
+// pooled into one PreparedData called `name`, then standardised (no head reference applied:
+// the motion is taken as it is). UsageError when the split leaves no training segment.
+PreparedData prepare_recordings(const std::vector<Recording>& recordings, const Split& split,
+                                const PrepareOptions& options, const std::string& name);
 
 // Head corpora (thesis ch. 3 and 4): per subject, features of `options.kinds` at `fps` motion
 // frames per second. The split's segments of each subject form its parts; normalisers are the

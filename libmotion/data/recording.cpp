@@ -1,12 +1,15 @@
 #include "libmotion/data/recording.h"
 
+#include <cmath>
+
 #include "libmotion/core/error.h"
 
 namespace motion::data {
 
 void Recording::validate() const {
   const std::string who = "recording " + subject + "/" + id + ": ";
-  if (!(fps > 0)) throw ShapeError(who + "fps must be positive");
+  // fps 0: not known (NPY/CSV arrays carry no time base); nothing that cuts items uses it.
+  if (!(fps >= 0) || !std::isfinite(fps)) throw ShapeError(who + "fps must be >= 0 (0: not known)");
   if (!motion.defined() || motion.dim() != 2) throw ShapeError(who + "motion must be [T, D]");
   const int64_t T = motion.size(0);
   if (!features.defined() || features.dim() != 2 || features.size(0) != T)

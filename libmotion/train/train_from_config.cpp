@@ -16,6 +16,7 @@
 #include "libmotion/core/logging.h"
 #include "libmotion/core/normalizer.h"
 #include "libmotion/data/corpus.h"
+#include "libmotion/data/prepare.h"
 #include "libmotion/data/windows.h"
 #include "libmotion/nn/frame_to_sequence.h"
 #include "libmotion/core/tensor_io.h"
@@ -24,6 +25,7 @@
 #include "libmotion/nn/run_sequence.h"
 #include "libmotion/nn/weights.h"
 #include "libmotion/train/data_parallel.h"
+#include "libmotion/train/train_or_reuse.h"
 
 namespace motion::train {
 namespace fs = std::filesystem;
@@ -47,42 +49,61 @@ torch::Tensor read_frames(const std::string& path) {
   return t.data;
 }
 
-// One recording made of NPY/CSV arrays: features (optional), motion, mask (optional: the
-// frames that may train, as the speaking mask). Every frame is valid.
-data::Recording read_arrays(const core::ConfigNode& e, const std::string& base, size_t index,
-                            bool need_features) {
+// The feature kind's name in the prepared data: one kind per run, whatever the corpus computed.
+const char* const kFeatures = "features";
+
+// One sequence made of NPY/CSV arrays: features (optional), motion, mask (optional: the frames
+// that may train, as the speaking mask). Every frame is valid; arrays carry no frame rate.
+data::Sequence read_arrays(const core::ConfigNode& e, const std::string& base, size_t index,
+                           bool need_features) {
   e.check_keys({"features", "motion", "mask"});
-  data::Recording r;
-  r.subject = "arrays";
-  r.id = std::to_string(index);
-  r.fps = 100;  // not used by training
+  data::Sequence q;
+  q.subject = "arrays";
+  q.id = std::to_string(index);
   const auto motion = resolve(base, e.required<std::string>("motion"));
-  r.motion = read_frames(motion).to(torch::kFloat);
-  const int64_t t = r.motion.size(0);
+  q.y = read_frames(motion).to(torch::kFloat);
+  const int64_t t = q.y.size(0);
   std::string f;
   if (e.get("features", f)) {
     f = resolve(base, f);
-    r.features = read_frames(f).to(torch::kFloat);
-    if (r.features.size(0) != t)
-      e.fail("features", f + " has " + std::to_string(r.features.size(0)) + " frames, " + motion +
+    q.x = read_frames(f).to(torch::kFloat);
+    if (q.x.size(0) != t)
+      e.fail("features", f + " has " + std::to_string(q.x.size(0)) + " frames, " + motion +
                              " has " + std::to_string(t));
   } else if (need_features) {
     e.fail("features", "required key is missing");
   } else {
-    r.features = torch::zeros({t, 0});
+    q.x = torch::zeros({t, 0});
   }
-  r.speaking = torch::ones({t}, torch::kBool);
+  q.speaking = torch::ones({t}, torch::kBool);
   std::string m;
   if (e.get("mask", m)) {
     m = resolve(base, m);
     auto k = read_frames(m);
     if (k.size(1) != 1 || k.size(0) != t)
       e.fail("mask", m + " must be one column with one row per motion frame");
-    r.speaking = k.reshape(-1) != 0;
+    q.speaking = k.reshape(-1) != 0;
   }
-  r.valid = torch::ones({t}, torch::kBool);
-  for (int64_t c = 0; c < r.motion.size(1); ++c) r.motion_channels.push_back("c" + std::to_string(c));
-  return r;
+  q.valid = torch::ones({t}, torch::kBool);
+  return q;
+}
+
+// data.train / data.valid: lists of arrays; each list is one part (not yet standardised).
+data::PreparedData read_array_lists(const core::ConfigNode& data, const std::string& base,
+                                    bool need_features) {
+  data::PreparedData out;
+  out.name = "arrays";
+  size_t index = 0;
+  for (const char* part : {"train", "valid"}) {
+    auto list = data.child(part);
+    if (!list.defined()) continue;
+    if (!list.is_sequence() || list.elements().empty())
+      list.fail("", "expected a non-empty list of {features, motion, mask} entries");
+    for (const auto& e : list.elements())
+      out.parts[part][kFeatures].push_back(read_arrays(e, base, index++, need_features));
+  }
+  if (out.parts["train"][kFeatures].empty()) data.fail("train", "required key is missing");
+  return out;
 }
 
 struct CorpusData {
@@ -90,26 +111,6 @@ struct CorpusData {
   data::Split split;
   std::string summary;
 };
-
-// data.train / data.valid: lists of arrays; each list is one part of the split.
-CorpusData read_array_lists(const core::ConfigNode& data, const std::string& base,
-                            bool need_features) {
-  CorpusData out;
-  for (const char* part : {"train", "valid"}) {
-    auto list = data.child(part);
-    if (!list.defined()) continue;
-    if (!list.is_sequence() || list.elements().empty())
-      list.fail("", "expected a non-empty list of {features, motion, mask} entries");
-    for (const auto& e : list.elements()) {
-      out.recordings.push_back(read_arrays(e, base, out.recordings.size(), need_features));
-      const data::Segment seg{out.recordings.size() - 1, 0, out.recordings.back().frames()};
-      (std::string(part) == "train" ? out.split.train : out.split.valid).push_back(seg);
-    }
-  }
-  if (out.split.train.empty()) data.fail("train", "required key is missing");
-  out.summary = std::to_string(out.recordings.size()) + " array recordings";
-  return out;
-}
 
 // data.corpus {layout, root, load, skip_incomplete} and data.split (a map or a YAML path).
 CorpusData read_corpus(const core::ConfigNode& data) {
@@ -143,29 +144,16 @@ CorpusData read_corpus(const core::ConfigNode& data) {
   return out;
 }
 
-// Statistics of the frames of `segments`: every feature frame, the valid motion frames.
-core::Normalizer fit_normalizer(const std::vector<data::Recording>& recs,
-                                const std::vector<data::Segment>& segments, bool motion) {
-  core::Normalizer n;
-  for (const auto& s : segments) {
-    const auto& r = recs[s.recording];
-    if (motion)
-      n.accumulate(r.motion.slice(0, s.begin, s.end), r.valid.slice(0, s.begin, s.end));
-    else
-      n.accumulate(r.features.slice(0, s.begin, s.end));
-  }
-  n.finalize();
-  return n;
-}
-
 // data.embedding_run: a finished cccae or double_dcccae run (config.yaml, model.pt, optionally
-// feature_normalizer.json). Every recording's features are replaced by the run's encoder
-// output (the CCCAE bottleneck, the double DCCCAE's wave embedding) of the features
+// feature_normalizer.json). Every recording's features (`features`: name -> its [T, F]) are
+// replaced by the run's encoder output (the CCCAE bottleneck, the double DCCCAE's wave
+// embedding) of the features
 // standardised with the run's statistics and stacked ±context frames as the run trained on
 // (clamped edges). Returns the trained network (its motion decoder can seed a
 // frame-to-sequence model).
-std::shared_ptr<nn::NetworkImpl> embed_with_run(const core::ConfigNode& data, const std::string& dir,
-                                                std::vector<data::Recording>& recs) {
+std::shared_ptr<nn::NetworkImpl> embed_with_run(
+    const core::ConfigNode& data, const std::string& dir,
+    const std::vector<std::pair<std::string, torch::Tensor*>>& features) {
   const std::string cfg_file = dir + "/config.yaml", weights = dir + "/model.pt";
   for (const auto& f : {cfg_file, weights})
     if (!fs::exists(f))
@@ -183,23 +171,23 @@ std::shared_ptr<nn::NetworkImpl> embed_with_run(const core::ConfigNode& data, co
   if (fs::exists(dir + "/feature_normalizer.json"))
     norm = core::Normalizer::load(dir + "/feature_normalizer.json");
   torch::NoGradGuard ng;
-  for (auto& r : recs) {
-    auto x = r.features.to(torch::kFloat);
+  for (const auto& [name, f] : features) {
+    auto x = f->to(torch::kFloat);
     if (norm.fitted()) {
       if (x.size(1) != norm.dims())
-        data.fail("embedding_run", "features of " + r.subject + "/" + r.id + " have " +
+        data.fail("embedding_run", "features of " + name + " have " +
                                        std::to_string(x.size(1)) + " values per frame, " + dir +
                                        " was trained on " + std::to_string(norm.dims()));
       x = norm.apply(x);
     }
     if (x.size(0) == 0) {
-      r.features = torch::zeros({0, 0});
+      *f = torch::zeros({0, 0});
       continue;
     }
     try {
-      r.features = nn::run_sequence(*net, x, 2048);
+      *f = nn::run_sequence(*net, x, 2048);
     } catch (const Error& e) {
-      data.fail("embedding_run", "features of " + r.subject + "/" + r.id +
+      data.fail("embedding_run", "features of " + name +
                                      " do not fit the encoder of " + dir + " (" + e.what() + ")");
     }
   }
@@ -347,13 +335,35 @@ RunSummary run_training(const RunOptions& ro) {
   const auto layout = model->layout();
   const bool need_x = !layout.target_is_input;
 
-  auto corpus = from_corpus ? read_corpus(data) : read_array_lists(data, base, need_x);
-  auto& recs = corpus.recordings;
-  if (corpus.split.train.empty()) data.fail("split", "leaves no training recording");
+  // Standardisation with training-set statistics only (thesis ch. 3), by data::standardise.
+  data::PrepareOptions popt;
+  popt.kinds = {kFeatures};
+  popt.parts = {"train", "valid"};
+  popt.normalize_features = norm_x && need_x;
+  popt.normalize_motion = norm_y;
+  data::PreparedData prepared;
+  CorpusData corpus;
+  std::string summary;
+  std::vector<std::pair<std::string, torch::Tensor*>> features;  // what an embedding replaces
+  if (from_corpus) {
+    corpus = read_corpus(data);
+    if (corpus.split.train.empty()) data.fail("split", "leaves no training recording");
+    summary = corpus.summary;
+    for (auto& r : corpus.recordings) features.emplace_back(r.subject + "/" + r.id, &r.features);
+  } else {
+    prepared = read_array_lists(data, base, need_x);
+    size_t n = 0;
+    for (auto& [part, kinds] : prepared.parts)
+      for (auto& q : kinds[kFeatures]) {
+        features.emplace_back(q.subject + "/" + q.id, &q.x);
+        ++n;
+      }
+    summary = std::to_string(n) + " array recordings";
+  }
   if (std::string emb_dir; data.get("embedding_run", emb_dir)) {
     if (!need_x) data.fail("embedding_run", "the model trains on motion alone (no features)");
     spdlog::info("train: features = the encoder output of {}", emb_dir);
-    auto emb = embed_with_run(data, emb_dir, recs);
+    auto emb = embed_with_run(data, emb_dir, features);
     auto* f2s = dynamic_cast<nn::FrameToSequenceImpl*>(model.get());
     auto* dd = dynamic_cast<nn::DoubleDcccaeImpl*>(emb.get());
     if (f2s && dd) {  // thesis ch. 5: the decoder starts from the double DCCCAE's motion decoder
@@ -366,27 +376,26 @@ RunSummary run_training(const RunOptions& ro) {
       spdlog::info("train: motion decoder seeded from {}", emb_dir);
     }
   }
-  // Normalisation with training-set statistics only (thesis ch. 3).
-  core::Normalizer nx, ny;
-  if (norm_x && need_x && !recs.empty() && recs.front().features.size(1) > 0)
-    nx = fit_normalizer(recs, corpus.split.train, false);
-  if (norm_y) ny = fit_normalizer(recs, corpus.split.train, true);
-  for (auto& r : recs) {
-    if (nx.fitted()) r.features = nx.apply(r.features.to(torch::kFloat));
-    if (ny.fitted()) r.motion = ny.apply(r.motion.to(torch::kFloat));
-  }
-  auto shared = std::make_shared<const std::vector<data::Recording>>(std::move(recs));
-  const auto make_set = [&](const std::vector<data::Segment>& segs, const std::string& part) {
+  if (from_corpus)
+    prepared = data::prepare_recordings(corpus.recordings, corpus.split, popt, corpus.summary);
+  else
+    data::standardise(prepared, kFeatures, popt);
+  const auto norm = prepared.feature_norm.find(kFeatures);
+  const core::Normalizer nx =
+      norm == prepared.feature_norm.end() ? core::Normalizer() : norm->second;
+  const core::Normalizer& ny = prepared.motion_norm;
+  const auto make_set = [&](const std::string& part, const std::string& what) {
     try {
-      return std::make_unique<LayoutDataset>(shared, segs, layout, wopt);
+      return std::make_unique<LayoutDataset>(
+          sequence_dataset(prepared.parts[part][kFeatures], layout, wopt));
     } catch (const ShapeError& e) {
-      throw ShapeError(ro.config + ": " + part + " data: " + e.what());
+      throw ShapeError(ro.config + ": " + what + " data: " + e.what());
     }
   };
-  auto train_ptr = make_set(corpus.split.train, "training");
+  auto train_ptr = make_set("train", "training");
   LayoutDataset& train_set = *train_ptr;
   std::unique_ptr<LayoutDataset> valid_set;
-  if (!corpus.split.valid.empty()) valid_set = make_set(corpus.split.valid, "validation");
+  if (!prepared.parts["valid"][kFeatures].empty()) valid_set = make_set("valid", "validation");
   // Check the data against the network before training (a clear error, not a torch one).
   {
     torch::NoGradGuard g;
@@ -447,7 +456,7 @@ RunSummary run_training(const RunOptions& ro) {
     trainer.resume(ckpt);
     spdlog::info("train: resumed from {}", ckpt);
   }
-  spdlog::info("train: {}; {} ({} parameters), {} training {}{}; {}", corpus.summary,
+  spdlog::info("train: {}; {} ({} parameters), {} training {}{}; {}", summary,
                model->kind(), nn::parameter_count(*model), train_set.size(),
                train_set.sequences() ? "sequences" : "items",
                valid_set ? ", " + std::to_string(valid_set->size()) + " validation " +
@@ -467,7 +476,7 @@ RunSummary run_training(const RunOptions& ro) {
   clear_interrupt();
   nlohmann::json j;
   j["model"] = model->kind();
-  j["data"] = corpus.summary;
+  j["data"] = summary;
   j["parameters"] = nn::parameter_count(*model);
   j["train_items"] = train_set.size();
   if (valid_set) j["valid_items"] = valid_set->size();

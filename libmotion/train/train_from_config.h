@@ -1,9 +1,12 @@
 #pragma once
 // One training run from a YAML configuration, as `motion train` performs it (docs/models.md):
 // loads a corpus of any layout through data::load_corpus (or NPY/CSV arrays), splits it
-// (data::make_split), standardises features and motion with training-set statistics, cuts
-// items as the network's layout asks (LayoutDataset over data::WindowDataset /
-// data::SequenceDataset: speaking frames only by default), trains, and leaves in the run folder:
+// (data::make_split), prepares the split's training and validation segments with the
+// library's data preparation (data::prepare_recordings, or data::standardise for arrays:
+// data/prepare.h — features and motion standardised with training-set statistics), cuts
+// items as the network's layout asks (train::sequence_dataset: LayoutDataset over
+// data::WindowDataset / data::SequenceDataset, speaking frames only by default), trains, and
+// leaves in the run folder:
 //   config.yaml         the resolved configuration (model inlined, --set overrides applied,
 //                       corpus paths absolute)
 //   train.log           the log lines of the run (appended on resume)
@@ -26,7 +29,8 @@
 //       edge: clamp                # clamp | zero | drop (data/windows.h)
 //       hop: 1                     # frames between item anchors
 //       speaking_only: true        # thesis §3.4: speaking frames only
-//       speaking_reach: 20         # Fig. 3.2: t ± 20 speaking as well; 0: the frame alone
+//       speaking_reach: 20         # Fig. 3.2: t ± 20 speaking as well (within the
+//                                  # segment); 0: the frame alone
 //       valid_only: true           # no gap frame in the target window
 //       min_length: 1              # sequence chunks shorter than this are dropped
 //     normalize_features: true

@@ -56,8 +56,8 @@ std::string training_key(const core::ConfigNode& model, const core::ConfigNode& 
                          const std::vector<data::Sequence>& valid_set,
                          const std::string& extra_key = "");
 
-// The items of `seqs` as the network's layout cuts them (whole sequences as segments; each
-// sequence needs fps > 0). ShapeError when there is no item.
+// The items of `seqs` as the network's layout cuts them (whole sequences as segments; windows
+// and the speaking rule see only the sequence's own frames). ShapeError when there is no item.
 LayoutDataset sequence_dataset(const std::vector<data::Sequence>& seqs, const nn::DataLayout& layout,
                                const LayoutOptions& options = {});
 

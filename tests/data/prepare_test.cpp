@@ -123,7 +123,9 @@ TEST_CASE("standardise: constant motion columns are set aside and restored at th
     d.parts[part]["wave"].push_back(q);
   }
   const auto raw_valid = d.parts["valid"]["wave"].front().y.clone();
-  standardise(d, "wave", /*drop_constant_motion=*/true);
+  PrepareOptions drop;
+  drop.drop_constant_motion = true;
+  standardise(d, "wave", drop);
   CHECK(d.channels == std::vector<std::string>{"a", "c"});
   CHECK(d.motion_dims() == 2);
   CHECK(d.parts["valid"]["wave"].front().y.size(1) == 2);
@@ -137,5 +139,110 @@ TEST_CASE("standardise: constant motion columns are set aside and restored at th
     for (auto& q : kinds["wave"]) q.y = torch::full({q.y.size(0), 2}, 1.0);
   flat.all_channels = {"a", "c"};
   flat.full_motion.clear();
-  CHECK_THROWS_AS(standardise(flat, "wave", true), ShapeError);
+  CHECK_THROWS_AS(standardise(flat, "wave", drop), ShapeError);
+}
+
+namespace {
+
+// A recording of T frames: features [T, 2], motion [T, 3] (column 2 never moves), every
+// other frame speaking, frames 5..9 invalid; no frame rate given (fps 0, as arrays have none).
+Recording toy_recording(const std::string& id, int64_t t, at::Generator& g) {
+  Recording r;
+  r.subject = "s";
+  r.id = id;
+  r.features = torch::randn({t, 2}, g) * 3 + 1;
+  r.motion = torch::randn({t, 3}, g);
+  r.motion.select(1, 2).fill_(0.5);
+  r.speaking = torch::arange(t) % 2 == 0;
+  r.valid = torch::ones({t}, torch::kBool);
+  r.valid.slice(0, 5, 10).fill_(false);
+  r.motion_channels = {"a", "b", "c"};
+  return r;
+}
+
+}  // namespace
+
+TEST_CASE("prepare_recordings: the split's segments of loaded recordings, standardised with "
+          "the training frames' statistics", "[prepare]") {
+  auto g = at::make_generator<at::CPUGeneratorImpl>(4);
+  const std::vector<Recording> recs = {toy_recording("r0", 60, g), toy_recording("r1", 50, g),
+                                       toy_recording("r2", 40, g)};
+  Split split;
+  split.train = {{0, 0, 60}, {1, 0, 20}};
+  split.valid = {{1, 20, 50}};
+  split.test = {{2, 0, 40}};  // not asked for below
+  PrepareOptions po;
+  po.kinds = {"features"};
+  po.parts = {"train", "valid"};
+  const auto d = prepare_recordings(recs, split, po, "toy");
+  CHECK(d.name == "toy");
+  CHECK(d.parts.count("test") == 0);
+  REQUIRE(d.parts.at("train").at("features").size() == 2);
+  REQUIRE(d.parts.at("valid").at("features").size() == 1);
+  const auto& v = d.parts.at("valid").at("features").front();
+  CHECK(v.id == "r1");
+  CHECK(v.begin == 20);
+  CHECK(v.fps == 0);
+  CHECK(v.x.size(0) == 30);
+  // The reference statistics, straight from the raw training frames: every feature frame, the
+  // valid motion frames (frames 5..9 of every recording are invalid).
+  const auto train_x = torch::cat({recs[0].features, recs[1].features.slice(0, 0, 20)});
+  const auto [x_mean, x_std] = moments(train_x);
+  const auto train_y = torch::cat({recs[0].motion.index({recs[0].valid}),
+                                   recs[1].motion.slice(0, 0, 20).index({recs[1].valid.slice(0, 0, 20)})});
+  auto [y_mean, y_std] = moments(train_y);
+  y_std[2] = 1;  // the constant column: the normaliser's floor, std 1 (kept: no drop asked for)
+  CHECK(torch::allclose(d.feature_norm.at("features").mean(), x_mean, 0, 1e-12));
+  CHECK(torch::allclose(d.feature_norm.at("features").std(), x_std, 0, 1e-12));
+  CHECK(torch::allclose(d.motion_norm.mean(), y_mean, 0, 1e-12));
+  CHECK(torch::allclose(d.motion_norm.std(), y_std, 0, 1e-12));
+  CHECK(d.channels == std::vector<std::string>{"a", "b", "c"});
+  // The validation segment standardised with those statistics; masks sliced with it.
+  const auto raw_x = recs[1].features.slice(0, 20, 50).to(torch::kFloat64);
+  CHECK(torch::allclose(v.x.to(torch::kFloat64), (raw_x - x_mean) / x_std, 1e-5, 1e-5));
+  const auto raw_y = recs[1].motion.slice(0, 20, 50).to(torch::kFloat64);
+  CHECK(torch::allclose(v.y.to(torch::kFloat64), (raw_y - y_mean) / y_std, 1e-5, 1e-5));
+  CHECK(torch::equal(v.speaking, recs[1].speaking.slice(0, 20, 50)));
+
+  Split none;
+  none.valid = {{0, 0, 60}};
+  CHECK_THROWS_AS(prepare_recordings(recs, none, po, "toy"), UsageError);
+  Split outside;
+  outside.train = {{3, 0, 10}};
+  CHECK_THROWS_AS(prepare_recordings(recs, outside, po, "toy"), UsageError);
+  PrepareOptions two = po;
+  two.kinds = {"wave", "mfcc"};
+  CHECK_THROWS_AS(prepare_recordings(recs, split, two, "toy"), UsageError);
+}
+
+TEST_CASE("standardise: features or motion left as loaded; kinds without feature columns",
+          "[prepare]") {
+  auto g = at::make_generator<at::CPUGeneratorImpl>(5);
+  const std::vector<Recording> recs = {toy_recording("r0", 30, g), toy_recording("r1", 30, g)};
+  Split split;
+  split.train = {{0, 0, 30}};
+  split.valid = {{1, 0, 30}};
+  PrepareOptions po;
+  po.kinds = {"features"};
+  po.parts = {"train", "valid"};
+  po.normalize_features = false;
+  auto d = prepare_recordings(recs, split, po, "raw_x");
+  CHECK(d.feature_norm.empty());
+  CHECK(d.motion_norm.fitted());
+  CHECK(torch::equal(d.parts["valid"]["features"].front().x, recs[1].features));
+  po.normalize_features = true;
+  po.normalize_motion = false;
+  d = prepare_recordings(recs, split, po, "raw_y");
+  CHECK(d.feature_norm.count("features") == 1);
+  CHECK_FALSE(d.motion_norm.fitted());
+  CHECK(torch::equal(d.parts["valid"]["features"].front().y, recs[1].motion));
+
+  // Motion-only data (a post-filter's): no feature columns, so no feature normaliser.
+  auto bare = recs;
+  for (auto& r : bare) r.features = torch::zeros({r.frames(), 0});
+  po.normalize_motion = true;
+  d = prepare_recordings(bare, split, po, "motion_only");
+  CHECK(d.feature_norm.empty());
+  CHECK(d.parts["train"]["features"].front().x.size(1) == 0);
+  CHECK(d.motion_norm.fitted());
 }

@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 #include <torch/torch.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -96,13 +97,18 @@ TEST_CASE("train_or_reuse: reuse by key, retrain on change, load_only", "[train_
   fs::remove_all(dir);
 }
 
-TEST_CASE("sequence_dataset: frame items of whole sequences; a sequence needs its frame rate", "[train_or_reuse]") {
+TEST_CASE("sequence_dataset: frame items of whole sequences; a frame rate of 0 is not known, a "
+          "negative one is refused", "[train_or_reuse]") {
   auto seqs = sequences(2, 3);
   nn::DataLayout layout;
   layout.input_before = layout.input_after = 1;
   const auto ds = train::sequence_dataset(seqs, layout);
   CHECK(ds.size() == 120);
   CHECK(ds.input_dim() == 9);
-  seqs.front().fps = 0;
+  seqs.front().fps = 0;  // arrays: no time base
+  CHECK(train::sequence_dataset(seqs, layout).size() == 120);
+  seqs.front().fps = -20;
+  CHECK_THROWS_AS(train::sequence_dataset(seqs, layout), ShapeError);
+  seqs.front().fps = std::nan("");
   CHECK_THROWS_AS(train::sequence_dataset(seqs, layout), ShapeError);
 }
