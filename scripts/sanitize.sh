@@ -46,7 +46,7 @@ if [ "$what" = all ] || [ "$what" = tsan ]; then
   # The threaded parts: thread settings, the fused Adam update on at::parallel_for, the LSTM
   # layer's BLAS thread switch, the feature cache's concurrent writers and the corpus
   # generation jobs through the loader.
-  tests=${MOTION_TSAN_TESTS:-"test_core:[threads] test_train:[optim] test_cpu:[lstm] test_corpora:[cache],[datagen]"}
+  tests=${MOTION_TSAN_TESTS:-"test_core:[threads] test_train:[optim] test_cpu:[lstm] test_data:[cache],[datagen]"}
   targets=()
   for t in $tests; do targets+=(--target "${t%%:*}"); done
   cmake --build "$dir" -j "$jobs" "${targets[@]}" >&2
