@@ -12,6 +12,7 @@
 #include "libmotion/core/error.h"
 #include "libmotion/core/tensor_io.h"
 #include "libmotion/export/model.h"
+#include "libmotion/export/skeleton.h"
 #include "libmotion/export/spec_io.h"
 #include "libmotion/nn/cccae.h"
 #include "libmotion/nn/double_dcccae.h"
@@ -408,6 +409,7 @@ PipelineSpec body_pipeline(const BodySystem& sys) {
   spec.channels = sys.channels;
   spec.representation = sys.representation;
   spec.info = sys.info;
+  spec.skeleton = sys.skeleton;
   spec.validate();
   return spec;
 }
@@ -440,6 +442,12 @@ void write_body_run_manifest(const std::string& run_dir, const BodyRunManifest& 
   cols["modelled"] = m.modelled;
   cols["values"] = "normalizers/columns.npy";
   root["columns"] = cols;
+  if (!m.skeleton.empty()) {
+    const std::string file = join(run_dir, m.skeleton);
+    if (!fs::exists(file)) throw IoError(file, "missing (the run's skeleton)");
+    skeleton_text(motion::read_bvh(file), m.channels, m.fps, file);  // the joints are there
+    root["skeleton"] = m.skeleton;
+  }
   write_manifest(run_dir, root, m.info, "body system");
 }
 
@@ -448,13 +456,18 @@ BodySystem load_body_run(const std::string& run_dir) {
   if (cfg.required<std::string>("system") != kBodySystem)
     cfg.fail("system", std::string("expected ") + kBodySystem + " here");
   cfg.check_keys({"format", "format_version", "system", "sample_rate", "fps", "channels", "representation",
-                  "encoder", "regressor", "postfilter", "normalizers", "columns", "info"});
+                  "encoder", "regressor", "postfilter", "normalizers", "columns", "skeleton", "info"});
   BodySystem s;
   s.sample_rate = cfg.required<double>("sample_rate");
   s.fps = cfg.required<double>("fps");
   s.channels = cfg.required<std::vector<std::string>>("channels");
   s.representation = cfg.required<std::string>("representation");
   if (s.channels.empty()) cfg.fail("channels", "no channels");
+  if (cfg.has("skeleton")) {
+    const std::string file = join(run_dir, cfg.required<std::string>("skeleton"));
+    if (!fs::exists(file)) throw IoError(file, "missing (the skeleton export.yaml names)");
+    s.skeleton = skeleton_text(motion::read_bvh(file), s.channels, s.fps, file);
+  }
   std::string edir, rdir, pdir;
   core::ConfigNode emodel, rmodel, pmodel;
   read_network_entry(cfg, "encoder", edir, emodel);
@@ -499,8 +512,11 @@ PipelineSpec run_pipeline(const std::string& run_dir) {
   }
 }
 
-nlohmann::json export_run(const std::string& run_dir, const std::string& out_path, const Int8Options* int8) {
-  const PipelineSpec fp32 = run_pipeline(run_dir);
+nlohmann::json export_run(const std::string& run_dir, const std::string& out_path, const Int8Options* int8,
+                          const std::string& skeleton_path) {
+  PipelineSpec fp32 = run_pipeline(run_dir);
+  if (!skeleton_path.empty())
+    fp32.skeleton = skeleton_text(motion::read_bvh(skeleton_path), fp32.channels, fp32.fps, skeleton_path);
   const PipelineSpec spec = int8 ? quantize_int8(fp32, *int8) : fp32;
   export_model(spec, out_path);
   // The saved file against the C++ reference evaluation on 5 s of a test signal.
@@ -514,6 +530,7 @@ nlohmann::json export_run(const std::string& run_dir, const std::string& out_pat
                    {"frames_checked", ref.size(0)},
                    {"max_abs_diff_vs_reference", (got - ref).abs().max().item<double>()}};
   if (int8) j["int8_max_abs_diff_vs_fp32"] = (got - run_reference(fp32, x)).abs().max().item<double>();
+  j["skeleton"] = !spec.skeleton.empty();
   return j;
 }
 

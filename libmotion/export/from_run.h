@@ -35,8 +35,12 @@
 //     regressor:  {dir: ..., model: {type: frame_to_sequence, ...}}
 //     postfilter: {dir: ..., model: {type: postfilter, ...}}
 //     columns: {modelled: [Spine_rx, ...], values: normalizers/columns.npy}
+//     skeleton: skeleton.bvh                          # optional: the BVH the channels drive
 // where `modelled` lists the columns the networks predict (in their order, a subset of
-// channels) and `values` ([D] float64, one per channel) the value of every other column.
+// channels) and `values` ([D] float64, one per channel) the value of every other column;
+// `skeleton` (relative to the run directory) is recorded in the exported file's meta.json
+// (skeleton_text of model.h: hierarchy and first frame), so that the file alone can write BVH
+// and drive the live page (docs/serve.md).
 #include <torch/types.h>
 
 #include <nlohmann/json.hpp>
@@ -95,6 +99,7 @@ struct BodySystem {
   torch::Tensor modelled;             // [Dm] int64: channel index of each modelled column
   torch::Tensor values;               // [D] float64: the value of the unmodelled columns
   std::string representation = "rotvec";
+  std::string skeleton;  // skeleton_text (model.h) of the run's skeleton; "" for none
   nlohmann::json info = nlohmann::json::object();
 };
 
@@ -113,12 +118,14 @@ struct BodyRunManifest {
   std::vector<std::string> channels;           // every motion column
   std::vector<std::string> modelled;           // the networks' columns (a subset of channels)
   std::string representation = "rotvec";
+  std::string skeleton;  // BVH file relative to the run dir ("" for none), e.g. skeleton.bvh
   nlohmann::json info = nlohmann::json::object();
 };
 
 // Writes export.yaml (system: body_ddcccae) and normalizers/{wave,embedding,motion}_{mean,std}.npy
 // and normalizers/columns.npy ([D] values of the unmodelled columns) into `run_dir`. IoError
-// for a missing network folder; ShapeError when sizes disagree (modelled not a subset of
+// for a missing network folder or skeleton file (or one without a joint the channels drive);
+// ShapeError when sizes disagree (modelled not a subset of
 // channels, values not [D], motion_norm not [Dm]).
 void write_body_run_manifest(const std::string& run_dir, const BodyRunManifest& manifest,
                              const core::Normalizer& wave_norm,
@@ -166,8 +173,9 @@ PipelineSpec run_pipeline(const std::string& run_dir);
 // file's meta.json info gets the run dir and the manifest's info. Returns {"model",
 // "latency_s", "frames_checked", "max_abs_diff_vs_reference"}: the saved file reloaded and
 // compared with run_reference (int8 layers emulated) on 5 s of a test signal; for int8 also
-// "int8_max_abs_diff_vs_fp32", the same file against the float pipeline.
+// "int8_max_abs_diff_vs_fp32", the same file against the float pipeline; "skeleton": whether
+// the file records one. `skeleton_path` (a BVH) replaces the run's skeleton.
 nlohmann::json export_run(const std::string& run_dir, const std::string& out_path,
-                          const Int8Options* int8 = nullptr);
+                          const Int8Options* int8 = nullptr, const std::string& skeleton_path = "");
 
 }  // namespace motion::exporting

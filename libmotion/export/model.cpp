@@ -14,6 +14,7 @@
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/error.h"
 #include "libmotion/core/version.h"
+#include "libmotion/export/skeleton.h"
 
 namespace motion::exporting {
 
@@ -355,7 +356,7 @@ nlohmann::json make_meta(const PipelineSpec& spec) {
   j["format"] = kFormatName;
   const bool int8 = has_int8(spec);
   j["format_version"] = int8 ? kFormatVersionInt8 : kFormatVersion;
-  j["libmotion"] = motion::kVersion;
+  j["libmotion"] = ::motion::kVersion;
   j["torch"] = TORCH_VERSION;
   j["sample_rate"] = spec.sample_rate;
   j["fps"] = spec.fps;
@@ -374,6 +375,12 @@ nlohmann::json make_meta(const PipelineSpec& spec) {
   for (const Stage& s : spec.stages) stages.push_back(stage_meta(s));
   j["stages"] = stages;
   j["info"] = spec.info;
+  if (!spec.skeleton.empty()) {
+    // Checked as a reader checks it: it parses and has every joint the channels drive.
+    check_skeleton_joints(motion::parse_bvh(spec.skeleton, "<skeleton>"), rotvec_joints(channels, "<skeleton>"),
+                          "<skeleton>");
+    j["skeleton"] = {{"format", "bvh"}, {"format_version", kSkeletonFormatVersion}, {"bvh", spec.skeleton}};
+  }
   if (int8)
     j["quantization"] = {{"scheme", "int8"},
                          {"engine", kInt8Engine},
@@ -442,7 +449,7 @@ Model Model::load(const std::string& path) {
   const int version = j["format_version"].get<int>();
   if (version != kFormatVersion && version != kFormatVersionInt8)
     throw IoError(path, "meta.json: unknown format_version " + std::to_string(version) + " (libmotion " +
-                            motion::kVersion + " reads versions " + std::to_string(kFormatVersion) + " and " +
+                            ::motion::kVersion + " reads versions " + std::to_string(kFormatVersion) + " and " +
                             std::to_string(kFormatVersionInt8) + ")");
   for (const char* key : {"sample_rate", "fps", "output_dim", "latency_frames"})
     if (!j.contains(key) || !j[key].is_number()) throw IoError(path, std::string("meta.json: '") + key + "' is missing or not a number");
@@ -453,6 +460,23 @@ Model Model::load(const std::string& path) {
   if (!(m.sample_rate() > 0) || !(m.fps() > 0)) throw IoError(path, "meta.json: sample_rate and fps must be positive");
   if (static_cast<int64_t>(j["channels"].size()) != m.output_dim())
     throw IoError(path, "meta.json: channels do not match output_dim");
+  if (j.contains("skeleton")) {
+    const nlohmann::json& k = j["skeleton"];
+    if (!k.is_object() || k.value("format", "") != "bvh" || !k.contains("format_version") ||
+        !k["format_version"].is_number_integer() || !k.contains("bvh") || !k["bvh"].is_string())
+      throw IoError(path, "meta.json: 'skeleton' must be {\"format\": \"bvh\", \"format_version\", \"bvh\"}");
+    if (k["format_version"].get<int>() != kSkeletonFormatVersion)
+      throw IoError(path, "meta.json: unknown skeleton format_version " + std::to_string(k["format_version"].get<int>()) +
+                              " (libmotion " + ::motion::kVersion + " reads version " +
+                              std::to_string(kSkeletonFormatVersion) + ")");
+    try {
+      check_skeleton_joints(model_skeleton(m), rotvec_joints(m.channels(), path), path + " (meta.json skeleton)");
+    } catch (const IoError&) {
+      throw;
+    } catch (const Error& e) {
+      throw IoError(path, std::string("meta.json: bad skeleton: ") + e.what());
+    }
+  }
   std::optional<EngineScope> engine;
   if (version == kFormatVersionInt8) {
     if (!j.contains("quantization") || !j["quantization"].is_object() || !j["quantization"].contains("engine") ||
@@ -466,7 +490,7 @@ Model Model::load(const std::string& path) {
                               "); export the fp32 model with --quantize int8 again on this machine");
     if (name != kInt8Engine)
       throw IoError(path, "meta.json: the model is quantized for the '" + name + "' engine; libmotion " +
-                              motion::kVersion + " makes and runs int8 models for '" + kInt8Engine +
+                              ::motion::kVersion + " makes and runs int8 models for '" + kInt8Engine +
                               "' (its weight and activation ranges are chosen for it)");
     engine.emplace(*e);
   } else if (j.contains("quantization")) {

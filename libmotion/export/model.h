@@ -30,12 +30,18 @@ inline constexpr int kFormatVersionInt8 = 2;
 // qnnpack (no fbgemm); qnnpack ran the thesis-size regressor 8x slower than fp32 here.
 inline constexpr const char* kInt8Engine = "onednn";
 inline constexpr const char* kFormatName = "libmotion-motion-model";
+// meta.json "skeleton" of a body model (docs/export.md, "Skeleton"): {"format": "bvh",
+// "format_version": kSkeletonFormatVersion, "bvh": TEXT}. Files without it (older ones, head
+// models) load as before; one of an unknown skeleton version is refused.
+inline constexpr int kSkeletonFormatVersion = 1;
+// (export/skeleton.h has the functions that make and read it).
 
 // Builds the TorchScript module (CPU, float32, eval mode) of a validated spec.
 torch::jit::Module build_module(const PipelineSpec& spec);
 
 // meta.json of a spec: format, format_version, libmotion, sample_rate, fps, channels,
-// representation, output_dim, latency_s, latency_frames, stages [{kind, name, ...}], info.
+// representation, output_dim, latency_s, latency_frames, stages [{kind, name, ...}], info, and
+// skeleton when the spec has one.
 nlohmann::json make_meta(const PipelineSpec& spec);
 
 // Builds, checks that the module reproduces run_reference on a probe waveform (ShapeError
@@ -46,7 +52,8 @@ void export_model(const PipelineSpec& spec, const std::string& path);
 class Model {
  public:
   // IoError naming `path` when the file is not a TorchScript archive, has no meta.json, or its
-  // meta.json is malformed, of another format, or of an unknown format_version; for an int8
+  // meta.json is malformed, of another format, or of an unknown format_version, or its skeleton
+  // is of an unknown version, does not parse or lacks a joint the model drives; for an int8
   // file (version 2) also when its quantized engine is not kInt8Engine or this LibTorch lacks
   // it (the error names the engine). Loads an int8 file with its engine selected (and the
   // process's previous engine restored after).
@@ -62,6 +69,10 @@ class Model {
   std::vector<std::string> channels() const;
   std::string representation() const { return meta_.at("representation").get<std::string>(); }
   const nlohmann::json& meta() const { return meta_; }
+  // The skeleton the file records (body models exported with one), BVH text; has_skeleton()
+  // first (model_skeleton of export/skeleton.h parses it).
+  bool has_skeleton() const { return meta_.contains("skeleton"); }
+  const std::string& skeleton_bvh() const { return meta_.at("skeleton").at("bvh").get_ref<const std::string&>(); }
   torch::jit::Module& module() { return module_; }
   const torch::jit::Module& module() const { return module_; }
   const std::string& path() const { return path_; }

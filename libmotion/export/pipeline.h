@@ -126,6 +126,9 @@ struct PipelineSpec {
   std::vector<std::string> channels;  // output dimension names, e.g. rx, ry, rz
   std::string representation = "rotvec";  // rotvec, euler, position, quaternion
   nlohmann::json info = nlohmann::json::object();  // free provenance (run dir, config hash)
+  // A body model's skeleton, BVH text as model.h's skeleton_text() makes it (the hierarchy
+  // its <joint>_rx/_ry/_rz channels drive and one frame for the other joints); "" for none.
+  std::string skeleton;
 
   // ShapeError naming the stage when sizes do not chain or a stage is malformed.
   void validate() const;

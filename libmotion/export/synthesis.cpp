@@ -9,6 +9,7 @@
 #include "libmotion/audio/resample.h"
 #include "libmotion/core/error.h"
 #include "libmotion/core/tensor_io.h"
+#include "libmotion/export/skeleton.h"
 #include "libmotion/export/stream.h"
 #include "libmotion/motion/clip.h"
 
@@ -80,29 +81,27 @@ std::pair<motion::Bvh, std::vector<std::string>> bvh_target(const std::string& p
   const std::vector<std::string> channels = model.channels();
   const bool head = channels.size() == 3 && channels[0].find('_') == std::string::npos;
   std::vector<std::string> names = head ? std::vector<std::string>{"Head_rx", "Head_ry", "Head_rz"} : channels;
-  if (!head && skeleton_path.empty())
-    throw UsageError(path + ": body motion needs --skeleton REF.bvh (the skeleton the model was trained on)");
-  if (names.size() % 3 != 0)
-    throw UsageError(model.path() + ": " + std::to_string(names.size()) +
-                     " channels are not rotation vectors of joints (3 per joint)");
-  motion::Bvh skeleton = skeleton_path.empty() ? head_neck_skeleton() : motion::read_bvh(skeleton_path);
-  const std::string where = skeleton_path.empty() ? std::string("the built-in head skeleton") : skeleton_path;
+  const bool recorded = !head && skeleton_path.empty() && model.has_skeleton();
+  if (!head && skeleton_path.empty() && !recorded)
+    throw UsageError(path + ": body motion needs --skeleton REF.bvh (the skeleton the model was trained on; this "
+                     "model file records none)");
+  const std::vector<std::string> joints = rotvec_joints(names, model.path());
+  // A given skeleton first, then the one the model file records, then the built-in head.
+  motion::Bvh skeleton = !skeleton_path.empty() ? motion::read_bvh(skeleton_path)
+                         : recorded             ? model_skeleton(model)
+                                                : head_neck_skeleton();
+  const std::string where = !skeleton_path.empty() ? skeleton_path
+                            : recorded             ? model.path() + " (its skeleton)"
+                                                   : std::string("the built-in head skeleton");
   std::vector<std::string> missing;
-  for (size_t k = 0; k < names.size(); k += 3) {
-    const std::string& ch = names[k];
-    if (ch.size() < 4 || ch.compare(ch.size() - 3, 3, "_rx") != 0 || names[k + 1] != ch.substr(0, ch.size() - 3) + "_ry" ||
-        names[k + 2] != ch.substr(0, ch.size() - 3) + "_rz")
-      throw UsageError(model.path() + ": channels " + ch + ", " + names[k + 1] + ", " + names[k + 2] +
-                       " are not <joint>_rx, _ry, _rz");
-    const std::string joint = ch.substr(0, ch.size() - 3);
-    const auto joints = skeleton.joint_names();
-    if (std::find(joints.begin(), joints.end(), joint) == joints.end()) missing.push_back(joint);
-  }
+  const auto have = skeleton.joint_names();
+  for (const auto& joint : joints)
+    if (std::find(have.begin(), have.end(), joint) == have.end()) missing.push_back(joint);
   if (!missing.empty()) {
     std::string list;
     for (const auto& j : missing) list += (list.empty() ? "" : ", ") + j;
     throw IoError(where, "has no joint " + list + " (the model " + model.path() + " drives " +
-                             std::to_string(names.size() / 3) + " joints)");
+                             std::to_string(joints.size()) + " joints)");
   }
   return {std::move(skeleton), std::move(names)};
 }

@@ -37,7 +37,7 @@ motion::Bvh head_neck_skeleton();
 
 // Checks, before any synthesis, that `path` can be written for `model` (what write_motion
 // checks): a known extension, and for .bvh a rotation-vector model, --skeleton for a body
-// model, and a skeleton with every joint the model drives. UsageError / IoError naming the
+// model without a recorded skeleton, and a skeleton with every joint the model drives. UsageError / IoError naming the
 // file (the skeleton's when a joint is missing).
 void check_output(const std::string& path, const Model& model, const std::string& skeleton_path = "");
 
@@ -46,7 +46,9 @@ void check_output(const std::string& path, const Model& model, const std::string
 //  .bvh: rotation-vector models only. Head models (3 channels) drive the Head joint of
 //        head_neck_skeleton() or, given a reference skeleton, its joint named "Head"; body models
 //        name their channels "<joint>_rx/_ry/_rz" and need `skeleton_path` (e.g. the dataset's
-//        BVH): those joints take the motion, every other joint the skeleton's first frame;
+//        BVH) unless the model file records a skeleton (Model::skeleton(), used when
+//        skeleton_path is ""): those joints take the motion, every other joint the skeleton's
+//        first frame;
 //        frame time = 1 / fps.
 // UsageError for an unknown extension or a BVH request the model cannot satisfy.
 void write_motion(const std::string& path, const torch::Tensor& motion, const Model& model,

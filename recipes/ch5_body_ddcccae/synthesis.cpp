@@ -37,6 +37,14 @@ std::string write_export_dir(const Context& c, const BodyData& d, const DdSystem
   m.channels = d.all_channels;
   m.modelled = d.channels;
   m.representation = d.representation;
+  // The corpus skeleton with its first frame (the pose of the joints the system does not
+  // drive, as in synthesis below) at the recipe's frame rate: recorded in the exported file
+  // (docs/export.md, "Skeleton").
+  motion::Bvh skeleton = motion::read_bvh(d.skeleton_bvh);
+  skeleton.motion = skeleton.motion.slice(0, 0, 1).clone();
+  skeleton.frame_time = 1.0 / fps;
+  motion::write_bvh((fs::path(dir) / "skeleton.bvh").string(), skeleton);
+  m.skeleton = "skeleton.bvh";
   m.info = {{"recipe", "ch5_body_ddcccae"}, {"system", system + " + post-filter"},
             {"joints", d.joints()}, {"modelled_columns", d.motion_dims()}};
   exporting::write_body_run_manifest(dir, m, d.feature_norm.at("wave"), s.embedding_norm, d.motion_norm,

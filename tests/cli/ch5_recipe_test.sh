@@ -164,11 +164,15 @@ PY
 audio=run1/corpus/Audio/Recording_003.wav ref=run1/corpus/Motion/Recording_001.bvh
 "$MOTION" synth --model body.pt --audio $audio --out body.npy > synth_npy.json || fail "synth .npy"
 "$MOTION" synth --model body.pt --audio $audio --out body.bvh --skeleton $ref > synth_bvh.json || fail "synth .bvh"
+# The file records the corpus skeleton (export.yaml's skeleton.bvh): BVH output without
+# --skeleton is the same motion in the same hierarchy.
+"$MOTION" synth --model body.pt --audio $audio --out body_recorded.bvh > /dev/null || fail "synth .bvh, recorded skeleton"
 "$MOTION" bvh info body.bvh > body_info.json || fail "motion bvh info (read_bvh) cannot read the synthesised BVH"
 "$MOTION_PYTHON" - run1/synth/Recording_003.npy "$bvh" body_info.json <<'PY'
 import json, sys, numpy as np
 e = json.load(open("export.json"))
 assert e["max_abs_diff_vs_reference"] < 1e-5, e
+assert e["skeleton"] is True, e
 got, want = np.load("body.npy"), np.load(sys.argv[1])
 assert got.shape == want.shape == (1200, 45), (got.shape, want.shape)
 d = np.abs(got - want).max()
@@ -183,6 +187,11 @@ h2, ft2, b = bvh(sys.argv[2])
 assert h1 == h2 and ft1 == ft2 == 0.05 and a.shape == b.shape, (ft1, ft2, a.shape, b.shape)
 d = np.abs(a - b).max()
 assert d < 1e-4, "synth BVH vs the recipe's BVH: max |diff| %g" % d
+h3, ft3, c = bvh("body_recorded.bvh")
+assert h3 == h1 and ft3 == ft1 and c.shape == a.shape, "the recorded skeleton's BVH differs in its hierarchy"
+dr = np.abs(c - a).max()
+assert dr < 1e-6, "synth BVH with the recorded skeleton vs --skeleton: max |diff| %g" % dr
+print("synth BVH with the file's recorded skeleton vs --skeleton: max |diff| %.1e" % dr)
 info = json.load(open(sys.argv[3]))
 assert info["frames"] == 1200 and abs(info["frame_time"] - 0.05) < 1e-12 and len(info["joints"]) == 64, info
 print("synth BVH vs the recipe's: %d channels, max |diff| %.1e" % (a.shape[1], d))
@@ -211,7 +220,13 @@ print("synth --stream (40 ms chunks) vs the recipe's synthesis: max |diff| %.2e,
 PY
 # Bad synth input: one error line, non-zero exit, no output file.
 set +e
-"$MOTION" synth --model body.pt --audio $audio --out bad.bvh 2> err.txt; rc=$?
+# A file without a skeleton (a run directory whose export.yaml names none, as earlier ones).
+mkdir -p run1/export/bare
+sed '/^skeleton:/d' run1/export/M_D-DCCCAE/export.yaml > run1/export/bare/export.yaml
+cp -r run1/export/M_D-DCCCAE/normalizers run1/export/bare/
+"$MOTION" export --run run1/export/bare --out bare.pt > bare.json || fail "export --run without a skeleton"
+grep -q '"skeleton": false' bare.json || fail "export --run of a run without a skeleton: $(cat bare.json)"
+"$MOTION" synth --model bare.pt --audio $audio --out bad.bvh 2> err.txt; rc=$?
 [ $rc -ne 0 ] && grep -q -- "--skeleton" err.txt || fail "body BVH without --skeleton: rc $rc $(cat err.txt)"
 sed 's/JOINT LeftForeArm$/JOINT LeftLowerArm/' $ref > noforearm.bvh
 "$MOTION" synth --model body.pt --audio $audio --out bad.bvh --skeleton noforearm.bvh 2> err.txt; rc=$?

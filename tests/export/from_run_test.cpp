@@ -5,6 +5,7 @@
 #include <torch/torch.h>
 
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <map>
 #include <unistd.h>
@@ -20,6 +21,7 @@
 #include "libmotion/data/recording.h"
 #include "libmotion/export/from_run.h"
 #include "libmotion/export/model.h"
+#include "libmotion/export/skeleton.h"
 #include "libmotion/export/stream.h"
 #include "libmotion/export/synthesis.h"
 #include "libmotion/nn/factory.h"
@@ -418,6 +420,93 @@ TEST_CASE("a body model streams: chunks of 1, 7 and 400 samples give the batch r
       }
     }
   }
+}
+
+TEST_CASE("export --run: a body run's skeleton is recorded in the file, path-free, and drives BVH output",
+          "[export][run][body][skeleton]") {
+  const std::string walk = MOTION_TEST_DATA_DIR "/motion/pymo_walk_120fps.bvh";  // has Hips, Spine, Head
+  const ::motion::motion::Bvh ref = ::motion::motion::read_bvh(walk);
+  TinyBodyRun r = make_body_run("body_skeleton");
+  fs::copy_file(walk, r.dir + "/skeleton.bvh");
+  r.manifest.skeleton = "skeleton.bvh";
+  ex::write_body_run_manifest(r.dir, r.manifest, r.wave, r.embedding, r.motion, r.values);
+  REQUIRE(core::read_file(r.dir + "/export.yaml").find("skeleton: skeleton.bvh") != std::string::npos);
+  const std::string out = r.dir + "/../body_skeleton.pt";
+  REQUIRE(ex::export_run(r.dir, out)["skeleton"] == true);
+  const ex::Model model = ex::Model::load(out);
+  REQUIRE(model.has_skeleton());
+  const auto& k = model.meta()["skeleton"];
+  CHECK(k["format"] == "bvh");
+  CHECK(k["format_version"] == ex::kSkeletonFormatVersion);
+  // Path-free: neither the run directory nor the source tree appear in it.
+  CHECK(model.skeleton_bvh().find(r.dir) == std::string::npos);
+  CHECK(model.skeleton_bvh().find(MOTION_TEST_DATA_DIR) == std::string::npos);
+  CHECK(model.skeleton_bvh().find('/') == std::string::npos);
+  // The hierarchy of the reference and its first frame, at the model's frame rate.
+  const ::motion::motion::Bvh got = ex::model_skeleton(model);
+  REQUIRE(got.joint_names() == ref.joint_names());
+  for (size_t i = 0; i < ref.joints.size(); ++i) {
+    CHECK(got.joints[i].parent == ref.joints[i].parent);
+    CHECK(got.joints[i].channels == ref.joints[i].channels);
+    for (int a = 0; a < 3; ++a) CHECK(got.joints[i].offset[a] == Approx(ref.joints[i].offset[a]).margin(1e-9));
+  }
+  REQUIRE(got.frames() == 1);
+  CHECK((got.motion[0] - ref.motion[0]).abs().max().item<double>() < 1e-6);
+  CHECK(got.frame_time == Approx(1.0 / 20));
+  // BVH output without --skeleton uses the recorded one: the same file as with the reference.
+  const torch::Tensor y = model.forward(test::test_waveform(4000, 2000, 3));
+  const std::string a = r.dir + "/../recorded.bvh", b = r.dir + "/../given.bvh";
+  ex::write_motion(a, y, model);
+  ex::write_motion(b, y, model, walk);
+  CHECK(core::read_file(a) == core::read_file(b));
+  // A file without a skeleton (the earlier format) still loads; BVH output then needs one.
+  const std::string bare = r.dir + "/../body_bare.pt";
+  {
+    std::string text = core::read_file(r.dir + "/export.yaml");
+    text.replace(text.find("skeleton: skeleton.bvh"), 22, "");
+    std::ofstream(r.dir + "/export.yaml") << text;
+  }
+  REQUIRE(ex::export_run(r.dir, bare)["skeleton"] == false);
+  REQUIRE_FALSE(ex::Model::load(bare).has_skeleton());
+  REQUIRE_THROWS_WITH(ex::write_motion(a, y, ex::Model::load(bare)), Catch::Contains("--skeleton"));
+}
+
+TEST_CASE("a model file's skeleton: unknown versions and missing joints are errors naming the file",
+          "[export][skeleton]") {
+  const std::string dir = scratch_dir("skeleton_errors");
+  const std::string walk = MOTION_TEST_DATA_DIR "/motion/pymo_walk_120fps.bvh";
+  torch::manual_seed(4);
+  ex::PipelineSpec spec = test::small_body_spec();  // Hips, Spine, Head
+  spec.skeleton = ex::skeleton_text(::motion::motion::read_bvh(walk), spec.channels, spec.fps, walk);
+  const std::string good = dir + "/good.pt";
+  ex::export_model(spec, good);
+  REQUIRE(ex::Model::load(good).has_skeleton());
+  // meta.json rewritten: the module saved again with another extra file.
+  auto rewrite = [&](const std::string& name, const std::function<void(nlohmann::json&)>& edit) {
+    torch::jit::ExtraFilesMap extra{{"meta.json", ""}};
+    auto module = torch::jit::load(good, torch::kCPU, extra);
+    nlohmann::json meta = nlohmann::json::parse(extra["meta.json"]);
+    edit(meta);
+    const std::string path = dir + "/" + name;
+    module.save(path, {{"meta.json", meta.dump()}});
+    return path;
+  };
+  const std::string v2 = rewrite("v2.pt", [](nlohmann::json& m) { m["skeleton"]["format_version"] = 2; });
+  REQUIRE_THROWS_WITH(ex::Model::load(v2), Catch::Contains(v2) && Catch::Contains("skeleton format_version 2"));
+  const std::string nohead = rewrite("nohead.pt", [](nlohmann::json& m) {
+    std::string t = m["skeleton"]["bvh"];
+    t.replace(t.find("JOINT Head"), 10, "JOINT Heed");
+    m["skeleton"]["bvh"] = t;
+  });
+  REQUIRE_THROWS_WITH(ex::Model::load(nohead), Catch::Contains(nohead) && Catch::Contains("no joint Head"));
+  const std::string broken = rewrite("broken.pt", [](nlohmann::json& m) { m["skeleton"]["bvh"] = "HIERARCHY\nROOT"; });
+  REQUIRE_THROWS_WITH(ex::Model::load(broken), Catch::Contains(broken) && Catch::Contains("skeleton"));
+  // Recording a skeleton: every driven joint must be there, with 3 rotation channels.
+  ::motion::motion::Bvh cut = ::motion::motion::read_bvh(walk);
+  cut.joints[2].name = "Neck";  // Head
+  REQUIRE_THROWS_WITH(ex::skeleton_text(cut, spec.channels, 20, "cut.bvh"),
+                      Catch::Contains("cut.bvh") && Catch::Contains("no joint Head"));
+  REQUIRE_THROWS_WITH(ex::skeleton_text(cut, {"rx", "ry", "rz"}, 20, "cut.bvh"), Catch::Contains("<joint>_rx"));
 }
 
 TEST_CASE("export --run: body run directory errors name the file and key", "[export][run][body]") {
