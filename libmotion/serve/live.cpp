@@ -4,6 +4,7 @@
 
 #include "libmotion/core/error.h"
 #include "libmotion/eval/viewer.h"
+#include "libmotion/export/skeleton.h"
 
 namespace motion::eval::viewer_assets {
 // Generated at build time by cmake/EmbedText.cmake (libmotion/CMakeLists.txt).
@@ -11,6 +12,24 @@ extern const char* const live_js;
 }  // namespace motion::eval::viewer_assets
 
 namespace motion::serve {
+
+nlohmann::json model_description(const ModelEntry& entry) {
+  const exporting::Model& m = *entry.model;
+  nlohmann::json j = {{"model", entry.name},
+                      {"sample_rate", m.sample_rate()},
+                      {"fps", m.fps()},
+                      {"channels", m.channels()},
+                      {"representation", m.representation()},
+                      {"latency_s", m.meta().at("latency_s")},
+                      {"skeleton", nullptr}};
+  if (m.has_skeleton()) {
+    eval::ViewerPage page;
+    page.title = entry.name;
+    page.tracks.push_back(eval::body_track(entry.name, exporting::model_skeleton(m)));
+    j["skeleton"] = {{"bvh", m.skeleton_bvh()}, {"viewer", nlohmann::json::parse(eval::viewer_data_json(page))}};
+  }
+  return j;
+}
 
 std::string live_page_html() {
   // The page starts with one still frame; live.js loads the model's track once the server's

@@ -67,6 +67,11 @@ struct Server::Impl {
   std::vector<ModelEntry> models;
   ServerOptions opt;
   std::string live_page = live_page_html();  // GET /live
+  std::map<std::string, std::string> model_docs = [this] {  // GET /model?name=NAME
+    std::map<std::string, std::string> d;
+    for (const auto& m : models) d[m.name] = model_description(m).dump();
+    return d;
+  }();
   // Declared before the io_context: connections destroyed with it still find the registry.
   mutable std::mutex mu;  // the registry and counters
   std::map<uint64_t, std::pair<std::weak_ptr<Conn>, net::any_io_executor>> conns;
@@ -380,7 +385,30 @@ class HttpConn : public Conn, public std::enable_shared_from_this<HttpConn> {
     if (path == "/health") return respond(req, http::status::ok, s_.health().dump());
     if (path == "/metrics") return respond(req, http::status::ok, s_.metrics().dump());
     if (path == "/live") return respond(req, http::status::ok, s_.live_page, "text/html; charset=utf-8");
-    respond(req, http::status::not_found, "{\"error\":\"not found (/health, /metrics, /live, ws /stream)\"}");
+    if (path == "/model") return model(req, target);
+    respond(req, http::status::not_found, "{\"error\":\"not found (/health, /metrics, /live, /model, ws /stream)\"}");
+  }
+
+  // GET /model?name=NAME (name may be left out when the server has one model).
+  void model(const http::request<http::string_body>& req, const std::string& target) {
+    const size_t q = target.find('?');
+    std::string name;
+    if (q != std::string::npos) {
+      const std::string query = target.substr(q + 1);
+      for (size_t p = 0; p < query.size();) {
+        const size_t amp = std::min(query.find('&', p), query.size());
+        if (query.compare(p, 5, "name=") == 0) name = query.substr(p + 5, amp - p - 5);
+        p = amp + 1;
+      }
+    }
+    if (name.empty() && s_.model_docs.size() == 1) name = s_.model_docs.begin()->first;
+    const auto it = s_.model_docs.find(name);
+    if (it != s_.model_docs.end()) return respond(req, http::status::ok, it->second);
+    nlohmann::json names = nlohmann::json::array();
+    for (const auto& m : s_.models) names.push_back(m.name);
+    respond(req, http::status::not_found,
+            nlohmann::json{{"error", name.empty() ? "name a model: /model?name=NAME" : "no model \"" + name + "\""},
+                           {"models", names}}.dump());
   }
 
   void respond(const http::request<http::string_body>& req, http::status status, std::string body,

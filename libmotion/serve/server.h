@@ -6,7 +6,8 @@
 //   GET /metrics           sessions (active, total, rejected), chunks per second, chunk compute
 //                          percentiles, frames, errors
 //   GET /live              the viewer page in live mode: microphone -> /stream -> moving head
-//                          (serve/live.h)
+//                          or body (serve/live.h)
+//   GET /model?name=NAME   a model's rate, channels, latency and recorded skeleton (live.h)
 //
 // Defaults are those of a server facing untrusted clients: loopback only, a bounded number of
 // sessions and of connections not yet upgraded (further ones are refused, the others go on),

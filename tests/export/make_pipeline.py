@@ -1,12 +1,14 @@
 #!/usr/bin/env python3
 """Writes a small random pipeline (YAML + NPY tensors) and a numpy reference of its output.
 
-usage: make_pipeline.py DIR [lstm]
+usage: make_pipeline.py DIR [lstm] [body]
 
 DIR/pipeline.yaml, DIR/*.npy, DIR/wave.npy (4 kHz samples) and DIR/expect.npy: the motion
 the pipeline must produce for wave.npy, computed here with numpy alone (framing, normalising,
 dense and LSTM layers, +-25 context, the 50/25 sine^2 overlap-add post-filter) as an
-independent reference for `motion export` + `motion synth`.
+independent reference for `motion export` + `motion synth`. With `body` it gives 9 channels, the
+rotation vectors of the joints Spine, LeftArm and RightForeArm (<joint>_rx, _ry, _rz), instead of
+a head's rx, ry, rz.
 """
 import os
 import sys
@@ -14,7 +16,10 @@ import sys
 import numpy as np
 
 out = sys.argv[1]
-lstm = len(sys.argv) > 2 and sys.argv[2] == "lstm"
+lstm = "lstm" in sys.argv[2:]
+body = "body" in sys.argv[2:]
+D = 9 if body else 3
+channels = ["%s_%s" % (j, a) for j in ("Spine", "LeftArm", "RightForeArm") for a in ("rx", "ry", "rz")] if body else ["rx", "ry", "rz"]
 os.makedirs(out, exist_ok=True)
 rng = np.random.default_rng(7)
 
@@ -71,17 +76,17 @@ def run_layers(layers, x):
 E = 5
 in_mean, in_std = rng.standard_normal(100) * 0.01, rng.uniform(0.05, 0.25, 100)
 e_mean, e_std = rng.standard_normal(E) * 0.1, rng.uniform(0.5, 1.5, E)
-o_mean, o_std = rng.standard_normal(3) * 0.05, rng.uniform(0.05, 0.25, 3)
+o_mean, o_std = rng.standard_normal(D) * 0.05, rng.uniform(0.05, 0.25, D)
 enc = [dense("enc0", 100, 16, "tanh"), dense("enc1", 16, E, "identity")]
 if lstm:
-    reg = [lstm_layer("reg0", 51 * E, 12), dense("reg1", 12, 8, "tanh"), dense("reg2", 8, 3, "identity")]
+    reg = [lstm_layer("reg0", 51 * E, 12), dense("reg1", 12, 8, "tanh"), dense("reg2", 8, D, "identity")]
 else:
-    reg = [dense("reg0", 51 * E, 24, "tanh"), dense("reg1", 24, 8, "tanh"), dense("reg2", 8, 3, "identity")]
-pf = [dense("pf0", 150, 16, "tanh"), dense("pf1", 16, 150, "identity")]
+    reg = [dense("reg0", 51 * E, 24, "tanh"), dense("reg1", 24, 8, "tanh"), dense("reg2", 8, D, "identity")]
+pf = [dense("pf0", 50 * D, 16, "tanh"), dense("pf1", 16, 50 * D, "identity")]
 
 yaml = """sample_rate: 4000
 fps: 100
-channels: [rx, ry, rz]
+channels: [%s]
 representation: rotvec
 info: {source: make_pipeline.py}
 stages:
@@ -112,7 +117,7 @@ def layer_yaml(layers):
 
 
 with open(os.path.join(out, "pipeline.yaml"), "w") as f:
-    f.write(yaml % (save("in_mean.npy", in_mean), save("in_std.npy", in_std), layer_yaml(enc),
+    f.write(yaml % (", ".join(channels), save("in_mean.npy", in_mean), save("in_std.npy", in_std), layer_yaml(enc),
                     save("e_mean.npy", e_mean), save("e_std.npy", e_std), layer_yaml(reg), layer_yaml(pf),
                     save("o_mean.npy", o_mean), save("o_std.npy", o_std)))
 
@@ -136,10 +141,10 @@ K = 1 if T <= 50 else 1 + (T - 50 + 24) // 25
 L = (K - 1) * 25 + 50
 yp = np.concatenate([y, np.repeat(y[-1:], L - T, 0)])
 wts = np.sin((np.arange(50) + 0.5) * np.pi / 50) ** 2
-acc = np.zeros((L, 3))
+acc = np.zeros((L, D))
 ws = np.zeros(L)
 for k in range(K):
-    win = run_layers([l for _, l in pf], yp[25 * k:25 * k + 50].reshape(1, 150)).reshape(50, 3)
+    win = run_layers([l for _, l in pf], yp[25 * k:25 * k + 50].reshape(1, 50 * D)).reshape(50, D)
     acc[25 * k:25 * k + 50] += wts[:, None] * win
     ws[25 * k:25 * k + 50] += wts
 y = (acc / ws[:, None])[:T]

@@ -22,6 +22,8 @@
 #include "export/test_specs.h"
 #include "libmotion/audio/io.h"
 #include "libmotion/core/tensor_io.h"
+#include "libmotion/export/skeleton.h"
+#include "libmotion/motion/bvh.h"
 #include "libmotion/serve/client.h"
 #include "libmotion/serve/server.h"
 
@@ -43,13 +45,20 @@ fs::path scratch() {
   return dir;
 }
 
-// head.pt (4 kHz, 100 fps, 3 channels) and body.pt (2 kHz, 20 fps, 9 channels).
+const char* const kWalk = MOTION_TEST_DATA_DIR "/motion/pymo_walk_120fps.bvh";  // Hips, Spine, Head, ...
+
+// head.pt (4 kHz, 100 fps, 3 channels), body.pt (2 kHz, 20 fps, 9 channels: Hips, Spine, Head,
+// with the skeleton of kWalk recorded) and bare.pt (the same body without a skeleton).
 const std::vector<sv::ModelEntry>& models() {
   static const std::vector<sv::ModelEntry> m = [] {
     torch::manual_seed(11);
     ex::export_model(motion::test::small_spec(true), (scratch() / "head.pt").string());
-    ex::export_model(motion::test::small_body_spec(), (scratch() / "body.pt").string());
-    return sv::load_models({(scratch() / "head.pt").string(), (scratch() / "body.pt").string()});
+    ex::PipelineSpec body = motion::test::small_body_spec();
+    ex::export_model(body, (scratch() / "bare.pt").string());
+    body.skeleton = ex::skeleton_text(motion::motion::read_bvh(kWalk), body.channels, body.fps, kWalk);
+    ex::export_model(body, (scratch() / "body.pt").string());
+    return sv::load_models({(scratch() / "head.pt").string(), (scratch() / "body.pt").string(),
+                            (scratch() / "bare.pt").string()});
   }();
   return m;
 }
@@ -182,6 +191,45 @@ TEST_CASE("motion received over the socket equals motion synth --stream, head an
   for (size_t pos = 0; pos < pcm.size(); pos += 640) got.append(c.send_int16(pcm.data() + pos, std::min<size_t>(640, pcm.size() - pos)));
   got.append(c.end());
   check_frames(got, expect, 100);
+}
+
+TEST_CASE("GET /model describes a model and hands over the skeleton its file records", "[serve][server][model]") {
+  Running srv({});
+  const motion::motion::Bvh walk = motion::motion::read_bvh(kWalk);
+  const auto [bs, bb] = sv::http_get("127.0.0.1", srv.port(), "/model?name=body");
+  REQUIRE(bs == 200);
+  const auto body = nlohmann::json::parse(bb);
+  CHECK(body["model"] == "body");
+  CHECK(body["fps"] == 20.0);
+  CHECK(body["channels"] == nlohmann::json(models()[1].model->channels()));
+  CHECK(body["latency_s"].get<double>() == Approx(models()[1].model->meta()["latency_s"].get<double>()));
+  REQUIRE(body["skeleton"].is_object());
+  // The BVH text parses to the reference's hierarchy with its first frame.
+  const motion::motion::Bvh got = motion::motion::parse_bvh(body["skeleton"]["bvh"].get<std::string>());
+  CHECK(got.joint_names() == walk.joint_names());
+  CHECK((got.motion[0] - walk.motion[0]).abs().max().item<double>() < 1e-6);
+  // The viewer's body track of it (docs/viewer.md): every joint with its parent, offset and
+  // channels, and the one frame.
+  const auto& track = body["skeleton"]["viewer"]["tracks"][0];
+  CHECK(track["kind"] == "body");
+  REQUIRE(track["joints"].size() == walk.joints.size());
+  for (size_t i = 0; i < walk.joints.size(); ++i) {
+    CHECK(track["joints"][i]["name"] == walk.joints[i].name);
+    CHECK(track["joints"][i]["parent"] == walk.joints[i].parent);
+    CHECK(track["joints"][i]["channels"].size() == walk.joints[i].channels.size());
+  }
+  REQUIRE(track["frames"].size() == 1);
+  CHECK(track["frames"][0].size() == static_cast<size_t>(walk.channel_count()));
+  // No skeleton in the file, a head model: null.
+  const auto [ns, nb] = sv::http_get("127.0.0.1", srv.port(), "/model?name=bare");
+  REQUIRE(ns == 200);
+  CHECK(nlohmann::json::parse(nb)["skeleton"].is_null());
+  CHECK(nlohmann::json::parse(sv::http_get("127.0.0.1", srv.port(), "/model?name=head").second)["skeleton"].is_null());
+  // An unknown name, or none with several models: 404 listing the models.
+  const auto [us, ub] = sv::http_get("127.0.0.1", srv.port(), "/model?name=nobody");
+  CHECK(us == 404);
+  CHECK(nlohmann::json::parse(ub)["models"] == nlohmann::json({"head", "body", "bare"}));
+  CHECK(sv::http_get("127.0.0.1", srv.port(), "/model").first == 404);
 }
 
 TEST_CASE("every frame arrives within the announced latency, counted in samples", "[serve][server][latency]") {

@@ -2,14 +2,22 @@
 // microphone (getUserMedia) streams float32 PCM at the audio context's own rate over the protocol
 // of docs/serve.md to ws://<this host>/stream; the server resamples it to the model's rate and
 // answers every chunk with the frames it released. Each frames message is appended to the page's
-// head track (motionViewer.pushFrames, docs/viewer.md) and the page shows its newest frame.
+// track (motionViewer.pushFrames, docs/viewer.md) and the page shows its newest frame.
+//
+// A head model (channels rx, ry, rz) turns the viewer's head. A body model (channels
+// <joint>_rx, _ry, _rz: rotation vectors of joints) needs the skeleton its file records, which
+// GET /model?name=NAME hands over (docs/serve.md): the page builds it as the viewer builds a BVH
+// body, and each frame becomes BVH channel values — the skeleton's own frame, with every driven
+// joint's rotation vector written as Euler angles in that joint's channel order.
 //
 //   /live?model=NAME         the model to drive (default: the server's only model)
 //   motionLive.state()       {status: "starting" | "streaming" | "ending" | "ended" | "error",
 //                            ready (the server's ready message), sent (samples), frames (every
-//                            frame received: {index, time, values}), poses ({index, frame,
-//                            quaternion [x, y, z, w]}: what the page showed after each message
-//                            that held frames), end (the end message), error}
+//                            frame received: {index, time, values}), poses (what the page showed
+//                            after each message that held frames: {index, frame, and for a head
+//                            quaternion [x, y, z, w], for a body rotations {joint: local
+//                            quaternion [x, y, z, w]} of every joint}), end (the end message),
+//                            error}
 //   motionLive.samples(a, b) the samples sent, a..b (floats), for checks against the server
 //   motionLive.stop()        stops the microphone and sends {"type":"end"}: the rest of the
 //                            frames and the end message follow
@@ -40,16 +48,86 @@
     e.hidden = false;
   }
 
-  function onReady(msg) {
-    const head = msg.channels.length === 3 && msg.representation === 'rotvec';
-    if (!head) {
-      fail('model "' + msg.model + '" is a body model; the live page shows head models (rotation vectors)');
-      ws.close();
-      return;
+  // The joints of body channels <joint>_rx, _ry, _rz; null for other channels.
+  function rotvecJoints(channels) {
+    if (channels.length === 0 || channels.length % 3 !== 0) return null;
+    const joints = [];
+    for (let k = 0; k < channels.length; k += 3) {
+      const j = channels[k].slice(0, -3);
+      if (!j || channels[k] !== j + '_rx' || channels[k + 1] !== j + '_ry' || channels[k + 2] !== j + '_rz') return null;
+      joints.push(j);
     }
+    return joints;
+  }
+
+  // A body track from the skeleton of GET /model and the frame converter: driven joint k takes
+  // values 3k..3k+2 (a rotation vector, radians), written into its rotation channels as the
+  // intrinsic Euler angles (degrees) of its channel order; every other channel keeps the
+  // skeleton's frame.
+  let toChannels = null;
+  function bodyTrack(msg, viewer, joints) {
+    const track = viewer.tracks[0];
+    const rest = track.frames[0];
+    let first = 0;
+    const slots = track.joints.map((j) => { const f = first; first += j.channels.length; return f; });
+    const driven = joints.map((name) => {
+      const i = track.joints.findIndex((j) => j.name === name);
+      if (i < 0) throw new Error('the skeleton has no joint ' + name);
+      const rot = [];
+      track.joints[i].channels.forEach((c, k) => { if (c.endsWith('rotation')) rot.push({ axis: c[0], slot: slots[i] + k }); });
+      if (rot.length !== 3) throw new Error('joint ' + name + ' has ' + rot.length + ' rotation channels, not 3');
+      return { order: rot.map((r) => r.axis).join(''), rot: rot };
+    });
+    const q = new THREE.Quaternion(), axis = new THREE.Vector3(), euler = new THREE.Euler();
+    toChannels = (values) => {
+      const out = rest.slice();
+      driven.forEach((d, k) => {
+        const x = values[3 * k], y = values[3 * k + 1], z = values[3 * k + 2];
+        const angle = Math.hypot(x, y, z);
+        if (angle < 1e-12) q.set(0, 0, 0, 1);
+        else q.setFromAxisAngle(axis.set(x / angle, y / angle, z / angle), angle);
+        euler.setFromQuaternion(q, d.order);
+        for (const r of d.rot) out[r.slot] = euler[r.axis.toLowerCase()] * 180 / Math.PI;
+      });
+      return out;
+    };
+    track.name = msg.model;
+    track.frames = [];
+    return track;
+  }
+
+  function onReady(msg) {
     live.ready = msg;
     fps = msg.fps;
-    motionViewer.load({ title: 'live: ' + msg.model, fps: fps, tracks: [{ name: msg.model, kind: 'head', frames: [] }] });
+    const head = msg.representation === 'rotvec' && msg.channels.length === 3 && !msg.channels[0].includes('_');
+    const joints = msg.representation === 'rotvec' && !head ? rotvecJoints(msg.channels) : null;
+    if (!head && !joints) {
+      fail('model "' + msg.model + '" gives ' + msg.representation + ' channels ' + msg.channels.join(' ') +
+           '; the live page shows rotation vectors of a head (rx ry rz) or of body joints (<joint>_rx _ry _rz)');
+      return ws.close();
+    }
+    if (head) {
+      motionViewer.load({ title: 'live: ' + msg.model, fps: fps, tracks: [{ name: msg.model, kind: 'head', frames: [] }] });
+      return listen(msg);
+    }
+    fetch('/model?name=' + encodeURIComponent(msg.model)).then((r) => r.json()).then((d) => {
+      if (!d.skeleton) {
+        fail('model "' + msg.model + '" is a body model whose file records no skeleton; export it with one ' +
+             '(motion export --skeleton REF.bvh, docs/export.md) to see it move here');
+        return ws.close();
+      }
+      const viewer = d.skeleton.viewer;
+      viewer.title = 'live: ' + msg.model;
+      viewer.fps = fps;
+      viewer.tracks = [bodyTrack(msg, viewer, joints)];
+      motionViewer.load(viewer);
+      listen(msg);
+    }).catch((err) => { fail('the skeleton of model "' + msg.model + '": ' + err.message); ws.close(); });
+  }
+
+  // Starts sending the microphone once the page can show the model.
+  function listen(msg) {
+    if (live.status !== 'starting') return;
     motionViewer.pause();
     document.getElementById('clock').textContent = 'latency ' + msg.latency_s.toFixed(3) + ' s';
     source = ctx.createMediaStreamSource(stream);
@@ -68,12 +146,18 @@
 
   function onFrames(msg) {
     if (msg.frames.length === 0) return;
-    motionViewer.pushFrames(0, msg.frames.map((f) => f.values));
+    motionViewer.pushFrames(0, msg.frames.map((f) => (toChannels ? toChannels(f.values) : f.values)));
     for (const f of msg.frames) live.frames.push(f);
     const last = msg.frames[msg.frames.length - 1];
     motionViewer.seek(last.index / fps);  // frame floor(t * fps) = last.index
     const p = motionViewer.pose(0);
-    live.poses.push({ index: last.index, frame: p.frame, quaternion: p.quaternion });
+    if (p.quaternion) {
+      live.poses.push({ index: last.index, frame: p.frame, quaternion: p.quaternion });
+    } else {
+      const rotations = {};
+      p.joints.forEach((name, i) => { rotations[name] = p.rotations[i]; });
+      live.poses.push({ index: last.index, frame: p.frame, rotations: rotations });
+    }
   }
 
   function onMessage(e) {

@@ -9,7 +9,8 @@
 //                            source); track is a name or an index
 //   seek(t), play(), pause(), setSpeed(s), setLoop(b), setLayout("side" | "overlay")
 //   state()                  clock time, the frame shown and the time it was drawn for, ...
-//   pose(track)              what the scene shows: body joint world positions, head rotation
+//   pose(track)              what the scene shows: body joint world positions and local
+//                            rotations, head rotation
 // The clock is the audio's currentTime when the page has audio, a wall clock otherwise. At time
 // t a track shows frame floor(t * fps), clamped to its frames (the pose at time frame / fps).
 (function () {
@@ -503,8 +504,8 @@
     };
   }
 
-  // What the scene shows for a track: body joints' world positions (file order), the head's
-  // rotation as a quaternion [x, y, z, w].
+  // What the scene shows for a track: body joints' world positions and local rotations
+  // (quaternions [x, y, z, w]) in file order, the head's rotation as a quaternion.
   function pose(track) {
     const tr = tracks[trackIndex(track)];
     tr.object.updateMatrixWorld(true);
@@ -517,6 +518,7 @@
       frame: tr.frame, size: tr.size,
       joints: tr.bones.map((b) => b.name),
       positions: tr.bones.map((b) => b.getWorldPosition(p).toArray()),
+      rotations: tr.bones.map((b) => b.quaternion.toArray()),  // local, [x, y, z, w]
     };
   }
 
