@@ -235,15 +235,19 @@ TEST_CASE("GET /model describes a model and hands over the skeleton its file rec
 TEST_CASE("every frame arrives within the announced latency, counted in samples", "[serve][server][latency]") {
   // After the client has sent s samples at rate r and read the server's answer to that chunk,
   // every frame t with t / fps <= s / r - latency_s must be in hand: the announcement bounds the
-  // model's latency and what the resampler holds back, whatever the wall clock does. With fixed
-  // latency the bound is tight: announcing one frame less fails at some chunk.
+  // model's latency and what the resampler holds back, whatever the wall clock does. And it is
+  // not padded: some frame arrives exactly at the bound, in the answer to the chunk that makes
+  // it due and not one frame earlier, so that a bound one frame smaller fails at some chunk
+  // (an announcement one frame more than needed is caught). With fixed latency the frames are
+  // released at the announced bound; without, each as soon as it is determined, so at the
+  // model's rate (no resampler) the bound is also the latency the model really needs.
   Running srv({});
   for (const std::string name : {"head", "body"}) {
     const ex::Model& model = *(name == "head" ? models()[0] : models()[1]).model;
     const double fps = model.fps();
     for (const double rate : {model.sample_rate(), 16000.0, 44100.0, 48000.0}) {
       for (const bool fixed : {true, false}) {
-        if (!fixed && rate != 16000.0) continue;
+        if (!fixed && rate != 16000.0 && rate != model.sample_rate()) continue;
         CAPTURE(name, rate, fixed);
         const torch::Tensor wave = motion::test::test_waveform(static_cast<int64_t>(rate * 5), rate, 6);
         sv::Client c("127.0.0.1", srv.port(), 10);
@@ -269,7 +273,7 @@ TEST_CASE("every frame arrives within the announced latency, counted in samples"
           if (received < due(pos + n, latency - 1 / fps)) ++one_frame_less_fails;
         }
         CHECK(late == 0);
-        if (fixed) CHECK(one_frame_less_fails > 0);
+        if (fixed || rate == model.sample_rate()) CHECK(one_frame_less_fails > 0);
         CHECK(received > 0);
         c.end();
       }
