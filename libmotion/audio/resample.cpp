@@ -116,12 +116,16 @@ double hold_back_seconds(double from, double to) {
 
 }  // namespace
 
-StreamResampler::StreamResampler(double from, double to) : from_(from), to_(to) {
+double stream_delay_seconds(double from, double to) {
   if (!(from > 0) || !(to > 0) || !std::isfinite(from) || !std::isfinite(to))
     throw ShapeError("StreamResampler: sample rates must be positive, got " + std::to_string(from) +
                      " -> " + std::to_string(to));
+  return from == to ? 0.0 : hold_back_seconds(from, to);
+}
+
+StreamResampler::StreamResampler(double from, double to) : from_(from), to_(to) {
+  delay_s_ = stream_delay_seconds(from, to);
   if (from == to) return;
-  delay_s_ = hold_back_seconds(from, to);
   const soxr_io_spec_t io = soxr_io_spec(SOXR_FLOAT32_I, SOXR_FLOAT32_I);
   const soxr_quality_spec_t quality = soxr_quality_spec(SOXR_HQ, 0);  // as resample()
   soxr_error_t err = nullptr;

@@ -19,6 +19,12 @@ torch::Tensor resample(const torch::Tensor& x, double from, double to);
 // The output length resample() produces for n input samples.
 int64_t resampled_length(int64_t n, double from, double to);
 
+// StreamResampler(from, to).delay_seconds(), without a resampler: measured on the first call
+// for a rate pair and kept for the process (the measurement takes 8 ms from 16 kHz, 70 ms from
+// 44.1 kHz, 0.3 s from 192 kHz to 4 kHz), so a server can measure the pairs it expects before
+// it listens (serve::Server) instead of in its first session. ShapeError as StreamResampler.
+double stream_delay_seconds(double from, double to);
+
 // The same conversion of one mono signal that arrives in chunks (live input): push() takes the
 // next samples and returns those of the output that are ready, finish() the rest. The output
 // is resample() of the whole signal: the same filter (libsoxr HQ), round(n * to / from)

@@ -16,8 +16,10 @@
 #include <map>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <thread>
 
+#include "libmotion/audio/resample.h"
 #include "libmotion/core/version.h"
 #include "libmotion/serve/live.h"
 
@@ -42,6 +44,9 @@ void ServerOptions::validate() const {
   positive(handshake_timeout_s, "handshake_timeout_s");
   positive(drain_timeout_s, "drain_timeout_s");
   positive(threads, "--workers");
+  for (double r : warm_rates)
+    if (!(r >= session.min_input_rate && r <= session.max_input_rate))
+      throw UsageError("serve: warm rate " + std::to_string(r) + " Hz is outside the input rates clients may declare");
 }
 
 namespace {
@@ -496,11 +501,33 @@ void Server::Impl::begin_stop() {
   });
 }
 
+namespace {
+
+// The resampler delay of every warm rate to every model's rate, measured now (docs/serve.md,
+// "Latency"), with one log line.
+void warm_up(const std::vector<ModelEntry>& models, const std::vector<double>& rates) {
+  std::set<std::pair<double, double>> pairs;
+  for (const auto& m : models)
+    for (double r : rates)
+      if (r != m.model->sample_rate()) pairs.insert({r, m.model->sample_rate()});
+  if (pairs.empty()) return;
+  const auto t0 = Clock::now();
+  std::string list;
+  for (const auto& [from, to] : pairs)
+    list += fmt::format("{}{:g} -> {:g} Hz {:.5f} s", list.empty() ? "" : ", ", from, to,
+                        audio::stream_delay_seconds(from, to));
+  spdlog::info("serve: resampler delays measured in {:.3f} s: {}",
+               std::chrono::duration<double>(Clock::now() - t0).count(), list);
+}
+
+}  // namespace
+
 Server::Server(std::vector<ModelEntry> models, ServerOptions options) {
   options.validate();
   if (models.empty()) throw UsageError("serve: no model");
   impl_ = std::make_unique<Impl>(std::move(models), std::move(options));
   auto& s = *impl_;
+  warm_up(s.models, s.opt.warm_rates);
   beast::error_code ec;
   const auto address = net::ip::make_address(s.opt.host, ec);
   if (ec) throw UsageError("serve: --host " + s.opt.host + " is not an IP address");

@@ -41,6 +41,9 @@ struct ServerOptions {
   double drain_timeout_s = 10;         // stop(): sessions still open after this are cut
   int threads = 1;                     // I/O and synthesis threads (sessions are sequential)
   bool handle_signals = false;         // SIGTERM / SIGINT call stop()
+  // Input rates whose resampler delay (audio::stream_delay_seconds, to each model's rate) is
+  // measured before listening, so that a first session at one of them does not wait for it.
+  std::vector<double> warm_rates{16000, 22050, 44100, 48000};
   SessionLimits session;
 
   void validate() const;  // UsageError naming the option
@@ -48,7 +51,8 @@ struct ServerOptions {
 
 class Server {
  public:
-  // Binds host:port (IoError when it cannot) and starts listening; run() serves.
+  // Measures the resampler delays of options.warm_rates (one log line), binds host:port
+  // (IoError when it cannot) and starts listening; run() serves.
   Server(std::vector<ModelEntry> models, ServerOptions options = {});
   ~Server();
   Server(const Server&) = delete;

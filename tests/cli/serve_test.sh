@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # motion serve: the executable on loopback (port 0) with the Python client of docs/serve.md and
 # the C++ serve_client, both against `motion synth --stream` of the same 16 kHz WAV in 40 ms
-# chunks; /health and /metrics; SIGTERM mid-session drains it and exits 0; one log line per
-# session; a missing model and a port in use fail with one error. Every wait is bounded.
+# chunks; the resampler delays of the common input rates measured before listening; /health and
+# /metrics; SIGTERM mid-session drains it and exits 0; one log line per session; a missing model
+# and a port in use fail with one error. Every wait is bounded.
 set -euo pipefail
 : "${MOTION:?}" "${MOTION_PYTHON:?}" "${MOTION_SOURCE_DIR:?}" "${MOTION_SCRATCH:?}"
 . "$MOTION_SOURCE_DIR/tests/cli/common.sh"; enter_scratch
@@ -51,6 +52,29 @@ for name, got in (("python", py), ("c++", cpp)):
     print("%s client: %d frames, max |diff| vs synth --stream %.3g" % (name, ref.shape[0], d))
 end = [l for l in open("py.txt") if l.startswith("# {")][0]
 assert '"reason": "client"' in end or '"reason":"client"' in end, end
+PY
+
+# The resampler delays of the common input rates were measured before listening (one log line
+# ahead of "listening"); a session at 16 kHz announces the one measured.
+"$MOTION_PYTHON" - "$port" <<'PY'
+import asyncio, json, re, sys
+import websockets
+log = open("serve.log").read()
+m = re.search(r"resampler delays measured in ([0-9.]+) s: (.*)", log)
+assert m and log.index(m.group(0)) < log.index("listening on"), "no resampler delays logged before listening"
+delays = {(float(a), float(b)): float(d) for a, b, d in re.findall(r"([0-9.]+) -> ([0-9.]+) Hz ([0-9.]+) s", m.group(2))}
+assert set(delays) == {(r, 4000.0) for r in (16000.0, 22050.0, 44100.0, 48000.0)}, delays
+async def ready(rate):
+    async with websockets.connect("ws://127.0.0.1:%s/stream" % sys.argv[1]) as ws:
+        await ws.send(json.dumps({"type": "start", "sample_rate": rate}))
+        r = json.loads(await ws.recv())
+        await ws.send(json.dumps({"type": "end"}))
+        await ws.recv(); await ws.recv()
+        return r
+r = asyncio.run(asyncio.wait_for(ready(16000), 30))
+assert abs(r["resampler_delay_s"] - delays[(16000.0, 4000.0)]) < 1e-5, (r, delays)
+print("serve: resampler delays measured before listening in %s s (%s); a 16 kHz session announces %.5f s"
+      % (m.group(1), m.group(2), r["resampler_delay_s"]))
 PY
 
 # Faults against the server process, its memory read from /proc before and after (VmRSS,
@@ -201,7 +225,7 @@ for _ in $(seq 150); do kill -0 "$server_pid" 2>/dev/null || break; sleep 0.1; d
 wait "$server_pid" || rc=$?
 server_pid=""
 [ "$rc" -eq 0 ] || fail "exit status $rc after SIGTERM"
-[ "$(grep -c 'info: session [0-9]' serve.log)" -eq "$(( 3 + 3 * 8 + 1 ))" ] || fail "expected one log line per session: $(grep session serve.log)"
+[ "$(grep -c 'info: session [0-9]' serve.log)" -eq "$(( 4 + 3 * 8 + 1 ))" ] || fail "expected one log line per session: $(grep session serve.log)"
 grep -q "end: shutdown" serve.log || fail "no drained session in the log"
 grep -q "p99 compute" serve.log || fail "no p99 in the session log line"
 
