@@ -30,7 +30,7 @@ int run(Opts o) {
   return 0;
 }
 
-motion::app::Registrar reg("serve", "Stream speech in and motion out over WebSocket (HTTP /health, /metrics)",
+motion::app::Registrar reg("serve", "Stream speech in and motion out over WebSocket (HTTP /health, /metrics, /model, /live)",
                            [](CLI::App& sub) -> motion::app::Runner {
                              auto o = std::make_shared<Opts>();
                              auto& s = o->server;
