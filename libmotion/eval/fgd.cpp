@@ -66,7 +66,7 @@ double mean_pairwise_distance(const torch::Tensor& items_in) {
   return total / static_cast<double>(n * (n - 1));
 }
 
-FgdExtractor::FgdExtractor(motion::ChunkEncoder encoder, core::Normalizer norm)
+FgdExtractor::FgdExtractor(core::ChunkEncoder encoder, core::Normalizer norm)
     : encoder_(std::move(encoder)), norm_(std::move(norm)) {
   if (!encoder_.encode || encoder_.window < 1 || encoder_.dims < 1 || encoder_.codes < 1)
     throw UsageError("fgd: no chunk encoder");

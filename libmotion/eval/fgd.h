@@ -5,7 +5,7 @@
 //
 // A stream x [T, D] is cut into chunks of L frames starting at 0, h, 2h, … (every chunk whole;
 // L = 30, 60 or 90 in GENEA), each flattened frame-major to [L·D]. Features are the chunks
-// themselves (raw FGD) or their codes in a learned space: any motion::ChunkEncoder, in GENEA the
+// themselves (raw FGD) or their codes in a learned space: any core::ChunkEncoder, in GENEA the
 // bottleneck of a motion autoencoder over L-frame chunks (models/fgd_ae.yaml, trained by
 // `motion train`, loaded by train::load_chunk_encoder), applied to the chunks standardised with
 // the run's motion statistics.
@@ -27,7 +27,7 @@
 #include <string>
 
 #include "libmotion/core/normalizer.h"
-#include "libmotion/motion/chunk_encoder.h"
+#include "libmotion/core/chunk_encoder.h"
 
 namespace motion::eval {
 
@@ -55,7 +55,7 @@ class FgdExtractor {
  public:
   // norm may be unfitted (no standardisation); fitted, it must have the encoder's dims
   // (ShapeError otherwise). UsageError for an encoder without a function or with a size < 1.
-  FgdExtractor(motion::ChunkEncoder encoder, core::Normalizer norm);
+  FgdExtractor(core::ChunkEncoder encoder, core::Normalizer norm);
 
   int64_t chunk_length() const { return encoder_.window; }  // L
   int64_t dims() const { return encoder_.dims; }            // D per frame
@@ -64,7 +64,7 @@ class FgdExtractor {
   torch::Tensor features(const torch::Tensor& x, int64_t hop) const;
 
  private:
-  motion::ChunkEncoder encoder_;
+  core::ChunkEncoder encoder_;
   core::Normalizer norm_;
 };
 

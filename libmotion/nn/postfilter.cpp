@@ -52,10 +52,10 @@ LossTerms PostFilterAeImpl::loss(const torch::Tensor& input, const torch::Tensor
   return out;
 }
 
-motion::ChunkEncoder PostFilterAeImpl::chunk_encoder() {
+core::ChunkEncoder PostFilterAeImpl::chunk_encoder() {
   auto self = std::dynamic_pointer_cast<PostFilterAeImpl>(shared_from_this());
   eval();
-  motion::ChunkEncoder e;
+  core::ChunkEncoder e;
   e.window = options_.window();
   e.dims = options_.dim();
   e.codes = options_.bottleneck();

@@ -11,7 +11,7 @@
 #include <string>
 
 #include "libmotion/core/config.h"
-#include "libmotion/motion/chunk_encoder.h"
+#include "libmotion/core/chunk_encoder.h"
 #include "libmotion/motion/smoothing.h"
 #include "libmotion/nn/layers.h"
 #include "libmotion/nn/network.h"
@@ -45,10 +45,10 @@ class PostFilterAeImpl : public NetworkImpl {
   // The bottleneck code of flattened windows: [B, window·dim] → [B, bottleneck] (the first
   // half of forward, its activations included; the feature space of FGD, eval/fgd.h).
   torch::Tensor encode(const torch::Tensor& x);
-  // encode() as a motion::ChunkEncoder (window, dim, bottleneck; float64 in and out, the
+  // encode() as a core::ChunkEncoder (window, dim, bottleneck; float64 in and out, the
   // network in eval mode, no gradient) sharing this network: FGD's learned space (eval/fgd.h).
   // The network must be owned by a shared_ptr.
-  motion::ChunkEncoder chunk_encoder();
+  core::ChunkEncoder chunk_encoder();
   void set_target_variance(const torch::Tensor& variance) override;
   // Filters a whole stream [T, dim] by overlap-add of the AE over windows (no gradient).
   torch::Tensor filter(const torch::Tensor& x);

@@ -1,16 +1,16 @@
 #pragma once
 // FGD's learned feature space from a finished `motion train` run (docs/metrics.md, "FGD"): the
-// run's chunk autoencoder (a postfilter-type model, models/fgd_ae.yaml) as a motion::ChunkEncoder
+// run's chunk autoencoder (a postfilter-type model, models/fgd_ae.yaml) as a core::ChunkEncoder
 // and the motion statistics it was trained on, for eval::FgdExtractor.
 #include <string>
 
 #include "libmotion/core/normalizer.h"
-#include "libmotion/motion/chunk_encoder.h"
+#include "libmotion/core/chunk_encoder.h"
 
 namespace motion::train {
 
 struct ChunkEncoderRun {
-  motion::ChunkEncoder encoder;  // source = the run folder
+  core::ChunkEncoder encoder;  // source = the run folder
   core::Normalizer motion_norm;  // unfitted when the run did not standardise the motion
 };
 

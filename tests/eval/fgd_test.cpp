@@ -132,5 +132,5 @@ TEST_CASE("Learned features are the autoencoder's bottleneck of standardised chu
   auto bad = net->chunk_encoder();
   bad.codes = 5;
   CHECK_THROWS_AS(FgdExtractor(bad, norm).features(x, 3), motion::ShapeError);
-  CHECK_THROWS_AS(FgdExtractor(motion::motion::ChunkEncoder{}, norm), motion::UsageError);
+  CHECK_THROWS_AS(FgdExtractor(motion::core::ChunkEncoder{}, norm), motion::UsageError);
 }

@@ -9,7 +9,7 @@
 #include "libmotion/motion/smoothing.h"
 
 using namespace motion;
-using namespace motion::motion;
+using namespace ::motion::motion;
 
 namespace {
 torch::Tensor fixture(const std::string& name) {

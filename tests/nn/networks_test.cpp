@@ -17,7 +17,7 @@
 #include "libmotion/nn/regressor.h"
 
 using namespace motion;
-using namespace motion::nn;
+using namespace ::motion::nn;
 
 namespace {
 int64_t lin(int64_t i, int64_t o) { return i * o + o; }
@@ -56,7 +56,7 @@ TEST_CASE("CCCAE: shapes and parameter count", "[nn][cccae]") {
   {
     torch::NoGradGuard g;
     y.narrow(1, 0, 2).add_(mw->encode(x).narrow(1, 0, 2));  // correlations well inside (0, 1)
-    rho = motion::test::qr_canonical_correlations(mw->encode(x), y);
+    rho = ::motion::test::qr_canonical_correlations(mw->encode(x), y);
     recon = (mw->forward(x) - x).to(torch::kFloat64).pow(2).sum();
   }
   REQUIRE(rho.size(0) == 3);
@@ -142,7 +142,7 @@ TEST_CASE("Double DCCCAE: shapes, terms and parameter count", "[nn][dcccae]") {
     const double rm = (m->motion()->decode(zm) - y).to(torch::kFloat64).pow(2).sum().item<double>();
     CHECK(lt.terms[0].second.item<double>() == Approx(rw).epsilon(1e-4));
     CHECK(lt.terms[1].second.item<double>() == Approx(rm).epsilon(1e-4));
-    const double rho = motion::test::qr_canonical_correlations(zw, zm).sum().item<double>();
+    const double rho = ::motion::test::qr_canonical_correlations(zw, zm).sum().item<double>();
     CHECK(lt.terms[4].second.item<double>() == Approx(rho).margin(1e-2));
   }
   CHECK(m->predict(x).sizes() == std::vector<int64_t>{40, 5});
@@ -178,14 +178,14 @@ TEST_CASE("Double DCCCAE: the 7-frame and 30-frame readings of chapter 5", "[nn]
   CHECK(r7->forward(torch::randn({2, 7 * 39})).size(1) == 315);
   CHECK(r7->layout().target_frames() == 7);
   CHECK(r7->layout().input_frames() == 7);
-  CHECK_THROWS_AS(Regressor(RegressorOptions(4).output_context(1).hidden({LayerSpec::lstm(4)})), motion::UsageError);
+  CHECK_THROWS_AS(Regressor(RegressorOptions(4).output_context(1).hidden({LayerSpec::lstm(4)})), ::motion::UsageError);
   FrameToSequence f7(FrameToSequenceOptions{}), f30(FrameToSequenceOptions().motion_frames(30));
   CHECK(f7->forward(torch::randn({2, 256})).size(1) == 315);
   CHECK(f30->forward(torch::randn({2, 256})).size(1) == 1350);
   // A block shorter than the stack has no t±3 view.
-  CHECK_THROWS_AS(DoubleDcccae(DoubleDcccaeOptions().motion_frames(5)), motion::UsageError);
+  CHECK_THROWS_AS(DoubleDcccae(DoubleDcccaeOptions().motion_frames(5)), ::motion::UsageError);
   CHECK(wave_view_from_string("block") == WaveView::kBlock);
-  CHECK_THROWS_AS(wave_view_from_string("stacked"), motion::UsageError);
+  CHECK_THROWS_AS(wave_view_from_string("stacked"), ::motion::UsageError);
 }
 
 TEST_CASE("CCCAE loss: eq. 3.1's sum of squared errors, or the per-element mean", "[nn][cccae]") {
@@ -213,7 +213,7 @@ TEST_CASE("CCCAE loss: eq. 3.1's sum of squared errors, or the per-element mean"
   CHECK(lm.terms[0].second.item<double>() == Approx(sse / double(B * dx)).epsilon(1e-5));
   CHECK(lm.total.item<double>() == Approx(sse / double(B * dx) - rho).epsilon(1e-5));
   CHECK(reconstruction_from_string("mean") == Reconstruction::kMean);
-  CHECK_THROWS_AS(reconstruction_from_string("avg"), motion::UsageError);
+  CHECK_THROWS_AS(reconstruction_from_string("avg"), ::motion::UsageError);
 }
 
 TEST_CASE("CCCAE loss: the sum with alpha = B*dx is the mean's objective times B*dx (same gradients up to scale)",
@@ -381,7 +381,7 @@ TEST_CASE("Masked normalised MSE: hand-computed values", "[nn][regressor]") {
   CHECK(normalized_mse(p2, torch::zeros_like(p2), {}, torch::zeros({1, 2}, torch::kBool))
             .item<double>() == 0.0);
   CHECK_THROWS_AS(normalized_mse(p2, torch::zeros_like(p2), {}, torch::ones({2}, torch::kBool)),
-                  motion::ShapeError);
+                  ::motion::ShapeError);
 }
 
 TEST_CASE("LSTM regressor: the sequence loss uses speaking frames, the state runs through all",
@@ -436,7 +436,7 @@ TEST_CASE("LSTM regressor: the sequence loss uses speaking frames, the state run
   Cccae c(CccaeOptions(6).hidden({4}).bottleneck(2));
   CHECK_THROWS_AS(c->masked_loss(torch::randn({2, 6}), torch::randn({2, 1}),
                                  torch::ones({2, 1}, torch::kBool)),
-                  motion::ShapeError);
+                  ::motion::ShapeError);
 }
 
 TEST_CASE("Frame-to-sequence regressor: shapes and decoder seeding", "[nn][f2s]") {

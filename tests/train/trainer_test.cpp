@@ -23,7 +23,7 @@
 #include "libmotion/train/trainer.h"
 
 using namespace motion;
-using namespace motion::train;
+using namespace ::motion::train;
 namespace fs = std::filesystem;
 
 namespace {

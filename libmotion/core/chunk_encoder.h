@@ -10,7 +10,7 @@
 #include <functional>
 #include <string>
 
-namespace motion::motion {
+namespace motion::core {
 
 struct ChunkEncoder {
   int64_t window = 0;  // L, frames per chunk
@@ -21,4 +21,4 @@ struct ChunkEncoder {
   std::string source;  // where it came from (a run folder), named in errors; may be empty
 };
 
-}  // namespace motion::motion
+}  // namespace motion::core
