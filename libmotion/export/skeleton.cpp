@@ -26,21 +26,24 @@ std::vector<std::string> rotvec_joints(const std::vector<std::string>& channels,
 
 void check_skeleton_joints(const motion::Bvh& bvh, const std::vector<std::string>& joints,
                            const std::string& where) {
-  std::vector<std::string> missing;
   for (const auto& name : joints) {
     const auto it = std::find_if(bvh.joints.begin(), bvh.joints.end(), [&](const auto& j) { return j.name == name; });
-    if (it == bvh.joints.end()) {
-      missing.push_back(name);
-    } else if (it->rotation_order().size() != 3) {
+    if (it != bvh.joints.end() && it->rotation_order().size() != 3)
       throw IoError(where, "joint " + name + " has " + std::to_string(it->rotation_order().size()) +
                                " rotation channels; a rotation vector needs 3");
-    }
   }
-  if (!missing.empty()) {
-    std::string list;
-    for (const auto& j : missing) list += (list.empty() ? "" : ", ") + j;
-    throw IoError(where, "has no joint " + list + " (the model drives " + std::to_string(joints.size()) + " joints)");
-  }
+  require_joints(bvh, joints, where);
+}
+
+void require_joints(const motion::Bvh& bvh, const std::vector<std::string>& joints, const std::string& where,
+                    const std::string& model_name) {
+  const auto have = bvh.joint_names();
+  std::string list;
+  for (const auto& j : joints)
+    if (std::find(have.begin(), have.end(), j) == have.end()) list += (list.empty() ? "" : ", ") + j;
+  if (!list.empty())
+    throw IoError(where, "has no joint " + list + " (the model " + (model_name.empty() ? "" : model_name + " ") +
+                             "drives " + std::to_string(joints.size()) + " joints)");
 }
 
 std::string skeleton_text(const motion::Bvh& skeleton, const std::vector<std::string>& channels, double fps,

@@ -16,6 +16,11 @@ namespace motion::exporting {
 // UsageError naming `where` for channels of another form.
 std::vector<std::string> rotvec_joints(const std::vector<std::string>& channels, const std::string& where);
 
+// IoError naming `where` and listing every joint of `joints` that `skeleton` lacks ("the model
+// [model_name] drives N joints").
+void require_joints(const motion::Bvh& skeleton, const std::vector<std::string>& joints, const std::string& where,
+                    const std::string& model_name = "");
+
 // IoError naming `where` when a joint of `joints` is not in `skeleton` or has not 3 rotation
 // channels (what a rotation vector sets).
 void check_skeleton_joints(const motion::Bvh& skeleton, const std::vector<std::string>& joints,

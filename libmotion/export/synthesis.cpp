@@ -93,16 +93,7 @@ std::pair<motion::Bvh, std::vector<std::string>> bvh_target(const std::string& p
   const std::string where = !skeleton_path.empty() ? skeleton_path
                             : recorded             ? model.path() + " (its skeleton)"
                                                    : std::string("the built-in head skeleton");
-  std::vector<std::string> missing;
-  const auto have = skeleton.joint_names();
-  for (const auto& joint : joints)
-    if (std::find(have.begin(), have.end(), joint) == have.end()) missing.push_back(joint);
-  if (!missing.empty()) {
-    std::string list;
-    for (const auto& j : missing) list += (list.empty() ? "" : ", ") + j;
-    throw IoError(where, "has no joint " + list + " (the model " + model.path() + " drives " +
-                             std::to_string(joints.size()) + " joints)");
-  }
+  require_joints(skeleton, joints, where, model.path());
   return {std::move(skeleton), std::move(names)};
 }
 
