@@ -179,6 +179,19 @@ torch::Tensor epoch_order(int64_t n, const TrainerOptions& o, int64_t phase, int
   return torch::randperm(n, gen, torch::kLong);
 }
 
+}  // namespace
+
+uint64_t noise_seed(uint64_t seed, int64_t rank) {
+  if (rank == 0) return seed;
+  // splitmix64 of (seed, rank), with another constant than the epoch orders'.
+  uint64_t z = seed + 0xD1B54A32D192ED03ull * static_cast<uint64_t>(rank);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+namespace {
+
 void check_finite(const torch::Tensor& loss, int64_t step) {
   if (!std::isfinite(loss.item<double>()))
     throw Error("training diverged: the loss is " + std::to_string(loss.item<double>()) +
@@ -209,6 +222,16 @@ std::vector<std::string> split_lines(const std::string& s) {
 bool Trainer::writer() const { return !dp_ || dp_->rank() == 0; }
 
 void Trainer::save_checkpoint() {
+  torch::Tensor rng;
+  {
+    auto gen = at::detail::getDefaultCPUGenerator();
+    std::lock_guard<std::mutex> lock(gen.mutex());
+    rng = gen.get_state();
+  }
+  // Every rank's generator (dropout and noise draw a stream per rank): a collective, so every
+  // rank comes here at the same steps; rank 0 writes them all.
+  torch::Tensor rng_ranks;
+  if (dp_) rng_ranks = dp_->group().all_gather_rows(rng.reshape({1, -1}));
   if (!writer()) return;
   auto& p = *pos_;
   torch::serialize::OutputArchive ar;
@@ -232,11 +255,8 @@ void Trainer::save_checkpoint() {
   }
   ar.write("sums", torch::tensor(sums, torch::kDouble));
   ar.write("term_names", c10::IValue(names));
-  {
-    auto gen = at::detail::getDefaultCPUGenerator();
-    std::lock_guard<std::mutex> lock(gen.mutex());
-    ar.write("rng", gen.get_state());
-  }
+  ar.write("rng", rng);
+  if (rng_ranks.defined()) ar.write("rng_ranks", rng_ranks);
   std::string extra_names;
   for (auto& [k, v] : extra_) {
     extra_names += k + "\n";
@@ -298,6 +318,11 @@ bool Trainer::resume(const std::string& path_in) {
     p.term_sums.clear();
     int64_t i = 4;
     for (auto& k : split_lines(names.toStringRef())) p.term_sums[k] = sp[i++];
+    if (dp_) {  // this rank's own generator when the checkpoint holds every rank's
+      torch::Tensor all;
+      if (ar.try_read("rng_ranks", all) && all.dim() == 2 && all.size(0) == dp_->world_size())
+        rng = all[dp_->rank()].contiguous();
+    }
     {
       auto gen = at::detail::getDefaultCPUGenerator();
       std::lock_guard<std::mutex> lock(gen.mutex());
@@ -353,7 +378,7 @@ FitResult Trainer::fit(const Dataset& train, const Dataset* valid) {
   const auto st = stages(*model_, options_);
   const bool fresh = p.step == 0 && p.phase == 0 && p.epoch == 0 && p.batch == 0;
   if (options_.deterministic) at::globalContext().setDeterministicAlgorithms(true, false);
-  if (fresh) torch::manual_seed(options_.seed);
+  if (fresh) torch::manual_seed(noise_seed(options_.seed, dp_ ? dp_->rank() : 0));
   const int64_t n = dp_ ? dp_->shard_size(train.size()) : train.size();
   if (n < 1) throw ShapeError("training set is empty" + std::string(dp_ ? " (or smaller than the world size)" : ""));
   const int64_t bs = options_.batch_size;

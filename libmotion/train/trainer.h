@@ -9,11 +9,17 @@
 //
 // Exact resume: a checkpoint holds the weights, the optimiser state, the position (stage,
 // epoch, batch, step), the running epoch sums, early-stopping state, the global torch RNG
-// state, extra tensors (normaliser statistics) and the resolved configuration text. The order
-// of every epoch is a permutation drawn from a generator seeded by (seed, stage, epoch), so a
-// run killed at any point (even SIGKILL) and resumed from its last checkpoint repeats exactly
-// the steps it lost and, in deterministic mode, ends with the same weights as an uninterrupted
-// run.
+// state (every rank's, in a data-parallel run), extra tensors (normaliser statistics) and the
+// resolved configuration text. The order of every epoch is a permutation drawn from a
+// generator seeded by (seed, stage, epoch), so a run killed at any point (even SIGKILL) and
+// resumed from its last checkpoint repeats exactly the steps it lost and, in deterministic
+// mode, ends with the same weights as an uninterrupted run.
+//
+// Randomness: the epoch order has its own generator (above); the global torch generator, which
+// dropout and the post-filter's input noise draw from, is seeded at the start of a fresh fit
+// with noise_seed(seed, rank): the seed itself in one process and on rank 0, a stream of its own
+// on every other rank of a data-parallel run (docs/distributed.md). Initial weights are drawn
+// before fit (train_or_reuse, run_training seed them with the seed alone), so they are common.
 //
 // Run directory layout:
 //   checkpoint.pt     the last checkpoint (atomic; torch::serialize archive)
@@ -109,7 +115,8 @@ class Trainer {
   // The configuration text of a checkpoint file (empty if it has none).
   static std::string checkpoint_config(const std::string& path);
 
-  // Writes run_dir/checkpoint.pt now (atomically).
+  // Writes run_dir/checkpoint.pt now (atomically). Data-parallel: every rank calls it at the
+  // same step (it gathers every rank's generator state; rank 0 writes).
   void save_checkpoint();
   std::string checkpoint_path() const { return run_dir_ + "/checkpoint.pt"; }
   const TrainerOptions& options() const { return options_; }
@@ -126,6 +133,10 @@ class Trainer {
   std::shared_ptr<DataParallel> dp_;
   bool writer() const;  // this process writes the run folder (rank 0, or no group)
 };
+
+// The seed of the generator that dropout and input noise draw from on `rank`: `seed` for rank 0
+// (and one process), a splitmix64 mix of (seed, rank) for the others.
+uint64_t noise_seed(uint64_t seed, int64_t rank);
 
 // SIGINT handling for long runs: while an InterruptGuard lives, SIGINT (and SIGTERM) set a flag
 // that Trainer::fit polls after each step; it then saves a checkpoint and returns with

@@ -1,8 +1,14 @@
-// Data-parallel training in float64 (docs/distributed.md): 2 ranks (forked processes, Gloo on
-// loopback) at batch B/2 end with the weights of one process at batch B to 1e-10 relative, for
-// an FNN regressor, an LSTM regressor and the CCCAE (CCA term over the all-gathered views), and
-// clearly not with those of one process at batch B/2 (the check can fail). The processes are
-// forked before this process runs any LibTorch code, so no thread pool crosses a fork.
+// Data-parallel training (docs/distributed.md), ranks as forked processes with Gloo on loopback.
+// - Randomness: the noise a network draws during training (dropout, the post-filter's input
+//   noise: the global torch generator) is a stream per rank; one process and rank 0 draw the
+//   stream of torch::manual_seed(seed), as before there were ranks; a resumed 2-rank run
+//   continues every rank's own stream.
+// - Float64 equality: 2 ranks at batch B/2 end with the weights of one process at batch B to
+//   1e-10 relative, for an FNN regressor, an LSTM regressor and the CCCAE (CCA term over the
+//   all-gathered views), and clearly not with those of one process at batch B/2 (the check can
+//   fail).
+// The processes are forked before this process runs any LibTorch code (the first test reads
+// the children's draws as plain bytes), so no thread pool crosses a fork.
 #include <catch2/catch.hpp>
 
 #include <netinet/in.h>
@@ -15,7 +21,10 @@
 #include <torch/torch.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <fstream>
+#include <functional>
 #include <thread>
 
 #include "common/scratch_dir.h"
@@ -101,6 +110,140 @@ int free_port() {
   return ntohs(a.sin_port);
 }
 
+// Waits for every child (killed after `seconds`); true when all exited with status 0. Every
+// child is reaped before anything is checked, so that none outlives the scratch folder.
+bool reap(const std::vector<pid_t>& kids, int seconds) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
+  bool late = false, ok = true;
+  for (pid_t pid : kids) {
+    int status = 0;
+    while (::waitpid(pid, &status, WNOHANG) == 0) {
+      if (!late && std::chrono::steady_clock::now() > until) {
+        late = true;
+        for (pid_t k : kids) ::kill(k, SIGKILL);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    ok = ok && WIFEXITED(status) && WEXITSTATUS(status) == 0;
+  }
+  return ok && !late;
+}
+
+// ---------------------------------------------------------------------------- noise
+
+constexpr uint64_t kNoiseSeed = 11;
+constexpr int64_t kNoiseItems = 400, kNoiseDim = 4;
+
+// A linear map trained on noisy inputs; the noise is drawn as the post-filter draws its input
+// noise (torch::randn_like from the global generator) and recorded.
+class NoiseProbeImpl : public nn::NetworkImpl {
+ public:
+  explicit NoiseProbeImpl(std::vector<torch::Tensor>* drawn) : drawn_(drawn) {
+    lin_ = register_module("lin", torch::nn::Linear(kNoiseDim, 2));
+    to(torch::kDouble);
+  }
+  std::string kind() const override { return "noise_probe"; }
+  nn::DataLayout layout() const override { return {}; }
+  nn::LossTerms loss(const torch::Tensor& x, const torch::Tensor& y) override {
+    auto in = x;
+    if (is_training()) {
+      auto e = torch::randn_like(x);
+      drawn_->push_back(e.detach().clone());
+      in = x + 0.1 * e;
+    }
+    nn::LossTerms l;
+    l.total = (lin_->forward(in) - y).pow(2).mean();
+    return l;
+  }
+  torch::Tensor predict(const torch::Tensor& x) override { return lin_->forward(x); }
+
+ private:
+  torch::nn::Linear lin_{nullptr};
+  std::vector<torch::Tensor>* drawn_;
+};
+
+void write_draws(const std::vector<torch::Tensor>& draws, const std::string& file) {
+  auto all = torch::cat(draws).contiguous();
+  std::ofstream out(file, std::ios::binary);
+  out.write(static_cast<const char*>(all.data_ptr()), static_cast<std::streamsize>(all.nbytes()));
+}
+
+std::vector<double> read_draws(const std::string& file) {
+  std::ifstream in(file, std::ios::binary | std::ios::ate);
+  std::vector<double> v(static_cast<size_t>(in.tellg()) / sizeof(double));
+  in.seekg(0);
+  in.read(reinterpret_cast<char*>(v.data()), static_cast<std::streamsize>(v.size() * sizeof(double)));
+  return v;
+}
+
+// One epoch of the probe; rank < 0: one process at batch 32, else rank of 2 at batch 16. With
+// `stop_at` > 0 the ranks stop after that step (checkpoints every 2 steps), meet, and resume
+// from rank 0's checkpoint with a new trainer: `file` then receives the draws after the resume.
+int noise_run(int rank, int port, const std::string& dir0, const std::string& dir,
+              int64_t stop_at, const std::string& file) {
+  try {
+    torch::set_num_threads(1);
+    auto g = at::make_generator<at::CPUGeneratorImpl>(23);
+    train::TensorDataset set(torch::randn({kNoiseItems, kNoiseDim}, g, torch::kDouble),
+                             torch::randn({kNoiseItems, 2}, g, torch::kDouble));
+    train::TrainerOptions o;
+    o.epochs = 1;
+    o.batch_size = rank < 0 ? 32 : 16;
+    o.seed = kNoiseSeed;
+    o.progress = 0;
+    o.checkpoint_every = stop_at > 0 ? 2 : 0;
+    std::filesystem::create_directories(dir);
+    std::shared_ptr<train::DataParallel> dp;
+    if (rank >= 0) {
+      dist::GroupOptions go;
+      go.world_size = 2;
+      go.rank = rank;
+      go.master_port = port;
+      go.timeout_seconds = 30;
+      dp = std::make_shared<train::DataParallel>(std::make_shared<dist::ProcessGroup>(go, "noise test"));
+    }
+    std::vector<torch::Tensor> drawn;
+    torch::manual_seed(3);
+    train::Trainer t(std::make_shared<NoiseProbeImpl>(&drawn), o, dir);
+    if (dp) t.set_data_parallel(dp);
+    if (stop_at > 0) t.set_step_hook([stop_at](int64_t step) { return step < stop_at; });
+    t.fit(set);
+    if (stop_at > 0) {
+      dp->group().barrier();
+      std::vector<torch::Tensor> after;
+      train::Trainer resumed(std::make_shared<NoiseProbeImpl>(&after), o, dir);
+      resumed.set_data_parallel(dp);
+      if (!resumed.resume(dir0 + "/checkpoint.pt")) throw std::runtime_error("no checkpoint");
+      resumed.fit(set);
+      drawn = after;
+    }
+    write_draws(drawn, file);
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "noise rank %d: %s\n", rank, e.what());
+    return 1;
+  }
+}
+
+// The stream of torch::manual_seed(seed) cut as `steps` draws of [rows, kNoiseDim].
+int noise_reference(int64_t rows, int64_t steps, const std::string& file) {
+  torch::set_num_threads(1);
+  torch::manual_seed(kNoiseSeed);
+  std::vector<torch::Tensor> draws;
+  for (int64_t i = 0; i < steps; ++i) draws.push_back(torch::randn({rows, kNoiseDim}, torch::kDouble));
+  write_draws(draws, file);
+  return 0;
+}
+
+double largest_difference(const std::vector<double>& a, size_t a0, const std::vector<double>& b,
+                          size_t b0, size_t n) {
+  double worst = 0;
+  for (size_t i = 0; i < n; ++i) worst = std::max(worst, std::abs(a[a0 + i] - b[b0 + i]));
+  return worst;
+}
+
+// ---------------------------------------------------------------------------- weights
+
 // max |a − b| / max |b| over the parameters of the two runs' model.pt.
 double difference(const std::string& kind, const std::string& a, const std::string& b) {
   auto ma = network(kind), mb = network(kind);
@@ -118,6 +261,48 @@ double difference(const std::string& kind, const std::string& a, const std::stri
 
 }  // namespace
 
+TEST_CASE("dropout and input noise draw a stream per rank; 1 process keeps the seed's stream", "[dist]") {
+  motion::testing::ScratchDir scratch("dist_noise");
+  const auto f = [&](const std::string& s) { return scratch.str(s); };
+  const int port = free_port(), port2 = free_port();
+  std::vector<pid_t> kids;
+  const auto child = [&](const std::function<int()>& body) {
+    const pid_t pid = ::fork();
+    REQUIRE(pid >= 0);
+    if (pid == 0) ::_exit(body());
+    kids.push_back(pid);
+  };
+  child([&] { return noise_run(-1, 0, "", f("one"), 0, f("one.bin")); });
+  child([&] { return noise_run(0, port, f("two"), f("two"), 0, f("rank0.bin")); });
+  child([&] { return noise_run(1, port, f("two"), f("two_rank1"), 0, f("rank1.bin")); });
+  child([&] { return noise_run(0, port2, f("cut"), f("cut"), 3, f("resumed0.bin")); });
+  child([&] { return noise_run(1, port2, f("cut"), f("cut_rank1"), 3, f("resumed1.bin")); });
+  child([&] { return noise_reference(32, 12, f("ref32.bin")); });
+  child([&] { return noise_reference(16, 12, f("ref16.bin")); });
+  REQUIRE(reap(kids, 120));
+  const auto one = read_draws(f("one.bin")), r0 = read_draws(f("rank0.bin")),
+             r1 = read_draws(f("rank1.bin")), c0 = read_draws(f("resumed0.bin")),
+             c1 = read_draws(f("resumed1.bin")), ref32 = read_draws(f("ref32.bin")),
+             ref16 = read_draws(f("ref16.bin"));
+  const size_t per_step = 16 * kNoiseDim;  // one rank's draw per step
+  REQUIRE(one.size() == 12 * 32 * kNoiseDim);
+  REQUIRE(r0.size() == 12 * per_step);
+  REQUIRE(r1.size() == r0.size());
+  REQUIRE(c0.size() == 10 * per_step);  // steps 3..12 again, after the checkpoint of step 2
+  REQUIRE(c1.size() == c0.size());
+  // One process, and rank 0: the stream of manual_seed(seed), as the trainer drew it before.
+  CHECK(largest_difference(one, 0, ref32, 0, one.size()) == 0);
+  CHECK(largest_difference(r0, 0, ref16, 0, r0.size()) == 0);
+  // Rank 1 draws another stream: no value of its first step equals rank 0's.
+  size_t equal = 0;
+  for (size_t i = 0; i < per_step; ++i) equal += r0[i] == r1[i];
+  CHECK(equal == 0);
+  CHECK(largest_difference(r0, 0, r1, 0, r0.size()) > 1);
+  // Resumed at step 2: every rank continues its own stream exactly.
+  CHECK(largest_difference(c0, 0, r0, 2 * per_step, c0.size()) == 0);
+  CHECK(largest_difference(c1, 0, r1, 2 * per_step, c1.size()) == 0);
+}
+
 TEST_CASE("2 ranks at batch B/2 train the weights of 1 process at batch B (float64)", "[dist]") {
   motion::testing::ScratchDir scratch("dist_float64");
   const std::vector<std::string> kinds{"fnn", "lstm", "cccae"};
@@ -134,28 +319,8 @@ TEST_CASE("2 ranks at batch B/2 train the weights of 1 process at batch B (float
       if (pid == 0) ::_exit(run(kind, j.batch, j.rank, port, j.out));
       kids.push_back(pid);
     }
-    // Every child is reaped (killed after 120 s) before anything is checked, so that none
-    // outlives the scratch folder.
-    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-    std::vector<int> statuses;
-    bool late = false;
-    for (pid_t pid : kids) {
-      int status = 0;
-      while (::waitpid(pid, &status, WNOHANG) == 0) {
-        if (!late && std::chrono::steady_clock::now() > until) {
-          late = true;
-          for (pid_t k : kids) ::kill(k, SIGKILL);
-        }
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
-      }
-      statuses.push_back(status);
-    }
     INFO(kind);
-    REQUIRE_FALSE(late);
-    for (int status : statuses) {
-      REQUIRE(WIFEXITED(status));
-      REQUIRE(WEXITSTATUS(status) == 0);
-    }
+    REQUIRE(reap(kids, 120));
   }
   for (const auto& kind : kinds) {
     const auto dir = [&](const std::string& s) { return scratch.str(kind + "_" + s); };
