@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # motion train, data-parallel on loopback (docs/distributed.md): 2 ranks at batch B/2 end with
 # the weights of 1 process at batch B (float32, 1e-5 relative) for the FNN regressor, an LSTM
-# regressor and the CCCAE (its CCA term over the all-gathered views), and clearly not with
+# regressor, the CCCAE and the double DCCCAE (their CCA terms over the all-gathered views) and
+# the post-filter autoencoder, and clearly not with
 # those of 1 process at batch B/2; a torchrun --no_python launch equals the flags launch byte for
 # byte; a killed rank stops the other within the timeout, naming it; a rank with another
 # configuration is refused by name; --resume of a 2-rank run equals the uninterrupted run, and
@@ -37,6 +38,8 @@ train='train: {epochs: 2, learning_rate: 2.0e-3, seed: 4, deterministic: true, p
 printf '%s\n%s\n%s\n' "model: {type: regressor, feature_dim: 8, context: 2, output_dim: 3, hidden: [32, 16]}" "$data" "$train" > fnn.yaml
 printf '%s\n%s\n%s\n' "model: {type: regressor, feature_dim: 8, context: 1, output_dim: 3, hidden: [lstm12, 8], sequence_length: 20}" "$data" "$train" > lstm.yaml
 printf '%s\n%s\n%s\n' "model: {type: cccae, input_dim: 8, hidden: [16], bottleneck: 2}" "$data" "$train" > cccae.yaml
+printf '%s\n%s\n%s\n' "model: {type: double_dcccae, wave_frame_dim: 8, wave_context: 1, wave_hidden: [16], wave_embedding: 3, motion_dim: 3, motion_frames: 3, motion_hidden: [16], motion_embedding: 2}" "$data" "$train" > double_dcccae.yaml
+printf '%s\n%s\n%s\n' "model: {type: postfilter, window: 4, hop: 2, dim: 3, hidden: [16], bottleneck: 4}" "$data" "$train" > postfilter.yaml
 
 free_port() {
   "$MOTION_PYTHON" -c "import socket; s = socket.socket(); s.bind(('127.0.0.1', 0)); print(s.getsockname()[1])"
@@ -76,9 +79,10 @@ sys.exit(0 if ok == (want == "same") else 1)
 PY
 }
 
-# 1. 2 ranks x batch 16 == 1 process x batch 32 (FNN, LSTM: 8 vs 4 chunks; CCCAE: 64 vs 32).
-for net in fnn lstm cccae; do
-  case $net in lstm) b=4 ;; cccae) b=32 ;; *) b=16 ;; esac
+# 1. 2 ranks x batch 16 == 1 process x batch 32 (FNN, post-filter; LSTM: 8 vs 4 chunks; CCCAE,
+#    double DCCCAE: 64 vs 32).
+for net in fnn lstm cccae double_dcccae postfilter; do
+  case $net in lstm) b=4 ;; cccae | double_dcccae) b=32 ;; *) b=16 ;; esac
   one "${net}_one" --config "$net.yaml" --set "train.batch_size=$((2 * b))"
   one "${net}_half" --config "$net.yaml" --set "train.batch_size=$b"
   two_ranks "${net}_two" --config "$net.yaml" --set "train.batch_size=$b"
@@ -191,4 +195,4 @@ two_ranks res --config fnn.yaml --set train.batch_size=16 --set train.checkpoint
 grep -q "resumed from rank 0's" res.rank1.err || fail "rank 1 did not resume from rank 0's checkpoint"
 two_ranks res_ref --config fnn.yaml --set train.batch_size=16 --set train.checkpoint_every=3
 cmp res/model.pt res_ref/model.pt || fail "kill + resume of 2 ranks differs from the uninterrupted run"
-finish "dist_train: 2 x B/2 == 1 x B for fnn, lstm, cccae; torchrun == flags; refusal, killed rank, resume"
+finish "dist_train: 2 x B/2 == 1 x B for fnn, lstm, cccae, double_dcccae, postfilter; torchrun == flags; refusal, killed rank, resume"

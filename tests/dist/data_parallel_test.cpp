@@ -4,9 +4,10 @@
 //   stream of torch::manual_seed(seed), as before there were ranks; a resumed 2-rank run
 //   continues every rank's own stream.
 // - Float64 equality: 2 ranks at batch B/2 end with the weights of one process at batch B to
-//   1e-10 relative, for an FNN regressor, an LSTM regressor and the CCCAE (CCA term over the
-//   all-gathered views), and clearly not with those of one process at batch B/2 (the check can
-//   fail).
+//   1e-10 relative, for an FNN regressor, an LSTM regressor, the CCCAE (CCA term over the
+//   all-gathered views), the double DCCCAE (its CCA terms likewise), the frame-to-sequence
+//   network and the post-filter autoencoder, and clearly not with those of one process at batch
+//   B/2 (the check can fail).
 // The processes are forked before this process runs any LibTorch code (the first test reads
 // the children's draws as plain bytes), so no thread pool crosses a fork.
 #include <catch2/catch.hpp>
@@ -41,10 +42,38 @@ namespace {
 
 constexpr int64_t kBatch = 32;
 
+// The networks: name, YAML, input and target values per item (the post-filter's target is its
+// input), and whether the loss is normalised by the target variance.
+struct Net {
+  const char* kind;
+  const char* yaml;
+  int64_t in, out;
+  bool variance;
+};
+const std::vector<Net>& networks() {
+  static const std::vector<Net> all{
+      {"fnn", "{type: regressor, feature_dim: 6, context: 0, output_dim: 3, hidden: [16, 8]}", 6, 3, true},
+      {"lstm", "{type: regressor, feature_dim: 6, context: 0, output_dim: 3, hidden: [lstm8, 8], sequence_length: 10}", 6, 3, true},
+      {"cccae", "{type: cccae, input_dim: 6, hidden: [8], bottleneck: 2}", 6, 3, false},
+      // Thesis eq. 5.6: both CCA terms over the gathered views, the summed reconstructions summed.
+      {"double_dcccae", "{type: double_dcccae, wave_frame_dim: 2, wave_context: 1, wave_hidden: [8], "
+                        "wave_embedding: 3, motion_dim: 2, motion_frames: 3, motion_hidden: [8], motion_embedding: 2}",
+       6, 6, false},
+      {"frame_to_sequence", "{type: frame_to_sequence, wave_embedding: 6, hidden: [8], motion_embedding: 3, "
+                            "decoder_hidden: [8], motion_dim: 2, motion_frames: 3}",
+       6, 6, true},
+      {"postfilter", "{type: postfilter, window: 4, hop: 2, dim: 2, hidden: [8], bottleneck: 3}", 8, 8, true},
+  };
+  return all;
+}
+const Net& net(const std::string& kind) {
+  for (const auto& n : networks())
+    if (kind == n.kind) return n;
+  throw std::runtime_error("no network " + kind);
+}
+
 std::shared_ptr<nn::NetworkImpl> network(const std::string& kind) {
-  const char* yaml = kind == "fnn"    ? "{type: regressor, feature_dim: 6, context: 0, output_dim: 3, hidden: [16, 8]}"
-                     : kind == "lstm" ? "{type: regressor, feature_dim: 6, context: 0, output_dim: 3, hidden: [lstm8, 8], sequence_length: 10}"
-                                      : "{type: cccae, input_dim: 6, hidden: [8], bottleneck: 2}";
+  const char* yaml = net(kind).yaml;
   torch::manual_seed(3);
   auto m = nn::build_network(core::ConfigNode::load_string(yaml));
   m->to(torch::kDouble);
@@ -54,11 +83,15 @@ std::shared_ptr<nn::NetworkImpl> network(const std::string& kind) {
 // Training and validation items of `kind`, float64, the same in every process.
 std::pair<train::TensorDataset, train::TensorDataset> data(const std::string& kind) {
   auto g = at::make_generator<at::CPUGeneratorImpl>(17);
+  const auto& k = net(kind);
+  const auto mix = torch::randn({k.in, k.out}, g, torch::kDouble);
   auto make = [&](int64_t n) {
     const bool seq = kind == "lstm";
-    auto x = seq ? torch::randn({n / 10, 10, 6}, g, torch::kDouble) : torch::randn({n, 6}, g, torch::kDouble);
-    auto y = torch::stack({x.select(-1, 0) - 0.5 * x.select(-1, 1), torch::tanh(x.select(-1, 2)),
-                           0.3 * x.select(-1, 3) * x.select(-1, 4)}, -1);
+    auto x = seq ? torch::randn({n / 10, 10, k.in}, g, torch::kDouble) : torch::randn({n, k.in}, g, torch::kDouble);
+    if (kind == "postfilter") return train::TensorDataset(x, x);
+    auto y = k.out == 3 ? torch::stack({x.select(-1, 0) - 0.5 * x.select(-1, 1), torch::tanh(x.select(-1, 2)),
+                                        0.3 * x.select(-1, 3) * x.select(-1, 4)}, -1)
+                        : torch::tanh(x.matmul(mix));
     return train::TensorDataset(x, y + 0.05 * torch::randn(y.sizes(), g, torch::kDouble));
   };
   return {make(kind == "lstm" ? 1600 : 400), make(kind == "lstm" ? 400 : 100)};
@@ -70,7 +103,7 @@ int run(const std::string& kind, int64_t batch, int rank, int port, const std::s
     torch::set_num_threads(1);
     auto model = network(kind);
     auto [tr, va] = data(kind);
-    if (kind != "cccae") model->set_target_variance(torch::ones({3}));
+    if (net(kind).variance) model->set_target_variance(torch::ones({net(kind).out}, torch::kDouble));
     train::TrainerOptions o;
     o.epochs = 2;
     o.batch_size = kind == "lstm" ? batch / 4 : batch;
@@ -305,7 +338,8 @@ TEST_CASE("dropout and input noise draw a stream per rank; 1 process keeps the s
 
 TEST_CASE("2 ranks at batch B/2 train the weights of 1 process at batch B (float64)", "[dist]") {
   motion::testing::ScratchDir scratch("dist_float64");
-  const std::vector<std::string> kinds{"fnn", "lstm", "cccae"};
+  std::vector<std::string> kinds;
+  for (const auto& n : networks()) kinds.push_back(n.kind);
   // Every run forked first (per network: one process at B, one at B/2, two ranks at B/2).
   for (const auto& kind : kinds) {
     const int port = free_port();
