@@ -19,7 +19,24 @@
 #include "libmotion/nn/network.h"
 #include "libmotion/train/dataset.h"
 
+namespace motion::dist {
+class ProcessGroup;
+}
+
 namespace motion::train {
+
+// Data-parallel recipes (docs/distributed.md): while a group of more than one rank is set (the
+// recipes' start-up sets it from --world-size/--rank/--master or torchrun's environment), every
+// train_or_reuse call is one data-parallel training of all the ranks, which must make the same
+// calls in the same order. Rank 0 alone reads and writes `dir` and decides (reuse the finished
+// weights, resume the checkpoint or train afresh); it sends the weights or the checkpoint to the
+// other ranks, whose `dir` is never read, so that no file system needs to be shared (rank R > 0
+// leaves only a copy of the final model.pt there, for the stages that read a model folder back:
+// give it a folder of its own, as the recipes do). The ranks
+// first compare their training keys: a rank whose data or settings differ is refused on every
+// rank, by name. Every rank returns the same weights. nullptr: one process (the default).
+void set_process_group(std::shared_ptr<dist::ProcessGroup> group);
+std::shared_ptr<dist::ProcessGroup> process_group();
 
 // How train_or_reuse treats finished weights already in its folder.
 enum class Reuse {

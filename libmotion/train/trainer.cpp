@@ -217,6 +217,25 @@ std::vector<std::string> split_lines(const std::string& s) {
   return out;
 }
 
+// Rank 0's weights on every rank (rank 0 serialises them, the others load them).
+void share_weights(nn::NetworkImpl& model, DataParallel& dp) {
+  std::string bytes;
+  if (dp.rank() == 0) {
+    torch::serialize::OutputArchive ar;
+    model.save(ar);
+    std::ostringstream out;
+    ar.save_to(out);
+    bytes = out.str();
+  }
+  dp.group().broadcast_bytes(bytes);
+  if (dp.rank() != 0) {
+    std::istringstream in(bytes);
+    torch::serialize::InputArchive ar;
+    ar.load_from(in);
+    model.load(ar);
+  }
+}
+
 }  // namespace
 
 bool Trainer::writer() const { return !dp_ || dp_->rank() == 0; }
@@ -519,9 +538,12 @@ FitResult Trainer::fit(const Dataset& train, const Dataset* valid) {
   result.best_valid = valid != nullptr ? p.best : std::numeric_limits<double>::quiet_NaN();
   result.best_epoch = p.best_epoch;
   result.early_stopped = p.early_stopped;
-  if (options_.restore_best && valid != nullptr && p.best_epoch > 0 &&
-      std::filesystem::exists(run_dir_ + "/best.pt"))
-    nn::load_weights(*model_, run_dir_ + "/best.pt");
+  if (options_.restore_best && valid != nullptr && p.best_epoch > 0) {
+    if (writer() && std::filesystem::exists(run_dir_ + "/best.pt"))
+      nn::load_weights(*model_, run_dir_ + "/best.pt");
+    // Rank 0 alone holds best.pt: its weights are every rank's.
+    if (dp_) share_weights(*model_, *dp_);
+  }
   if (writer()) nn::save_weights(*model_, run_dir_ + "/model.pt");
   return result;
 }

@@ -101,8 +101,10 @@ class Trainer {
   void set_step_hook(std::function<bool(int64_t)> hook) { hook_ = std::move(hook); }
   // Data-parallel training as one rank of a group (train/data_parallel.h): sharded epochs,
   // whole-minibatch losses, gradients summed over the ranks before the optimiser step,
-  // validation sharded by batches and summed; rank 0 alone writes the run folder. A checkpoint
-  // records the world size; resuming it with another one is a UsageError.
+  // validation sharded by batches and summed; rank 0 alone writes the run folder (and sends the
+  // best epoch's weights, which only it keeps in best.pt, to the others at the end, so that
+  // every rank returns the same weights). A checkpoint records the world size; resuming it with
+  // another one is a UsageError.
   void set_data_parallel(std::shared_ptr<DataParallel> dp) { dp_ = std::move(dp); }
 
   // Trains from the current position (fresh, or as loaded by resume()). Validation data is

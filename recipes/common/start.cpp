@@ -1,8 +1,10 @@
 #include "recipes/common/start.h"
 
 #include <CLI/CLI.hpp>
+#include <unistd.h>
 
 #include <filesystem>
+#include <memory>
 
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/error.h"
@@ -10,10 +12,47 @@
 #include "libmotion/core/hash.h"
 #include "libmotion/core/logging.h"
 #include "libmotion/core/threads.h"
+#include "libmotion/dist/process_group.h"
+#include "libmotion/train/train_or_reuse.h"
 #include "recipes/common/models.h"
 
 namespace motion::recipes {
 namespace fs = std::filesystem;
+
+namespace {
+
+void remove_roots(YAML::Node node) {
+  if (node.IsMap()) {
+    node.remove("root");
+    for (auto it : node) remove_roots(it.second);
+  } else if (node.IsSequence()) {
+    for (auto it : node) remove_roots(it);
+  }
+}
+
+// What every rank of a data-parallel run must agree on: the recipe and its configuration without
+// the corpus roots (`root` keys: the paths may differ between machines). The data itself is
+// compared at each training (train_or_reuse's training keys).
+std::string recipe_fingerprint(const std::string& name, const core::ConfigNode& config) {
+  YAML::Node copy = YAML::Clone(config.raw());
+  remove_roots(copy);
+  YAML::Emitter e;
+  e << copy;
+  return core::hash_bytes(name + "\n" + e.c_str());
+}
+
+// Leaves the data-parallel state as a one-process run has it, and removes a rank's private run
+// folder.
+struct DistTeardown {
+  std::string private_out;
+  ~DistTeardown() {
+    train::set_process_group(nullptr);
+    std::error_code ec;
+    if (!private_out.empty()) fs::remove_all(private_out, ec);
+  }
+};
+
+}  // namespace
 
 std::string Recipe::config_key() const { return core::hash_bytes(config.dump()); }
 
@@ -38,6 +77,19 @@ int run(int argc, char** argv, const RecipeInfo& info, const std::function<int(R
   app.add_option("--stage", stages, info.stage_help);
   app.add_flag("--force", r.force, "Rerun the selected stages even when up to date");
   app.add_flag("-v,--verbose", verbose, "Debug logging");
+  int world_size = 0, rank = 0;
+  std::string master;
+  double timeout = 60;
+  app.add_option("--world-size", world_size,
+                 "Processes of a data-parallel run (default: WORLD_SIZE, else 1)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--rank", rank, "This process's rank, 0..world-size-1 (with --world-size)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--master", master,
+                 "host:port of rank 0's rendezvous store (with --world-size; default 127.0.0.1:29500)");
+  app.add_option("--dist-timeout", timeout,
+                 "Seconds a rank waits at rendezvous or for a peer before it stops with an error")
+      ->check(CLI::PositiveNumber);
   if (info.named_roots)
     app.add_option("--root", roots, info.root_help);
   else
@@ -49,7 +101,19 @@ int run(int argc, char** argv, const RecipeInfo& info, const std::function<int(R
   }
   core::init_logging(verbose ? core::Verbosity::kVerbose : core::Verbosity::kNormal);
   r.only.insert(stages.begin(), stages.end());
+  DistTeardown teardown;
   try {
+    dist::GroupOptions group;
+    if (world_size > 0) {
+      group.world_size = world_size;
+      group.rank = rank;
+      if (!master.empty()) group.set_master(master);
+    } else {
+      if (rank != 0 || !master.empty()) throw UsageError("--rank and --master need --world-size");
+      group = dist::GroupOptions::from_env();
+    }
+    group.timeout_seconds = timeout;
+    group.validate();
     r.config = core::ConfigNode::load_file(r.config_path);
     for (const auto& s : sets) r.config.apply_override(s);
     for (const auto& root : roots) {
@@ -67,6 +131,22 @@ int run(int argc, char** argv, const RecipeInfo& info, const std::function<int(R
     }
     r.config.check_keys(info.keys);
     core::ThreadConfig::from_config(r.config.child("threads")).apply();
+    if (group.distributed()) {
+      if (!r.only.empty())
+        throw UsageError("--stage: a data-parallel run runs every stage on every rank "
+                         "(docs/distributed.md)");
+      r.force = true;
+      r.rank = group.rank;
+      r.world_size = group.world_size;
+      if (r.rank > 0) {
+        r.out = (fs::temp_directory_path() / ("motion_" + info.name + "_rank" +
+                                              std::to_string(r.rank) + "_" + std::to_string(::getpid())))
+                    .string();
+        teardown.private_out = r.out;
+      }
+      train::set_process_group(std::make_shared<dist::ProcessGroup>(
+          group, recipe_fingerprint(info.name, r.config), "recipe configuration"));
+    }
     return body(r);
   } catch (...) {
     return core::report_current_exception();

@@ -2,7 +2,15 @@
 // The start-up every chapter recipe shares: the command line (--config, --out, --set, --stage,
 // --force, -v and --root), logging, the recipe YAML with the overrides applied and its top-level
 // keys checked, the thread settings, and one error line with a non-zero exit status for any
-// failure (core/exit_status.h). A recipe's main is
+// failure (core/exit_status.h).
+//
+// Data-parallel (docs/distributed.md): with --world-size N --rank R --master host:port, or under
+// torchrun (its RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT), the process joins a group of N
+// ranks (the recipe configuration, corpus roots aside, must agree) and every training stage
+// (train::train_or_reuse) runs data-parallel over them. Every rank runs every stage (as with
+// --force; --stage is refused), so that all make the same trainings in the same order and get
+// the same inputs. Rank 0 alone writes the run folder; rank R > 0 works in a private temporary
+// folder (its `out`), removed at exit. A recipe's main is
 //
 //   int main(int argc, char** argv) {
 //     return recipes::run(argc, argv, kRecipe, [](recipes::Recipe& r) { ...stages...; return 0; });
@@ -35,6 +43,7 @@ struct Recipe {
   std::string config_path, out;
   std::set<std::string> only;  // --stage names
   bool force = false;
+  int rank = 0, world_size = 1;  // this process's place in a data-parallel run
   // XXH3 of the whole configuration (the key of stages that depend on all of it).
   std::string config_key() const;
   // Creates the run folder `out` and writes out/config.yaml (call once the configuration is

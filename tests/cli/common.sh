@@ -33,3 +33,7 @@ finish() {
   fi
   echo "$*"
 }
+# free_port: a TCP port on 127.0.0.1 that nothing listens on now (for a rendezvous store).
+free_port() {
+  "$MOTION_PYTHON" -c "import socket; s = socket.socket(); s.bind(('127.0.0.1', 0)); print(s.getsockname()[1])"
+}

@@ -41,9 +41,6 @@ printf '%s\n%s\n%s\n' "model: {type: cccae, input_dim: 8, hidden: [16], bottlene
 printf '%s\n%s\n%s\n' "model: {type: double_dcccae, wave_frame_dim: 8, wave_context: 1, wave_hidden: [16], wave_embedding: 3, motion_dim: 3, motion_frames: 3, motion_hidden: [16], motion_embedding: 2}" "$data" "$train" > double_dcccae.yaml
 printf '%s\n%s\n%s\n' "model: {type: postfilter, window: 4, hop: 2, dim: 3, hidden: [16], bottleneck: 4}" "$data" "$train" > postfilter.yaml
 
-free_port() {
-  "$MOTION_PYTHON" -c "import socket; s = socket.socket(); s.bind(('127.0.0.1', 0)); print(s.getsockname()[1])"
-}
 # two_ranks OUT ARGS...: rank 1 in the background, rank 0 in the foreground; fails unless both
 # succeed. Logs in OUT.rank{0,1}.err.
 two_ranks() {

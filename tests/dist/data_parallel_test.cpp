@@ -42,6 +42,16 @@ namespace {
 
 constexpr int64_t kBatch = 32;
 
+// Rank `rank` of a group of 2 on loopback at `port`.
+std::shared_ptr<train::DataParallel> rank_of_two(int rank, int port, const std::string& fingerprint) {
+  dist::GroupOptions g;
+  g.world_size = 2;
+  g.rank = rank;
+  g.master_port = port;
+  g.timeout_seconds = 30;
+  return std::make_shared<train::DataParallel>(std::make_shared<dist::ProcessGroup>(g, fingerprint));
+}
+
 // The networks: name, YAML, input and target values per item (the post-filter's target is its
 // input), and whether the loss is normalised by the target variance.
 struct Net {
@@ -97,8 +107,11 @@ std::pair<train::TensorDataset, train::TensorDataset> data(const std::string& ki
   return {make(kind == "lstm" ? 1600 : 400), make(kind == "lstm" ? 400 : 100)};
 }
 
-// One training run; rank < 0: a single process. Returns the exit status for the child.
-int run(const std::string& kind, int64_t batch, int rank, int port, const std::string& dir) {
+// One training run; rank < 0: a single process. Rank 1 saves the weights it ends with as
+// final.pt. `min_delta` > 0 makes epoch 1 the best one (restored at the end: rank 0 alone keeps
+// best.pt, and sends it). Returns the exit status for the child.
+int run(const std::string& kind, int64_t batch, int rank, int port, const std::string& dir,
+        double min_delta = 0) {
   try {
     torch::set_num_threads(1);
     auto model = network(kind);
@@ -111,18 +124,12 @@ int run(const std::string& kind, int64_t batch, int rank, int port, const std::s
     o.seed = 5;
     o.deterministic = true;
     o.progress = 0;
+    o.min_delta = min_delta;
     std::filesystem::create_directories(dir);
     train::Trainer t(model, o, dir);
-    if (rank >= 0) {
-      dist::GroupOptions g;
-      g.world_size = 2;
-      g.rank = rank;
-      g.master_port = port;
-      g.timeout_seconds = 30;
-      t.set_data_parallel(std::make_shared<train::DataParallel>(
-          std::make_shared<dist::ProcessGroup>(g, "float64 test")));
-    }
+    if (rank >= 0) t.set_data_parallel(rank_of_two(rank, port, "float64 test"));
     t.fit(tr, &va);
+    if (rank == 1) nn::save_weights(*model, dir + "/final.pt");
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s rank %d: %s\n", kind.c_str(), rank, e.what());
@@ -227,14 +234,7 @@ int noise_run(int rank, int port, const std::string& dir0, const std::string& di
     o.checkpoint_every = stop_at > 0 ? 2 : 0;
     std::filesystem::create_directories(dir);
     std::shared_ptr<train::DataParallel> dp;
-    if (rank >= 0) {
-      dist::GroupOptions go;
-      go.world_size = 2;
-      go.rank = rank;
-      go.master_port = port;
-      go.timeout_seconds = 30;
-      dp = std::make_shared<train::DataParallel>(std::make_shared<dist::ProcessGroup>(go, "noise test"));
-    }
+    if (rank >= 0) dp = rank_of_two(rank, port, "noise test");
     std::vector<torch::Tensor> drawn;
     torch::manual_seed(3);
     train::Trainer t(std::make_shared<NoiseProbeImpl>(&drawn), o, dir);
@@ -278,9 +278,10 @@ double largest_difference(const std::vector<double>& a, size_t a0, const std::ve
 // ---------------------------------------------------------------------------- weights
 
 // max |a − b| / max |b| over the parameters of the two runs' model.pt.
-double difference(const std::string& kind, const std::string& a, const std::string& b) {
+double difference(const std::string& kind, const std::string& a, const std::string& b,
+                  const std::string& file_a = "model.pt") {
   auto ma = network(kind), mb = network(kind);
-  nn::load_weights(*ma, a + "/model.pt");
+  nn::load_weights(*ma, a + "/" + file_a);
   nn::load_weights(*mb, b + "/model.pt");
   const auto pa = ma->parameters(), pb = mb->parameters();
   double worst = 0;
@@ -345,12 +346,18 @@ TEST_CASE("2 ranks at batch B/2 train the weights of 1 process at batch B (float
     const int port = free_port();
     std::vector<pid_t> kids;
     const auto dir = [&](const std::string& s) { return scratch.str(kind + "_" + s); };
-    struct Job { int64_t batch; int rank; std::string out; };
-    for (const Job& j : {Job{kBatch, -1, dir("one")}, Job{kBatch / 2, -1, dir("half")},
-                         Job{kBatch / 2, 0, dir("two")}, Job{kBatch / 2, 1, dir("two_rank1")}}) {
+    struct Job { int64_t batch; int rank; std::string out; int port; double min_delta; };
+    std::vector<Job> jobs{{kBatch, -1, dir("one"), 0, 0}, {kBatch / 2, -1, dir("half"), 0, 0},
+                          {kBatch / 2, 0, dir("two"), port, 0}, {kBatch / 2, 1, dir("two_rank1"), port, 0}};
+    if (kind == "fnn") {  // and a pair whose best epoch is not the last
+      const int port2 = free_port();
+      jobs.push_back({kBatch / 2, 0, dir("best1"), port2, 1e9});
+      jobs.push_back({kBatch / 2, 1, dir("best1_rank1"), port2, 1e9});
+    }
+    for (const Job& j : jobs) {
       const pid_t pid = ::fork();
       REQUIRE(pid >= 0);
-      if (pid == 0) ::_exit(run(kind, j.batch, j.rank, port, j.out));
+      if (pid == 0) ::_exit(run(kind, j.batch, j.rank, j.port, j.out, j.min_delta));
       kids.push_back(pid);
     }
     INFO(kind);
@@ -365,5 +372,11 @@ TEST_CASE("2 ranks at batch B/2 train the weights of 1 process at batch B (float
     CHECK(same <= 1e-10);
     CHECK(other > 1e-4);
     CHECK_FALSE(std::filesystem::exists(dir("two_rank1") + "/model.pt"));  // rank 0 alone writes
+    // Rank 1 ends with rank 0's weights, bit for bit.
+    CHECK(difference(kind, dir("two_rank1"), dir("two"), "final.pt") == 0);
   }
+  // Epoch 1 restored as the best: rank 1, which has no best.pt, ends with it too.
+  const auto fnn = [&](const std::string& s) { return scratch.str("fnn_" + s); };
+  CHECK(difference("fnn", fnn("best1"), fnn("two")) > 1e-4);
+  CHECK(difference("fnn", fnn("best1_rank1"), fnn("best1"), "final.pt") == 0);
 }
