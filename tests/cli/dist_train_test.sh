@@ -3,8 +3,9 @@
 # the weights of 1 process at batch B (float32, 1e-5 relative) for the FNN regressor, an LSTM
 # regressor, the CCCAE and the double DCCCAE (their CCA terms over the all-gathered views) and
 # the post-filter autoencoder, and clearly not with
-# those of 1 process at batch B/2; a torchrun --no_python launch equals the flags launch byte for
-# byte; a killed rank stops the other within the timeout, naming it; a rank with another
+# those of 1 process at batch B/2; a torchrun --no_python launch (one node of 2 processes, and
+# two launches of one node each, --nnodes 2, as two machines start it) equals the flags launch
+# byte for byte; a killed rank stops the other within the timeout, naming it; a rank with another
 # configuration is refused by name; --resume of a 2-rank run equals the uninterrupted run, and
 # resuming with another world size is refused.
 set -euo pipefail
@@ -114,6 +115,24 @@ if have torchrun test -x "$TORCHRUN"; then
     --out fnn_torchrun > torchrun.out 2> torchrun.err || { cat torchrun.err >&2; fail "torchrun launch"; }
   cmp fnn_torchrun/model.pt fnn_two/model.pt || fail "the torchrun launch differs from the flags launch"
   grep -q "torchrun agent store" torchrun_logs/*/attempt_0/1/stderr.log || fail "rank 1 did not join torchrun's store"
+  # Two machines, emulated: two torchrun launches of one process each (--nnodes 2, --node_rank 1
+  # and 0, the master's address given as another machine would need it), each with its own
+  # --out as on a machine of its own; the same weights as the flags launch, byte for byte.
+  port=$(free_port)
+  "$TORCHRUN" -r 2 -t 2 --no_python --nnodes 2 --node_rank 1 --nproc_per_node 1 \
+    --master_addr 127.0.0.1 --master_port "$port" --log_dir node1_logs "$MOTION" train \
+    --config fnn.yaml --set train.batch_size=16 --out fnn_node1 > node1.out 2> node1.err &
+  pn=$!
+  rcn=0
+  "$TORCHRUN" -r 2 -t 2 --no_python --nnodes 2 --node_rank 0 --nproc_per_node 1 \
+    --master_addr 127.0.0.1 --master_port "$port" --log_dir node0_logs "$MOTION" train \
+    --config fnn.yaml --set train.batch_size=16 --out fnn_nodes > node0.out 2> node0.err ||
+    { cat node0.err >&2; fail "torchrun, node 0 of 2"; }
+  wait $pn || rcn=$?
+  [ $rcn = 0 ] || { cat node1.err >&2; fail "torchrun, node 1 of 2: exit $rcn"; }
+  cmp fnn_nodes/model.pt fnn_two/model.pt || fail "the two-node torchrun launch differs from the flags launch"
+  grep -q "rank 1 of 2" node1_logs/*/attempt_0/0/stderr.log || fail "node 1's process was not rank 1"
+  [ ! -e fnn_node1/model.pt ] && [ ! -e fnn_node1/metrics.jsonl ] || fail "node 1 wrote the run's files"
   # Without -r/-t, Debian's torchrun 1.13 under Python 3.11 dies at start (docs/distributed.md);
   # when this stops failing, that paragraph is out of date.
   if "$TORCHRUN" --no_python --nnodes 1 --nproc_per_node 1 --master_port "$(free_port)" /bin/true \
@@ -192,4 +211,4 @@ two_ranks res --config fnn.yaml --set train.batch_size=16 --set train.checkpoint
 grep -q "resumed from rank 0's" res.rank1.err || fail "rank 1 did not resume from rank 0's checkpoint"
 two_ranks res_ref --config fnn.yaml --set train.batch_size=16 --set train.checkpoint_every=3
 cmp res/model.pt res_ref/model.pt || fail "kill + resume of 2 ranks differs from the uninterrupted run"
-finish "dist_train: 2 x B/2 == 1 x B for fnn, lstm, cccae, double_dcccae, postfilter; torchrun == flags; refusal, killed rank, resume"
+finish "dist_train: 2 x B/2 == 1 x B for fnn, lstm, cccae, double_dcccae, postfilter; torchrun (1 and 2 nodes) == flags; refusal, killed rank, resume"
