@@ -3,7 +3,8 @@
 # (--world-size/--rank/--master on loopback) gives the numbers of results.json of 1 process at
 # the global batch (every trainer's batch_size doubled), within the tolerance measured there;
 # rank 1 writes nothing to its --out; a rerun on 2 ranks reuses rank 0's finished trainings (sent
-# to rank 1, whose folder is gone) and gives the same numbers exactly; --stage is refused.
+# to rank 1, whose folder is gone) and gives the same numbers exactly; a rank with another
+# configuration is refused by name; --stage is refused.
 set -euo pipefail
 : "${MOTION_BUILD_DIR:?}"
 recipe="$MOTION_BUILD_DIR/bin/ch3_head_waveform"
@@ -84,6 +85,22 @@ two_ranks two
 if grep -q "training items" two.rank0.err two.rank1.err; then fail "the rerun trained again"; fi
 "$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/same_numbers.py" first.json two/results.json \
   analysis embedding results || fail "the rerun gave other numbers"
+
+# A rank started with another recipe configuration is refused on both ranks, naming it.
+port=$(free_port)
+"$recipe" --config "$cfg" --out bad_cfg.rank1 --world-size 2 --rank 1 --master "127.0.0.1:$port" \
+  --set regressor.train.learning_rate=3.0e-3 > /dev/null 2> bad_cfg.rank1.err &
+p1=$!
+rc0=0; rc1=0
+"$recipe" --config "$cfg" --out bad_cfg --world-size 2 --rank 0 --master "127.0.0.1:$port" \
+  > /dev/null 2> bad_cfg.rank0.err || rc0=$?
+wait $p1 || rc1=$?
+[ $rc0 -ne 0 ] && [ $rc1 -ne 0 ] || fail "a configuration mismatch was accepted ($rc0, $rc1)"
+for r in 0 1; do
+  grep -q "rank 1 refused: its recipe configuration differs from rank 0's" bad_cfg.rank$r.err ||
+    { cat bad_cfg.rank$r.err >&2; fail "rank $r: no clear refusal"; }
+done
+[ ! -e bad_cfg/results.json ] || fail "a refused run wrote results"
 
 # --stage cannot select stages of a data-parallel run.
 set +e
