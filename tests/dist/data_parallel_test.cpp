@@ -8,6 +8,9 @@
 //   all-gathered views), the double DCCCAE (its CCA terms likewise), the frame-to-sequence
 //   network and the post-filter autoencoder, and clearly not with those of one process at batch
 //   B/2 (the check can fail).
+// - train_or_reuse on 2 ranks (the recipes' trainings): both ranks end with rank 0's weights,
+//   a finished training is sent by rank 0 (rank 1 keeps no training state), and a rank whose
+//   data differ is refused on both, by name.
 // The processes are forked before this process runs any LibTorch code (the first test reads
 // the children's draws as plain bytes), so no thread pool crosses a fork.
 #include <catch2/catch.hpp>
@@ -34,6 +37,7 @@
 #include "libmotion/nn/factory.h"
 #include "libmotion/nn/weights.h"
 #include "libmotion/train/data_parallel.h"
+#include "libmotion/train/train_or_reuse.h"
 #include "libmotion/train/trainer.h"
 
 using namespace motion;
@@ -150,9 +154,10 @@ int free_port() {
   return ntohs(a.sin_port);
 }
 
-// Waits for every child (killed after `seconds`); true when all exited with status 0. Every
-// child is reaped before anything is checked, so that none outlives the scratch folder.
-bool reap(const std::vector<pid_t>& kids, int seconds) {
+// Waits for every child (killed after `seconds`); true when all exited with status 0 (each
+// child's exit status, -1 when killed, in `statuses`). Every child is reaped before anything is
+// checked, so that none outlives the scratch folder.
+bool reap(const std::vector<pid_t>& kids, int seconds, std::vector<int>* statuses = nullptr) {
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
   bool late = false, ok = true;
   for (pid_t pid : kids) {
@@ -165,6 +170,7 @@ bool reap(const std::vector<pid_t>& kids, int seconds) {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     ok = ok && WIFEXITED(status) && WEXITSTATUS(status) == 0;
+    if (statuses != nullptr) statuses->push_back(WIFEXITED(status) ? WEXITSTATUS(status) : -1);
   }
   return ok && !late;
 }
@@ -275,6 +281,77 @@ double largest_difference(const std::vector<double>& a, size_t a0, const std::ve
   return worst;
 }
 
+// ---------------------------------------------------------------------------- train_or_reuse
+
+// One rank of 2 making the trainings of a recipe through train_or_reuse (rank 0 in `dir0`, rank 1
+// in a folder of its own): (1) a training; (2) the same again, which rank 0 finds finished and
+// sends; (3) one where rank 1's data differ, which both ranks must refuse. Every check is made
+// here; the status says which failed (0: none).
+int reuse_run(int rank, int port, const std::string& dir0, const std::string& dir1) {
+  try {
+    torch::set_num_threads(1);
+    dist::GroupOptions go;
+    go.world_size = 2;
+    go.rank = rank;
+    go.master_port = port;
+    go.timeout_seconds = 30;
+    auto group = std::make_shared<dist::ProcessGroup>(go, "train_or_reuse test");
+    train::set_process_group(group);
+    auto g = at::make_generator<at::CPUGeneratorImpl>(29);
+    data::Sequence q;
+    q.subject = "s";
+    q.id = "0";
+    q.x = torch::randn({400, 6}, g);
+    q.y = torch::tanh(q.x.narrow(1, 0, 3)) + 0.1 * torch::randn({400, 3}, g);
+    q.speaking = torch::ones({400}, torch::kBool);
+    q.valid = torch::ones({400}, torch::kBool);
+    auto v = q;
+    v.x = q.x.narrow(0, 0, 100).clone();
+    v.y = q.y.narrow(0, 0, 100).clone();
+    v.speaking = q.speaking.narrow(0, 0, 100);
+    v.valid = q.valid.narrow(0, 0, 100);
+    const auto model = core::ConfigNode::load_string(
+        "{type: regressor, feature_dim: 6, context: 0, output_dim: 3, hidden: [16, 8]}");
+    const auto options = core::ConfigNode::load_string(
+        "{epochs: 3, batch_size: 16, learning_rate: 0.05, min_delta: 1.0e9, progress: 0, deterministic: true}");
+    const std::string dir = rank == 0 ? dir0 : dir1;
+    const auto weights = [](nn::NetworkImpl& n) {
+      std::vector<torch::Tensor> w;
+      for (const auto& t : n.parameters()) w.push_back(t.detach().reshape(-1));
+      return torch::cat(w);
+    };
+    auto first = train::train_or_reuse(model, options, {q}, {v}, dir, "first");
+    group->barrier();
+    auto on_disk = nn::build_network(model);
+    nn::load_weights(*on_disk, dir0 + "/model.pt");  // rank 0's, as it wrote it
+    if (!torch::equal(weights(*first), weights(*on_disk))) return 2;
+    if (rank == 1 && (std::filesystem::exists(dir1 + "/key.txt") || std::filesystem::exists(dir1 + "/checkpoint.pt")))
+      return 3;
+    // The same training again: rank 0's finished weights on both ranks, no training.
+    torch::manual_seed(99);  // a different initialisation, if anything trained or built anew
+    auto again = train::train_or_reuse(model, options, {q}, {v}, dir, "again");
+    if (!torch::equal(weights(*again), weights(*first))) return 4;
+    // Rank 1 with other data: refused on both ranks, naming it.
+    auto other = q;
+    other.y = q.y + 1;
+    try {
+      train::train_or_reuse(model, options, {rank == 1 ? other : q}, {v}, dir, "third");
+      return 5;
+    } catch (const dist::Error& e) {
+      if (std::string(e.what()).find("third: rank 1 refused: its training data or settings differ "
+                                     "from rank 0's") == std::string::npos) {
+        std::fprintf(stderr, "reuse rank %d: %s\n", rank, e.what());
+        return 6;
+      }
+    }
+    train::set_process_group(nullptr);
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "reuse rank %d: %s\n", rank, e.what());
+    return 1;
+  }
+}
+
 // ---------------------------------------------------------------------------- weights
 
 // max |a − b| / max |b| over the parameters of the two runs' model.pt.
@@ -335,6 +412,25 @@ TEST_CASE("dropout and input noise draw a stream per rank; 1 process keeps the s
   // Resumed at step 2: every rank continues its own stream exactly.
   CHECK(largest_difference(c0, 0, r0, 2 * per_step, c0.size()) == 0);
   CHECK(largest_difference(c1, 0, r1, 2 * per_step, c1.size()) == 0);
+}
+
+TEST_CASE("train_or_reuse on 2 ranks: rank 0 decides and sends; other data are refused", "[dist]") {
+  motion::testing::ScratchDir scratch("dist_reuse");
+  const int port = free_port();
+  std::vector<pid_t> kids;
+  for (int rank = 0; rank < 2; ++rank) {
+    const pid_t pid = ::fork();
+    REQUIRE(pid >= 0);
+    if (pid == 0) ::_exit(reuse_run(rank, port, scratch.str("rank0"), scratch.str("rank1")));
+    kids.push_back(pid);
+  }
+  // Statuses: 2 weights differ from rank 0's model.pt, 3 rank 1 wrote training state, 4 the
+  // second call did not return the finished weights, 5 other data accepted, 6 unclear refusal.
+  std::vector<int> statuses;
+  reap(kids, 120, &statuses);
+  CHECK(statuses == std::vector<int>{0, 0});
+  CHECK(std::filesystem::exists(scratch.str("rank0") + "/key.txt"));
+  CHECK(std::filesystem::exists(scratch.str("rank0") + "/best.pt"));
 }
 
 TEST_CASE("2 ranks at batch B/2 train the weights of 1 process at batch B (float64)", "[dist]") {
