@@ -15,7 +15,7 @@ struct InputLimits {
   int64_t bvh_joints = 10'000;          // MOTION_MAX_BVH_JOINTS: mocap skeletons have < 200
   int64_t bvh_depth = 256;              // MOTION_MAX_BVH_DEPTH: nesting of JOINT blocks
   int64_t audio_samples = 2'000'000'000;  // MOTION_MAX_AUDIO_SAMPLES: frames x channels (8 GB as float)
-  int64_t yaml_nodes = 1'000'000;       // MOTION_MAX_YAML_NODES: nodes with aliases expanded
+  int64_t yaml_nodes = 100'000;         // MOTION_MAX_YAML_NODES: nodes with aliases expanded
   int64_t line_bytes = 16 << 20;        // MOTION_MAX_LINE_BYTES: one CSV line
 };
 

@@ -264,6 +264,10 @@ Bvh parse_bvh(const std::string& text, const std::string& name) {
   if (frames > st.limits.bvh_frames)
     lx.fail("Frames: " + core::limit_message("frame count", frames, st.limits.bvh_frames, "MOTION_MAX_BVH_FRAMES"));
   const int64_t column = st.column;
+  // Without channels, frame lines would be empty and any count would "fit" the file: a header
+  // of a few bytes could declare millions of frames (found by the bvh harness, docs/fuzzing.md).
+  if (column == 0 && frames > 0)
+    lx.fail("Frames: " + std::to_string(frames) + " frames, but no joint declares CHANNELS: the file holds no motion");
   lx.expect("Frame");
   lx.expect("Time:");
   bvh.frame_time = lx.number("the frame time");
@@ -318,7 +322,6 @@ Bvh parse_bvh(const std::string& text, const std::string& name) {
                                        " values, the hierarchy declares " + std::to_string(column) + " channels");
     ++frame;
   }
-  if (column == 0) frame = frames;  // no channels: frame lines are empty
   if (frame < frames)
     throw ParseError(name, line, "truncated at the end of the file: " + std::to_string(frame) + " frame lines, Frames: declares " +
                                      std::to_string(frames));
