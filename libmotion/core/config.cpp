@@ -150,8 +150,9 @@ void ConfigNode::check_keys(std::initializer_list<const char*> allowed) const {
 void ConfigNode::check_keys(const std::vector<std::string>& allowed) const {
   if (!node_.IsDefined() || node_.IsNull()) return;
   if (!node_.IsMap()) type_error("a map");
+  (void)keys();  // a null or collection key is an error of its own
   for (const auto& kv : node_) {
-    const std::string k = kv.first.as<std::string>();
+    const std::string k = kv.first.Scalar();
     if (std::find(allowed.begin(), allowed.end(), k) == allowed.end()) {
       const auto m = kv.first.Mark();
       std::string hint;
@@ -166,7 +167,9 @@ void ConfigNode::fail(const std::string& key, const std::string& message) const 
   int64_t ln = line();
   if (!key.empty() && node_.IsMap()) {
     for (const auto& kv : node_) {
-      if (kv.first.as<std::string>() == key) {
+      // Only plain-name keys can be `key` (a collection key, "? [a]: x", is skipped; found
+      // by the manifest harness, docs/fuzzing.md).
+      if (kv.first.IsScalar() && kv.first.Scalar() == key) {
         const auto m = kv.first.Mark();
         if (!m.is_null()) ln = m.line + 1;
       }

@@ -457,9 +457,19 @@ Model Model::load(const std::string& path) {
     if (!j.contains(key) || !j[key].is_array()) throw IoError(path, std::string("meta.json: '") + key + "' is missing or not a list");
   if (!j.contains("representation") || !j["representation"].is_string())
     throw IoError(path, "meta.json: 'representation' is missing");
-  if (!(m.sample_rate() > 0) || !(m.fps() > 0)) throw IoError(path, "meta.json: sample_rate and fps must be positive");
+  if (!(m.sample_rate() > 0) || !(m.fps() > 0) || !std::isfinite(m.sample_rate()) || !std::isfinite(m.fps()))
+    throw IoError(path, "meta.json: sample_rate and fps must be positive and finite");
+  // Whole numbers of a sane size, read as int64 by the accessors and the streamer.
+  for (const char* key : {"output_dim", "latency_frames"})
+    if (!j[key].is_number_integer() || j[key].get<int64_t>() < 0 || j[key].get<int64_t>() > (int64_t{1} << 24))
+      throw IoError(path, std::string("meta.json: '") + key + "' must be a whole number in [0, 2^24]");
   if (static_cast<int64_t>(j["channels"].size()) != m.output_dim())
     throw IoError(path, "meta.json: channels do not match output_dim");
+  for (const auto& c : j["channels"])
+    if (!c.is_string()) throw IoError(path, "meta.json: every channel name must be a string");
+  for (const auto& st : j["stages"])
+    if (!st.is_object() || !st.contains("kind") || !st["kind"].is_string())
+      throw IoError(path, "meta.json: every stage must be an object with a 'kind'");
   if (j.contains("skeleton")) {
     const nlohmann::json& k = j["skeleton"];
     if (!k.is_object() || k.value("format", "") != "bvh" || !k.contains("format_version") ||
@@ -515,7 +525,11 @@ torch::Tensor Model::forward(const torch::Tensor& waveform) const {
     throw ShapeError(path_ + ": the waveform must be 1-D (mono samples)");
   torch::NoGradGuard no_grad;
   try {
-    return const_cast<torch::jit::Module&>(module_).forward({waveform.to(torch::kFloat32)}).toTensor();
+    torch::Tensor out = const_cast<torch::jit::Module&>(module_).forward({waveform.to(torch::kFloat32)}).toTensor();
+    if (out.dim() != 2 || out.size(1) != output_dim())
+      throw IoError(path_, "the file's module gives frames of shape " + c10::str(out.sizes()) +
+                               ", its meta.json output_dim is " + std::to_string(output_dim()));
+    return out;
   } catch (const std::exception& e) {
     // TorchScript raises our asserts as "...AssertionError: libmotion model: <message>".
     std::string what = e.what();

@@ -20,6 +20,27 @@ torch::Tensor cat_rows(const torch::Tensor& a, const torch::Tensor& b) {
   return torch::cat({a, b});
 }
 
+// The first line of a LibTorch or TorchScript error (its backtrace left out).
+std::string first_line(const std::exception& e) {
+  const auto* c10e = dynamic_cast<const c10::Error*>(&e);
+  std::string what = c10e ? c10e->what_without_backtrace() : e.what();
+  if (auto nl = what.find('\n'); nl != std::string::npos) what = what.substr(0, nl);
+  return what;
+}
+
+// Sizes a stage of meta.json gives (window, hop, context, block and layer widths): whole numbers
+// in [0, kMaxMetaSize], so that no product of them overflows and no buffer is sized from a
+// stranger's number unchecked (docs/limits.md).
+constexpr int64_t kMaxMetaSize = int64_t{1} << 24;
+
+int64_t meta_size(const nlohmann::json& j, const char* key, const std::string& path, const std::string& where) {
+  const nlohmann::json& v = j.at(key);
+  if (!v.is_number_integer() || v.get<int64_t>() < 0 || v.get<int64_t>() > kMaxMetaSize)
+    throw IoError(path, "meta.json: " + where + ": '" + key + "' must be a whole number in [0, " +
+                            std::to_string(kMaxMetaSize) + "]");
+  return v.get<int64_t>();
+}
+
 }  // namespace
 
 // One incremental stage. push() takes the new input rows and returns the output rows that are
@@ -344,6 +365,10 @@ void Streamer::reset() {
     build();
   } catch (const nlohmann::json::exception& e) {
     throw IoError(model_.path(), std::string("meta.json: malformed stage list (") + e.what() + ")");
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw IoError(model_.path(), "meta.json's stage list does not match the file's module (" + first_line(e) + ")");
   }
 }
 
@@ -356,11 +381,12 @@ void Streamer::build() {
   for (size_t i = 0; i < stages.size(); ++i) {
     const nlohmann::json& s = stages[i];
     const std::string kind = s.at("kind").get<std::string>();
+    const std::string where = "stage " + std::to_string(i) + " (" + kind + ")";
     torch::jit::Module m = root.attr("stage" + std::to_string(i)).toModule();
     if (kind == "framing") {
       if (i != 0) throw IoError(model_.path(), "meta.json: framing must be the first stage");
-      hop_ = s.at("hop").get<int64_t>();
-      const int64_t window = s.at("window").get<int64_t>();
+      hop_ = meta_size(s, "hop", model_.path(), where);
+      const int64_t window = meta_size(s, "window", model_.path(), where);
       procs_.push_back(std::make_unique<detail_stream::Framing>(window, hop_, model_.sample_rate(), model_.fps()));
       dim = window;
       latency_samples_ += std::max(window - window / 2, hop_);  // PipelineSpec::latency_seconds
@@ -368,7 +394,7 @@ void Streamer::build() {
       procs_.push_back(std::make_unique<detail_stream::FrameMap>(m, dim));
     } else if (kind == "network") {
       const nlohmann::json& last = s.at("layers").back();
-      dim = last.contains("out") ? last.at("out").get<int64_t>() : last.at("hidden").get<int64_t>();
+      dim = meta_size(last, last.contains("out") ? "out" : "hidden", model_.path(), where);
       std::vector<detail_stream::DenseNet::Dense> dense;
       if (s.at("stateful").get<bool>())
         procs_.push_back(std::make_unique<detail_stream::Recurrent>(m, dim));
@@ -377,31 +403,43 @@ void Streamer::build() {
       else
         procs_.push_back(std::make_unique<detail_stream::FrameMap>(m, dim));
     } else if (kind == "context") {
-      const int64_t left = s.at("left").get<int64_t>(), right = s.at("right").get<int64_t>();
+      const int64_t left = meta_size(s, "left", model_.path(), where), right = meta_size(s, "right", model_.path(), where);
       procs_.push_back(std::make_unique<detail_stream::Context>(m, left, right));
+      if (dim > kMaxMetaSize / (left + right + 1))
+        throw IoError(model_.path(), "meta.json: " + where + ": its output width is over " + std::to_string(kMaxMetaSize));
       dim *= left + right + 1;
     } else if (kind == "window_filter") {
-      procs_.push_back(std::make_unique<detail_stream::WindowFilter>(m, s.at("window").get<int64_t>(), s.at("hop").get<int64_t>()));
+      procs_.push_back(std::make_unique<detail_stream::WindowFilter>(m, meta_size(s, "window", model_.path(), where),
+                                                                      meta_size(s, "hop", model_.path(), where)));
     } else if (kind == "block_overlap") {
-      const int64_t before = s.at("before").get<int64_t>(), after = s.at("after").get<int64_t>();
-      if (before < 0 || after < 0 || dim % (before + 1 + after) != 0)
+      const int64_t before = meta_size(s, "before", model_.path(), where), after = meta_size(s, "after", model_.path(), where);
+      if (dim % (before + 1 + after) != 0)
         throw IoError(model_.path(), "meta.json: stage " + std::to_string(i) + " (block_overlap): blocks of " +
                                          std::to_string(before) + " + 1 + " + std::to_string(after) +
                                          " frames do not divide its input width " + std::to_string(dim));
       dim /= before + 1 + after;
       procs_.push_back(std::make_unique<detail_stream::BlockOverlap>(before, after, dim));
     } else if (kind == "fill_columns") {
-      dim = s.at("out").get<int64_t>();
+      dim = meta_size(s, "out", model_.path(), where);
       procs_.push_back(std::make_unique<detail_stream::FrameMap>(m, dim));
     } else {
       throw IoError(model_.path(), "meta.json: unknown stage kind '" + kind + "'");
     }
   }
   if (procs_.empty() || hop_ < 1) throw IoError(model_.path(), "meta.json: no framing stage");
-  latency_samples_ = model_.meta().at("latency_frames").get<int64_t>() * hop_ + latency_samples_;
+  if (dim != model_.output_dim())
+    throw IoError(model_.path(), "meta.json: its stages end in frames of " + std::to_string(dim) +
+                                     " values, its output_dim is " + std::to_string(model_.output_dim()));
+  latency_samples_ = meta_size(model_.meta(), "latency_frames", model_.path(), "the model") * hop_ + latency_samples_;
   held_ = torch::Tensor();
   samples_in_ = frames_out_ = frames_done_ = 0;
   finished_ = false;
+}
+
+void Streamer::check_width(const torch::Tensor& frames) const {
+  if (frames.defined() && (frames.dim() != 2 || frames.size(1) != model_.output_dim()))
+    throw IoError(model_.path(), "the file's module gives frames of shape " + c10::str(frames.sizes()) +
+                                     ", its meta.json output_dim is " + std::to_string(model_.output_dim()));
 }
 
 double Streamer::latency_seconds() const { return static_cast<double>(latency_samples_) / model_.sample_rate(); }
@@ -412,7 +450,15 @@ torch::Tensor Streamer::push(const torch::Tensor& samples) {
   torch::NoGradGuard no_grad;
   torch::Tensor x = samples.to(torch::kFloat32).contiguous();
   samples_in_ += x.size(0);
-  for (auto& p : procs_) x = p->push(x);
+  try {
+    for (auto& p : procs_) x = p->push(x);
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw IoError(model_.path(), "the file's module failed on a chunk (" +
+                                     first_line(e) + ")");
+  }
+  check_width(x);
   frames_done_ += x.size(0);
   if (!options_.fixed_latency) {
     frames_out_ += x.size(0);
@@ -434,7 +480,15 @@ torch::Tensor Streamer::finish() {
   finished_ = true;
   torch::NoGradGuard no_grad;
   torch::Tensor x;
-  for (size_t i = 0; i < procs_.size(); ++i) x = procs_[i]->finish(x);
+  try {
+    for (size_t i = 0; i < procs_.size(); ++i) x = procs_[i]->finish(x);
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw IoError(model_.path(), "the file's module failed on the last chunk (" +
+                                     first_line(e) + ")");
+  }
+  check_width(x);
   frames_done_ += x.size(0);
   x = cat_rows(held_, x);
   held_ = torch::Tensor();

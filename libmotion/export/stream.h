@@ -60,6 +60,8 @@ class Streamer {
 
  private:
   void build();
+  // IoError naming the file unless `frames` is [k, output_dim()] (a module meta.json misdescribes).
+  void check_width(const torch::Tensor& frames) const;
   const Model& model_;
   StreamOptions options_;
   std::vector<std::unique_ptr<Processor>> procs_;

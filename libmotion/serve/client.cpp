@@ -43,7 +43,9 @@ Frames parse_frames(const Message& m) {
     };
     if (s.size() < 12 || s.compare(0, 4, "MOFR") != 0) throw ProtocolError("binary message is not a MOFR frames message");
     const uint32_t k = get32(4), d = get32(8);
-    if (s.size() != 12 + static_cast<size_t>(k) * (8 + 4 * static_cast<size_t>(d)))
+    // k frames of 8 + 4 d bytes each; compared by division so that no product overflows.
+    const uint64_t frame_bytes = 8 + 4 * static_cast<uint64_t>(d);
+    if ((s.size() - 12) % frame_bytes != 0 || (s.size() - 12) / frame_bytes != k)
       throw ProtocolError("MOFR message of " + std::to_string(s.size()) + " bytes for " + std::to_string(k) + " frames");
     f.dim = d;
     size_t at = 12;
@@ -61,15 +63,26 @@ Frames parse_frames(const Message& m) {
   } catch (const nlohmann::json::exception&) {
     throw ProtocolError("text message is not JSON: " + m.payload.substr(0, 200));
   }
-  const std::string type = j.value("type", "");
-  if (type == "error") throw ProtocolError("server error: " + j.value("message", ""));
+  const auto text = [&](const nlohmann::json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); };
+  const std::string type = j.is_object() && j.contains("type") ? text(j["type"]) : "";
+  if (type == "error") throw ProtocolError("server error: " + (j.contains("message") ? text(j["message"]) : ""));
   if (type != "frames") throw ProtocolError("expected a frames message, got " + m.payload.substr(0, 200));
-  for (const auto& fr : j.at("frames")) {
-    f.index.push_back(fr.at("index").get<int64_t>());
-    f.time.push_back(fr.at("time").get<double>());
-    const auto v = fr.at("values").get<std::vector<float>>();
-    f.dim = static_cast<int64_t>(v.size());
-    f.values.insert(f.values.end(), v.begin(), v.end());
+  try {
+    f.dim = -1;
+    for (const auto& fr : j.at("frames")) {
+      if (!fr.at("index").is_number_integer()) throw ProtocolError("frames message: an index is not a whole number");
+      f.index.push_back(fr.at("index").get<int64_t>());
+      f.time.push_back(fr.at("time").get<double>());
+      const auto v = fr.at("values").get<std::vector<float>>();
+      if (f.dim >= 0 && f.dim != static_cast<int64_t>(v.size()))
+        throw ProtocolError("frames message: frames of " + std::to_string(f.dim) + " and " + std::to_string(v.size()) +
+                            " values");
+      f.dim = static_cast<int64_t>(v.size());
+      f.values.insert(f.values.end(), v.begin(), v.end());
+    }
+    if (f.dim < 0) f.dim = 0;
+  } catch (const nlohmann::json::exception& e) {
+    throw ProtocolError(std::string("malformed frames message (") + e.what() + ")");
   }
   return f;
 }
