@@ -290,7 +290,7 @@ torch::Tensor read_npy(const std::string& path) {
   const uint64_t available = file_size - data_start;
   std::vector<int64_t> shape;
   uint64_t n = 1;
-  bool overflow = false;
+  bool overflow = false, has_zero = false;
   {
     std::string_view body = sh.substr(1, sh.size() - 2);
     size_t b = 0;
@@ -306,16 +306,22 @@ torch::Tensor read_npy(const std::string& path) {
           throw ParseError(path, 0, ".npy header: bad dimension '" + std::string(tok) + "' in shape " + std::string(sh));
         if (shape.size() >= 64) throw ParseError(path, 0, ".npy header: more than 64 dimensions");
         shape.push_back(d);
-        if (d != 0 && n > std::numeric_limits<uint64_t>::max() / static_cast<uint64_t>(d)) overflow = true;
+        // n: the product of the non-zero dimensions (an empty array's is set to 0 below).
+        if (d == 0) has_zero = true;
+        else if (n > std::numeric_limits<uint64_t>::max() / static_cast<uint64_t>(d)) overflow = true;
         else n *= static_cast<uint64_t>(d);
       }
       b = e + 1;
     }
   }
-  if (std::find(shape.begin(), shape.end(), 0) != shape.end()) n = 0, overflow = false;
+  // LibTorch sizes a tensor in int64 over every non-zero dimension, even when another is 0 (an
+  // empty array): a shape like (0, 2^32, 2^32) holds no value but cannot be allocated (found by
+  // the npy harness, docs/fuzzing.md).
+  if (n > static_cast<uint64_t>(std::numeric_limits<int64_t>::max())) overflow = true;
+  if (has_zero) n = 0;
   if (overflow || n > available / nt->size)
     throw ParseError(path, 0, ".npy header declares shape " + std::string(sh) +
-                                  (overflow ? std::string(" (more values than 2^64)")
+                                  (overflow ? std::string(" (its non-zero dimensions multiply to more than 2^63)")
                                             : " = " + std::to_string(n) + " values of " + std::to_string(nt->size) + " bytes") +
                                   ", more than the " + std::to_string(available) + " data bytes the file holds");
   std::vector<int64_t> tshape = shape;

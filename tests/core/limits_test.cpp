@@ -117,7 +117,12 @@ TEST_CASE("NPY header with a huge shape is refused before allocation", "[limits]
   // A product that overflows 64 bits must not wrap around to a small allocation.
   write_npy_header_only(p, "(4294967296, 4294967296, 16)", 0);
   const std::string wrap = failure_of([&] { read_npy(p.string()); });
-  CHECK_THAT(wrap, Catch::Contains("more values than 2^64"));
+  CHECK_THAT(wrap, Catch::Contains("multiply to more than 2^63"));
+  // An empty array whose other dimensions LibTorch cannot size (the npy harness's finding).
+  write_npy_header_only(p, "(0, 4294967296, 4294967296)", 0);
+  CHECK_THAT(failure_of([&] { read_npy(p.string()); }), Catch::Contains("multiply to more than 2^63"));
+  write_npy_header_only(p, "(0, 3)", 0);
+  CHECK(read_npy(p.string()).sizes() == torch::IntArrayRef({0, 3}));
 
   write_npy_header_only(p, "(3, -2)", 6);
   CHECK_THAT(failure_of([&] { read_npy(p.string()); }), Catch::Contains("bad dimension '-2'"));
