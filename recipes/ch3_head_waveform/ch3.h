@@ -37,6 +37,9 @@ struct Config {
   data::HeadReference head_reference = data::HeadReference::kRecordingMean;
   eval::FalseAlarms twv_false_alarms = eval::FalseAlarms::kEveryUnmatched;
   eval::SubjectScaling subject_scaling = eval::SubjectScaling::kPooled;
+  // Which weights of each regressor are evaluated: the best validation epoch's
+  // (regressor.train.restore_best: true, the trainer's default) or the last epoch's (false).
+  bool regressor_best_epoch = true;
   static Config from_config(const core::ConfigNode& cfg);
 };
 

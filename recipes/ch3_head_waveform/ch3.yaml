@@ -19,7 +19,7 @@ cccae:
 regressor:
   model: m.yaml             # models/m.yaml: in -> 4096 -> 2048 -> 1024 -> 512 -> 256 -> 64 -> 3
   hidden: [4096, 2048, 1024, 512, 256, 64]
-  train: {epochs: 50, batch_size: 256, learning_rate: 2.0e-4, pretrain_epochs: 2, patience: 5}
+  train: {epochs: 50, batch_size: 256, learning_rate: 2.0e-4, pretrain_epochs: 2, patience: 5, restore_best: false}   # the last epoch's weights (docs/fidelity.md)
 postfilter:
   model: postfilter.yaml    # models/postfilter.yaml: 150 -> 256 -> 64 -> 256 -> 150
   train: {epochs: 50, batch_size: 256, learning_rate: 2.0e-4, patience: 5}

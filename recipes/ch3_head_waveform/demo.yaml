@@ -19,7 +19,7 @@ cccae:
 regressor:
   model: m.yaml
   hidden: [512, 256, 64]
-  train: {epochs: 8, batch_size: 256, learning_rate: 5.0e-4, pretrain_epochs: 0, patience: 0}
+  train: {epochs: 8, batch_size: 256, learning_rate: 5.0e-4, pretrain_epochs: 0, patience: 0, restore_best: false}   # the last epoch's weights (docs/fidelity.md)
 postfilter:
   model: postfilter.yaml
   train: {epochs: 15, batch_size: 64, learning_rate: 1.0e-3, patience: 0}

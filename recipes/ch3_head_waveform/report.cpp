@@ -34,7 +34,10 @@ json write_report(const Config& c, const std::vector<data::PreparedData>& subjec
                "reconstruction error summed (eq. 3.1) unless the model sets reconstruction: mean; TWV false alarms: " +
                eval::to_string(c.twv_false_alarms) + " (protocol.twv_false_alarms); Table 3.2 and the t-SNE on each "
                "subject's features in its own units, scaled " + eval::to_string(c.subject_scaling) +
-               " (protocol.subject_scaling). CCA chance columns: the same CCA on time-shuffled pairs of the same sizes.");
+               " (protocol.subject_scaling); regressors evaluated with the weights of their " +
+               (c.regressor_best_epoch ? "best validation epoch (regressor.train.restore_best: true)"
+                                       : "last epoch (regressor.train.restore_best: false)") +
+               ". CCA chance columns: the same CCA on time-shuffled pairs of the same sizes.");
   auto opt = [](const json& j) -> std::optional<double> {
     if (j.is_number() && !std::isnan(j.get<double>())) return j.get<double>();
     return std::nullopt;
@@ -190,7 +193,8 @@ json write_report(const Config& c, const std::vector<data::PreparedData>& subjec
   // The protocol choices the tables were computed under (docs/fidelity.md), as stated above.
   const json protocol = {{"head_reference", data::to_string(c.head_reference)},
                          {"twv_false_alarms", eval::to_string(c.twv_false_alarms)},
-                         {"subject_scaling", eval::to_string(c.subject_scaling)}};
+                         {"subject_scaling", eval::to_string(c.subject_scaling)},
+                         {"regressor_weights", c.regressor_best_epoch ? "best_validation_epoch" : "last_epoch"}};
   rep.results() = {{"protocol", protocol}, {"analysis", analysis}, {"embedding", embedding}, {"results", results},
                    {"tsne", tsne_json}};
   rep.write(runner.run_dir());

@@ -42,6 +42,7 @@ Config Config::from_config(const core::ConfigNode& cfg) {
   c.widths = c.cccae.required<std::vector<int64_t>>("widths");
   c.width = c.cccae.required<int64_t>("width");
   c.regressor_hidden = c.regressor.required<std::vector<int64_t>>("hidden");
+  c.regressor.child("train").get("restore_best", c.regressor_best_epoch);
   c.protocol = cfg.child("protocol");
   c.protocol.check_keys({"head_reference", "twv_false_alarms", "subject_scaling"});
   std::string v;

@@ -17,7 +17,7 @@ cccae:
 regressor:
   model: m.yaml
   hidden: [64, 32]
-  train: {epochs: 2, batch_size: 128, learning_rate: 1.0e-3, pretrain_epochs: 0, patience: 0, deterministic: true}
+  train: {epochs: 2, batch_size: 128, learning_rate: 1.0e-3, pretrain_epochs: 0, patience: 0, deterministic: true, restore_best: false}   # the last epoch's weights (docs/fidelity.md)
 postfilter:
   model: postfilter.yaml
   train: {epochs: 3, batch_size: 16, learning_rate: 1.0e-3, patience: 0, deterministic: true}

@@ -23,6 +23,9 @@ ls run1/figures/*.svg > /dev/null || fail "no figures"
 grep -q "protocol.head_reference: recording_mean" run1/results.md || fail "results.md does not state the head reference"
 grep -q "TWV false alarms: every_unmatched" run1/results.md || fail "results.md does not state the TWV counting"
 grep -q "scaled pooled" run1/results.md || fail "results.md does not state the cross-subject scaling"
+grep -q "weights of their last epoch (regressor.train.restore_best: false)" run1/results.md \
+  || fail "results.md does not state which regressor weights are evaluated"
+grep -q '"regressor_weights": "last_epoch"' run1/results.json || fail "results.json does not state the regressor weights"
 "$MOTION_PYTHON" - run1/results.json <<'PY'
 import json, sys
 t = json.load(open(sys.argv[1]))["tables"]

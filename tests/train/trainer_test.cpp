@@ -213,6 +213,43 @@ TEST_CASE("Early stopping stops after `patience` epochs without improvement", "[
   CHECK(lines_of(dir + "/metrics.jsonl").size() == 3);
 }
 
+TEST_CASE("restore_best: the final weights are the best validation epoch's, or the last epoch's",
+          "[train]") {
+  // Validation data with the opposite relation (y = -A·x): the better the network fits its
+  // training data, the worse it validates, so the best validation epoch is the first.
+  auto train = linear_data(512, 5);
+  const auto flipped = linear_data(128, 6);
+  TensorDataset valid(flipped.inputs(), -flipped.targets());
+  auto train_mse = [&](nn::RegressorImpl& m) {
+    torch::NoGradGuard ng;
+    return (m.forward(train.inputs()) - train.targets()).pow(2).mean().item<double>();
+  };
+  std::map<bool, double> fitted;
+  for (const bool restore : {true, false}) {
+    torch::manual_seed(2);
+    auto dir = fresh_dir(restore ? "restore_best" : "restore_last");
+    auto model = small_regressor();
+    TrainerOptions o;
+    o.epochs = 6;
+    o.batch_size = 32;
+    o.learning_rate = 3e-3;
+    o.restore_best = restore;
+    o.progress = 0;
+    Trainer t(model, o, dir);
+    auto r = t.fit(train, &valid);
+    REQUIRE(r.best_epoch == 1);
+    auto best = small_regressor();
+    nn::load_weights(*best, dir + "/best.pt");
+    auto saved = small_regressor();
+    nn::load_weights(*saved, dir + "/model.pt");
+    CHECK(same_weights(*saved, *model));
+    CHECK(same_weights(*model, *best) == restore);
+    fitted[restore] = train_mse(*model);
+    if (!restore) CHECK(fitted[restore] < 0.5 * train_mse(*best));  // the last epoch fits its data better
+  }
+  CHECK(fitted[false] < 0.5 * fitted[true]);
+}
+
 TEST_CASE("Layer-wise pre-training trains each stage's layers only", "[train]") {
   torch::manual_seed(5);
   auto dir = fresh_dir("pretrain");
