@@ -21,6 +21,14 @@ namespace motion::recipes::ch3 {
 
 using nlohmann::json;
 
+// A corpus analysed beside the main one (thesis §3.6.2: IEMOCAP): its features' local CCA with
+// head motion (fig. 3.5) and its chance level (Table 3.4's column); no system is trained on it.
+struct Benchmark {
+  std::string name;  // the key under `benchmarks`, e.g. "IEMOCAP": its column label and folder
+  CorpusSpec corpus;
+  core::ConfigNode split;
+};
+
 struct Config {
   double fps = 100;
   int64_t cca_window = 300, cca_hop = 150;
@@ -40,6 +48,7 @@ struct Config {
   // Which weights of each regressor are evaluated: the best validation epoch's
   // (regressor.train.restore_best: true, the trainer's default) or the last epoch's (false).
   bool regressor_best_epoch = true;
+  std::vector<Benchmark> benchmarks;  // section `benchmarks` (optional): name -> {corpus, split}
   static Config from_config(const core::ConfigNode& cfg);
 };
 
@@ -48,8 +57,18 @@ const std::vector<std::string>& feature_kinds();
 const std::vector<std::pair<std::string, std::string>>& systems();
 
 // Stage analysis: local CCA of each feature with head motion per subject (fig. 3.5) and the
-// chance level between subjects (table 3.4).
-json analysis(const Config& c, const std::vector<data::PreparedData>& subjects);
+// chance level between subjects (table 3.4): {"feature_cca": {subject: {kind: v}}, "chance":
+// {subject: v}}. A subject's chance level pairs its first test recording with the last one of
+// the next subject of `subjects`, or, when `subjects` holds one subject, of `partners`' first
+// (NaN without either). Every segment's standardised features and motion are saved under
+// `dir`/<subject>/<kind>/ and `dir`/<subject>/motion/ (<part>_<id>.npy) for the numpy checks.
+json analysis(const Config& c, const std::vector<data::PreparedData>& subjects, const StageRunner& runner,
+              const std::string& dir, const std::vector<data::PreparedData>& partners = {});
+
+// Stage benchmark.<name>: the corpus of `b` prepared as the main one is (RUN/benchmarks/<name>/)
+// and analysed; {"root", "layout", "subjects", "analysis"}.
+json benchmark(const Config& c, const Benchmark& b, const std::vector<data::PreparedData>& partners,
+               const StageRunner& runner);
 
 // Stage regression: M on each feature kind of systems(); predictions of every train and test
 // segment in motion units under RUN/predictions/<subject>/<system>/<id>.npy.
@@ -64,6 +83,7 @@ struct ReportInputs {
   std::string corpus_root, layout;
   json analysis;
   std::map<std::string, json> embedding, results;
+  std::map<std::string, json> benchmarks;  // benchmark stage results by name
 };
 json write_report(const Config& c, const std::vector<data::PreparedData>& subjects,
                   const ReportInputs& in, const StageRunner& runner);

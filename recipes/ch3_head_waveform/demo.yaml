@@ -11,6 +11,10 @@ protocol:                   # choices the thesis leaves open (docs/fidelity.md)
   head_reference: recording_mean   # first_frame | recording_mean | subject_neutral
   twv_false_alarms: every_unmatched  # Table 3.5's counting; outside_guard: the 21-frame guard
   subject_scaling: pooled          # Table 3.2 / t-SNE features: pooled | none | per_subject
+benchmarks:                 # corpora analysed beside the main one (§3.6.2): Table 3.4, fig. 3.5
+  IEMOCAP:                  # a synthetic IEMOCAP-layout session (root: a real one), both actors
+    corpus: {layout: iemocap, root: "", synthetic: {subjects: 1, recordings: 6, minutes: 1.0, seed: 2}}
+    split: {mode: per_subject, train: 1, valid: 1, test: 1}
 cccae:
   model: cccae.yaml
   widths: [15, 30, 60]

@@ -1,7 +1,8 @@
 // Chapter 3 recipe (thesis ch. 3, Lu & Shimodaira, Interspeech 2020): head motion from the
 // speech waveform with an FNN, against MFCC, FBank and F0+energy features, the plain AE and the
 // CCCAE, with the learned post-filter and classical filters. Writes tables 3.1–3.5 and the data
-// of fig. 3.5 for any UoE-style corpus (or the embedded synthetic one), exports the M_CCCAE
+// of fig. 3.5 for any UoE-style or IEMOCAP-style corpus (or the embedded synthetic one), with
+// further corpora analysed beside it (`benchmarks`: Table 3.4's IEMOCAP column, §3.6.2), exports the M_CCCAE
 // pipeline to TorchScript and synthesises held-out audio with it. The stages' work is in
 // stages.cpp, report.cpp and export.cpp.
 #include <spdlog/spdlog.h>
@@ -24,11 +25,11 @@ const mr::RecipeInfo kRecipe{
     "Chapter 3: head motion from the speech waveform (CCCAE + FNN + post-filter)",
     "ch3.yaml",
     "runs/ch3",
-    "Run only these stages (corpus, analysis, embedding, regression, postfilter, report, export); "
+    "Run only these stages (corpus, analysis, benchmark, embedding, regression, postfilter, report, export); "
     "the others must be done already",
     "Corpus root (overrides corpus.root; empty: synthetic corpus)",
     false,
-    {"corpus", "split", "fps", "protocol", "cccae", "regressor", "postfilter", "eval", "threads"}};
+    {"corpus", "split", "fps", "protocol", "benchmarks", "cccae", "regressor", "postfilter", "eval", "threads"}};
 
 int run(mr::Recipe& r) {
   const auto c = mr::ch3::Config::from_config(r.config);
@@ -50,9 +51,18 @@ int run(mr::Recipe& r) {
   spdlog::info("{} subjects", subjects.size());
 
   // Stage analysis: local CCA of each feature with head motion (fig. 3.5), chance level (table 3.4).
-  mr::ch3::ReportInputs rep{root, spec.layout, {}, {}, {}};
-  rep.analysis = runner.run("analysis", mr::stage_key({"analysis", data_key, c.eval.dump()}),
-                            [&] { return mr::ch3::analysis(c, subjects); });
+  mr::ch3::ReportInputs rep{root, spec.layout, {}, {}, {}, {}};
+  rep.analysis = runner.run("analysis", mr::stage_key({"analysis", "saved-arrays", data_key, c.eval.dump()}),
+                            [&] { return mr::ch3::analysis(c, subjects, runner, "analysis"); });
+  // Stage benchmark.<name>: the same analysis of the corpora under `benchmarks` (§3.6.2:
+  // IEMOCAP), Table 3.4's further columns; a one-subject corpus's chance partner is the first
+  // subject here.
+  for (const auto& b : c.benchmarks)
+    rep.benchmarks[b.name] = runner.run(
+        "benchmark." + b.name,
+        mr::stage_key({"benchmark", b.corpus.key(), b.corpus.layout, b.split.dump(), std::to_string(c.fps),
+                       motion::data::to_string(c.head_reference), c.eval.dump(), data_key}),
+        [&] { return mr::ch3::benchmark(c, b, subjects, runner); });
 
   // Stage embedding: CCCAE at each width (alpha = 1) and the AE (alpha = 0) per subject
   // (table 3.1); the width-`width` AE and CCCAE features feed the regressors.

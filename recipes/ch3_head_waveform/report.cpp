@@ -24,6 +24,13 @@ json write_report(const Config& c, const std::vector<data::PreparedData>& subjec
                std::to_string(subjects.size()) + " subjects; systems trained on speaking frames "
                "(a context when its centre and t ± 20 speak, Fig. 3.2), evaluated on all frames of the "
                "held-out recordings.");
+  for (const auto& [name, b] : in.benchmarks) {
+    std::string names;
+    for (const auto& subject : b["subjects"]) names += (names.empty() ? "" : ", ") + subject.get<std::string>();
+    rep.add_text("Benchmark corpus " + name + ": `" + b["root"].get<std::string>() + "` (" +
+                 b["layout"].get<std::string>() + "), subjects " + names + "; analysed only (Table 3.4, fig. 3.5, "
+                 "§3.6.2), no system trained on it.");
+  }
   const std::string reference =
       c.head_reference == data::HeadReference::kRecordingMean ? "each recording's mean orientation"
       : c.head_reference == data::HeadReference::kFirstFrame  ? "each recording's first complete frame"
@@ -105,9 +112,34 @@ json write_report(const Config& c, const std::vector<data::PreparedData>& subjec
       tsne_json[kind] = {{"points", labels.size()}, {"kl", t.kl}};
     }
   }
+  // Table 3.4 and fig. 3.5's values: the subjects of the main corpus, then those of each
+  // corpus under `benchmarks` (§3.6.2: IEMOCAP), labelled "<benchmark> <subject>".
+  auto number = [](const json& j) { return j.is_number() ? j.get<double>() : std::nan(""); };
+  struct Analysed {
+    std::string corpus, subject;
+    const json* analysis;
+  };
+  std::vector<Analysed> analysed;
+  for (const auto& s : subjects) analysed.push_back({in.layout, s.name, &analysis});
+  for (const auto& [name, b] : in.benchmarks)
+    for (const auto& subject : b["subjects"]) analysed.push_back({name, subject.get<std::string>(), &b["analysis"]});
   std::vector<eval::NamedValue> chance;
-  for (const auto& s : subjects) chance.push_back({s.name, analysis["chance"][s.name].is_number() ? analysis["chance"][s.name].get<double>() : std::nan("")});
+  for (size_t i = 0; i < analysed.size(); ++i) {
+    const auto& a = analysed[i];
+    chance.push_back({i < subjects.size() ? a.subject : a.corpus + " " + a.subject, number((*a.analysis)["chance"][a.subject])});
+  }
   rep.add_table("table_3_4", eval::thesis_table_3_4(chance, "Table 3.4: local CCA of unsynchronised head motion (chance level)"));
+  eval::MarkdownTable fcca;
+  fcca.caption = "Fig. 3.5's values: local CCA of each feature with head motion (every segment of the corpus)";
+  fcca.header = {"Corpus", "Subject"};
+  for (const auto& kind : feature_kinds()) fcca.header.push_back(kind);
+  for (const auto& a : analysed) {
+    std::vector<std::string> row = {a.corpus, a.subject};
+    for (const auto& kind : feature_kinds())
+      row.push_back(eval::format_value(opt((*a.analysis)["feature_cca"][a.subject][kind])));
+    fcca.rows.push_back(row);
+  }
+  rep.add_table("feature_cca", fcca);
   std::vector<eval::TwvRow> twv_rows;
   for (const auto& s : subjects) {
     std::vector<eval::SystemRow> raw, post;
@@ -138,10 +170,11 @@ json write_report(const Config& c, const std::vector<data::PreparedData>& subjec
   rep.add_table("table_3_5", eval::thesis_table_3_5(twv_rows, "Table 3.5: peak detection on the test set after the post-filter"));
   // Fig. 3.5: local CCA of each feature with head motion, per subject.
   std::vector<std::pair<std::string, std::vector<double>>> series;
-  for (const auto& s : subjects) {
+  for (size_t i = 0; i < analysed.size(); ++i) {
+    const auto& a = analysed[i];
     std::vector<double> v;
-    for (const auto& kind : feature_kinds()) v.push_back(analysis["feature_cca"][s.name][kind].get<double>());
-    series.push_back({s.name, v});
+    for (const auto& kind : feature_kinds()) v.push_back(number((*a.analysis)["feature_cca"][a.subject][kind]));
+    series.push_back({i < subjects.size() ? a.subject : a.corpus + " " + a.subject, v});
   }
   rep.add_figure("fig_3_5_feature_cca", eval::bar_figure("Local CCA of each feature with head motion", "local CCA",
                                                          feature_kinds(), series),
@@ -195,8 +228,10 @@ json write_report(const Config& c, const std::vector<data::PreparedData>& subjec
                          {"twv_false_alarms", eval::to_string(c.twv_false_alarms)},
                          {"subject_scaling", eval::to_string(c.subject_scaling)},
                          {"regressor_weights", c.regressor_best_epoch ? "best_validation_epoch" : "last_epoch"}};
-  rep.results() = {{"protocol", protocol}, {"analysis", analysis}, {"embedding", embedding}, {"results", results},
-                   {"tsne", tsne_json}};
+  json benchmarks = json::object();
+  for (const auto& [name, b] : in.benchmarks) benchmarks[name] = b;
+  rep.results() = {{"protocol", protocol}, {"analysis", analysis}, {"benchmarks", benchmarks}, {"embedding", embedding},
+                   {"results", results}, {"tsne", tsne_json}};
   rep.write(runner.run_dir());
   return json{{"markdown", runner.run_dir() + "/results.md"}, {"json", runner.run_dir() + "/results.json"}};
 }

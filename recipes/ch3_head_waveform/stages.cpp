@@ -7,6 +7,7 @@
 #include "libmotion/core/tensor_io.h"
 #include "libmotion/eval/chance.h"
 #include "libmotion/eval/evaluate.h"
+#include "libmotion/eval/report.h"
 #include "libmotion/eval/summary.h"
 #include "libmotion/nn/postfilter.h"
 #include "libmotion/nn/run_sequence.h"
@@ -61,6 +62,20 @@ Config Config::from_config(const core::ConfigNode& cfg) {
   } catch (const UsageError& e) {
     c.protocol.fail("subject_scaling", e.what());
   }
+  const auto bench = cfg.child("benchmarks");
+  if (bench.defined()) {
+    if (!bench.is_map()) cfg.fail("benchmarks", "expected a map of corpora (NAME: {corpus: ..., split: ...})");
+    for (const auto& name : bench.keys()) {
+      const auto one = bench.child(name);
+      if (!one.is_map()) bench.fail(name, "expected a map with keys corpus and split");
+      one.check_keys({"corpus", "split"});
+      if (name.empty() || eval::safe_name(name) != name)
+        bench.fail(name, "a benchmark name may hold letters, digits, '_', '-' and '.' only");
+      if (!one.child("corpus").defined()) one.fail("corpus", "missing (the corpus to analyse)");
+      if (!one.child("split").defined()) one.fail("split", "missing (how its recordings split)");
+      c.benchmarks.push_back({name, CorpusSpec::from_config(one.child("corpus")), one.child("split")});
+    }
+  }
   return c;
 }
 
@@ -75,29 +90,56 @@ const std::vector<std::pair<std::string, std::string>>& systems() {
   return s;
 }
 
-json analysis(const Config& c, const std::vector<data::PreparedData>& subjects) {
+json analysis(const Config& c, const std::vector<data::PreparedData>& subjects, const StageRunner& runner,
+              const std::string& dir, const std::vector<data::PreparedData>& partners) {
   json j;
   for (const auto& s : subjects)
     for (const auto& kind : feature_kinds()) {
       std::vector<data::Sequence> all;
       for (const auto& part : data::split_parts())
-        for (const auto& q : s.parts.at(part).at(kind)) all.push_back(q);
+        for (const auto& q : s.parts.at(part).at(kind)) {
+          all.push_back(q);
+          // What the score is computed on, for tests/cli/recipe_numbers.py.
+          const std::string stem = dir + "/" + s.name + "/";
+          core::write_npy(runner.path(stem + kind + "/" + part + "_" + q.id + ".npy"), q.x.to(torch::kFloat32));
+          if (kind == "wave")
+            core::write_npy(runner.path(stem + "motion/" + part + "_" + q.id + ".npy"), q.y.to(torch::kFloat32));
+        }
       j["feature_cca"][s.name][kind] = feature_cca(all, c.cca_window, c.cca_hop);
     }
-  // Chance: ground truth of subject s against the motion of the next subject (unsynchronised).
+  // Chance: ground truth of subject s against the motion of another subject (unsynchronised).
   eval::LocalCcaOptions o;
   o.window = c.cca_window;
   o.hop = c.cca_hop;
   o.reg = 1e-6;
   for (size_t i = 0; i < subjects.size(); ++i) {
+    const data::PreparedData* other = subjects.size() > 1 ? &subjects[(i + 1) % subjects.size()]
+                                      : partners.empty()  ? nullptr
+                                                          : &partners.front();
     const auto& a = subjects[i].parts.at("test").at("wave").front().y;
-    const auto& b = subjects[(i + 1) % subjects.size()].parts.at("test").at("wave").back().y;
     j["chance"][subjects[i].name] =
-        subjects.size() > 1
-            ? eval::chance_level(a.to(torch::kFloat64), {b.to(torch::kFloat64)}, o).mean
+        other != nullptr
+            ? eval::chance_level(a.to(torch::kFloat64), {other->parts.at("test").at("wave").back().y.to(torch::kFloat64)}, o)
+                  .mean
             : std::nan("");
+    if (other != nullptr) j["chance_partner"][subjects[i].name] = other->name;
   }
   return j;
+}
+
+json benchmark(const Config& c, const Benchmark& b, const std::vector<data::PreparedData>& partners,
+               const StageRunner& runner) {
+  const std::string dir = "benchmarks/" + b.name;
+  const std::string root = prepare_corpus(b.corpus, runner.path(dir));
+  data::PrepareOptions po;
+  po.kinds = feature_kinds();
+  po.head_reference = c.head_reference;
+  const auto subjects = data::prepare_head_corpus(data::layout_from_string(b.corpus.layout), root, b.split, c.fps,
+                                                  runner.path(dir + "/cache"), po);
+  json names = json::array();
+  for (const auto& s : subjects) names.push_back(s.name);
+  return {{"root", root}, {"layout", b.corpus.layout}, {"subjects", names},
+          {"analysis", analysis(c, subjects, runner, dir + "/analysis", partners)}};
 }
 
 json regression(const Config& c, const data::PreparedData& s, const StageRunner& runner) {

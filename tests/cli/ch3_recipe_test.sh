@@ -83,6 +83,28 @@ fi
 "$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/same_numbers.py" run1/results.json run2/results.json results embedding \
   || fail "second run gave other numbers"
 
+# The IEMOCAP-layout benchmark corpus (tiny.yaml's `benchmarks`, §3.6.2): its subjects are rows of
+# Table 3.4 and of the feature-CCA table (recomputed above by recipe_numbers.py); with one subject,
+# its chance partner is the main corpus's first subject.
+for row in "| IEMOCAP Ses01F |" "| IEMOCAP Ses01M |"; do
+  grep -qF "$row" run1/results.md || fail "Table 3.4 lacks the row '$row'"
+done
+grep -qF "| IEMOCAP | Ses01F |" run1/results.md || fail "the feature-CCA table lacks IEMOCAP Ses01F"
+cp -r run1 run1i
+"$recipe" --config "$cfg" --out run1i --set 'benchmarks.IEMOCAP.split.subjects=[Ses01F]' > out1i.txt 2> log1i.txt \
+  || { cat log1i.txt >&2; fail "one-subject benchmark failed"; }
+if grep "running" log1i.txt | grep -q "regression\|embedding"; then fail "a benchmark change retrained systems"; fi
+"$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/recipe_numbers.py" ch3 run1i > numbers1i.txt \
+  || { cat numbers1i.txt >&2; fail "the one-subject benchmark's numbers disagree"; }
+grep -q "IEMOCAP Ses01F chance local CCA against A" numbers1i.txt || fail "Ses01F's chance partner is not A"
+if grep -qF "| IEMOCAP Ses01M |" run1i/results.md; then fail "Ses01M reported though not in the split"; fi
+# The whole recipe on an IEMOCAP-layout corpus as the main one: its two actors are the subjects.
+"$recipe" --config "$cfg" --out run4 --set corpus.layout=iemocap --set corpus.synthetic.subjects=1 \
+  --set corpus.synthetic.recordings=6 > out4.txt 2> log4.txt || { cat log4.txt >&2; fail "IEMOCAP-layout main corpus failed"; }
+grep -q "Table 3.3 (subject Ses01M)" run4/results.md || fail "IEMOCAP main corpus: no Table 3.3 of Ses01M"
+"$MOTION_PYTHON" "$MOTION_SOURCE_DIR/tests/cli/recipe_numbers.py" ch3 run4 > numbers4.txt \
+  || { cat numbers4.txt >&2; fail "the IEMOCAP main corpus's numbers disagree"; }
+
 # Bad input: an unknown key fails with its path, exit 1, no report.
 set +e
 "$recipe" --config "$cfg" --out run3 --set cccae.widht=3 > /dev/null 2> err.txt; rc=$?
@@ -90,4 +112,10 @@ set -e
 [ $rc -ne 0 ] || fail "unknown key accepted"
 grep -q "cccae.widht: unknown key" err.txt || fail "error does not name the key: $(cat err.txt)"
 [ ! -e run3/results.md ] || fail "a report was written for a bad config"
+set +e
+"$recipe" --config "$cfg" --out run5 --set benchmarks.IEMOCAP.corpus.layout=bogus > /dev/null 2> err5.txt; rc=$?
+set -e
+[ $rc -ne 0 ] || fail "unknown benchmark layout accepted"
+grep -q "benchmarks.IEMOCAP.corpus.layout" err5.txt || fail "error does not name the benchmark key: $(cat err5.txt)"
+[ ! -e run5/results.md ] || fail "a report was written for a bad benchmark"
 finish "ch3 recipe: ok"

@@ -126,6 +126,30 @@ def standardised(ref, part):
     return dict(zip(names, standardise(list(ref["train"].values()), [ref[part][i] for i in names])))
 
 
+def check_analysis(label, analysis, folders, window, hop):
+    """Fig. 3.5's feature CCA and Table 3.4's chance level of the subjects of one corpus's
+    `analysis` (results.json), from the standardised features and motion the analysis saved
+    (<folder>/<subject>/<kind>/<part>_<id>.npy; folders[0] is the corpus's own, the others hold
+    chance partners)."""
+    for s, kinds in analysis["feature_cca"].items():
+        y = arrays(os.path.join(folders[0], s, "motion"))
+        if not y:
+            fail("%s %s: no saved analysis motion" % (label, s))
+        for kind, got in kinds.items():
+            x = arrays(os.path.join(folders[0], s, kind), y)
+            ccas = [local_cca(x[i], y[i], window, hop, reg=1e-6) for i in sorted(y) if len(y[i]) >= window]
+            close("%s %s %s feature local CCA (fig. 3.5)" % (label, s, kind), got, float(np.mean(ccas)), 1e-5)
+    for s, partner in analysis.get("chance_partner", {}).items():
+        mine = arrays(os.path.join(folders[0], s, "motion"))
+        other = next(arrays(os.path.join(f, partner, "motion")) for f in folders
+                     if os.path.isdir(os.path.join(f, partner, "motion")))
+        a = mine[sorted(k for k in mine if k.startswith("test_"))[0]]
+        b = other[sorted(k for k in other if k.startswith("test_"))[-1]]
+        n = min(len(a), len(b))
+        want = local_cca(a[:n], b[:n], window, hop, reg=1e-6)
+        close("%s %s chance local CCA against %s (table 3.4)" % (label, s, partner), analysis["chance"][s], want, 1e-6)
+
+
 def ch3(run):
     r = load_results(run, "results", "analysis", "embedding")
     false_alarms = protocol(r, "twv_false_alarms", ("every_unmatched", "outside_guard"))
@@ -169,6 +193,15 @@ def ch3(run):
                 if ccas:
                     close("%s %s %s bottleneck local CCA (table 3.1)" % (s, name, part), cell["cca"],
                           float(np.mean(ccas)), 1e-6)
+    # Fig. 3.5 and Table 3.4 of the main corpus and of every corpus under `benchmarks`.
+    main = os.path.join(run, "analysis")
+    check_analysis("main", r["analysis"], [main], window, hop)
+    for name, b in r.get("benchmarks", {}).items():
+        check_analysis(name, b["analysis"], [os.path.join(run, "benchmarks", name, "analysis"), main], window, hop)
+        rows = {row[0]: row[1] for row in r["tables"]["table_3_4"]["rows"]}
+        for s in b["subjects"]:
+            if "%s %s" % (name, s) not in rows:
+                fail("Table 3.4 has no row for %s %s" % (name, s))
     subjects = sorted(r["results"])
     if len(subjects) > 1:
         # Table 3.4: chance level = local CCA of subject i's first test recording against the
