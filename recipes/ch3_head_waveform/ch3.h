@@ -56,12 +56,13 @@ struct Config {
 const std::vector<std::string>& feature_kinds();
 const std::vector<std::pair<std::string, std::string>>& systems();
 
-// Stage analysis: local CCA of each feature with head motion per subject (fig. 3.5) and the
-// chance level between subjects (table 3.4): {"feature_cca": {subject: {kind: v}}, "chance":
+// Stage analysis: local CCA of each feature with head motion per subject on its test
+// recordings (fig. 3.5) and the chance level between subjects (table 3.4): {"feature_cca":
+// {subject: {kind: v}}, "chance":
 // {subject: v}}. A subject's chance level pairs its first test recording with the last one of
 // the next subject of `subjects`, or, when `subjects` holds one subject, of `partners`' first
-// (NaN without either). Every segment's standardised features and motion are saved under
-// `dir`/<subject>/<kind>/ and `dir`/<subject>/motion/ (<part>_<id>.npy) for the numpy checks.
+// (NaN without either). The test segments' standardised features and motion are saved under
+// `dir`/<subject>/<kind>/ and `dir`/<subject>/motion/ (test_<id>.npy) for the numpy checks.
 json analysis(const Config& c, const std::vector<data::PreparedData>& subjects, const StageRunner& runner,
               const std::string& dir, const std::vector<data::PreparedData>& partners = {});
 

@@ -52,7 +52,7 @@ int run(mr::Recipe& r) {
 
   // Stage analysis: local CCA of each feature with head motion (fig. 3.5), chance level (table 3.4).
   mr::ch3::ReportInputs rep{root, spec.layout, {}, {}, {}, {}};
-  rep.analysis = runner.run("analysis", mr::stage_key({"analysis", "saved-arrays", data_key, c.eval.dump()}),
+  rep.analysis = runner.run("analysis", mr::stage_key({"analysis", "test-set", data_key, c.eval.dump()}),
                             [&] { return mr::ch3::analysis(c, subjects, runner, "analysis"); });
   // Stage benchmark.<name>: the same analysis of the corpora under `benchmarks` (§3.6.2:
   // IEMOCAP), Table 3.4's further columns; a one-subject corpus's chance partner is the first
@@ -60,7 +60,7 @@ int run(mr::Recipe& r) {
   for (const auto& b : c.benchmarks)
     rep.benchmarks[b.name] = runner.run(
         "benchmark." + b.name,
-        mr::stage_key({"benchmark", b.corpus.key(), b.corpus.layout, b.split.dump(), std::to_string(c.fps),
+        mr::stage_key({"benchmark", "test-set", b.corpus.key(), b.corpus.layout, b.split.dump(), std::to_string(c.fps),
                        motion::data::to_string(c.head_reference), c.eval.dump(), data_key}),
         [&] { return mr::ch3::benchmark(c, b, subjects, runner); });
 

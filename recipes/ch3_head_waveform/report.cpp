@@ -1,14 +1,18 @@
 #include <torch/torch.h>
 
 #include <cmath>
+#include <fstream>
 #include <optional>
 
+#include "libmotion/core/error.h"
 #include "libmotion/core/tensor_io.h"
 #include "libmotion/eval/divergence.h"
 #include "libmotion/eval/evaluate.h"
 #include "libmotion/eval/report.h"
+#include "libmotion/eval/summary.h"
 #include "libmotion/eval/tsne.h"
 #include "recipes/ch3_head_waveform/ch3.h"
+#include "recipes/head/embeddings.h"
 #include "recipes/head/viewers.h"
 
 namespace motion::recipes::ch3 {
@@ -129,14 +133,30 @@ json write_report(const Config& c, const std::vector<data::PreparedData>& subjec
     chance.push_back({i < subjects.size() ? a.subject : a.corpus + " " + a.subject, number((*a.analysis)["chance"][a.subject])});
   }
   rep.add_table("table_3_4", eval::thesis_table_3_4(chance, "Table 3.4: local CCA of unsynchronised head motion (chance level)"));
+  // Fig. 3.5 (the thesis: the test set): each feature's local CCA with head motion on the test
+  // recordings, with the width-`width` AE and CCCAE embeddings of the main corpus's subjects
+  // (no embedding is trained on a benchmark corpus: "–").
+  std::vector<std::string> fig_kinds = feature_kinds();
+  fig_kinds.insert(fig_kinds.end(), {"wav_ae", "wav_cccae"});
+  json fig35 = json::object();
+  std::vector<std::string> fig_labels;
+  for (size_t i = 0; i < analysed.size(); ++i) {
+    const auto& a = analysed[i];
+    const std::string label = i < subjects.size() ? a.subject : a.corpus + " " + a.subject;
+    fig_labels.push_back(label);
+    const json& done = (*a.analysis)["feature_cca"][a.subject];
+    for (const auto& kind : fig_kinds)
+      fig35[label][kind] = done.contains(kind)    ? done[kind]
+                           : i < subjects.size() ? json(feature_cca(subjects[i].parts.at("test").at(kind), c.cca_window, c.cca_hop))
+                                                 : json(nullptr);
+  }
   eval::MarkdownTable fcca;
-  fcca.caption = "Fig. 3.5's values: local CCA of each feature with head motion (every segment of the corpus)";
+  fcca.caption = "Fig. 3.5's values: local CCA of each feature with head motion (test recordings)";
   fcca.header = {"Corpus", "Subject"};
-  for (const auto& kind : feature_kinds()) fcca.header.push_back(kind);
-  for (const auto& a : analysed) {
-    std::vector<std::string> row = {a.corpus, a.subject};
-    for (const auto& kind : feature_kinds())
-      row.push_back(eval::format_value(opt((*a.analysis)["feature_cca"][a.subject][kind])));
+  for (const auto& kind : fig_kinds) fcca.header.push_back(kind);
+  for (size_t i = 0; i < analysed.size(); ++i) {
+    std::vector<std::string> row = {analysed[i].corpus, analysed[i].subject};
+    for (const auto& kind : fig_kinds) row.push_back(eval::format_value(opt(fig35[fig_labels[i]][kind])));
     fcca.rows.push_back(row);
   }
   rep.add_table("feature_cca", fcca);
@@ -168,44 +188,81 @@ json write_report(const Config& c, const std::vector<data::PreparedData>& subjec
     rep.add_table("postfilters_" + s.name, ft);
   }
   rep.add_table("table_3_5", eval::thesis_table_3_5(twv_rows, "Table 3.5: peak detection on the test set after the post-filter"));
-  // Fig. 3.5: local CCA of each feature with head motion, per subject.
+  // Fig. 3.5: local CCA of each feature with head motion on the test recordings, per subject.
   std::vector<std::pair<std::string, std::vector<double>>> series;
-  for (size_t i = 0; i < analysed.size(); ++i) {
-    const auto& a = analysed[i];
+  for (const auto& label : fig_labels) {
     std::vector<double> v;
-    for (const auto& kind : feature_kinds()) v.push_back(number((*a.analysis)["feature_cca"][a.subject][kind]));
-    series.push_back({i < subjects.size() ? a.subject : a.corpus + " " + a.subject, v});
+    for (const auto& kind : fig_kinds) v.push_back(number(fig35[label][kind]));
+    series.push_back({label, v});
   }
-  rep.add_figure("fig_3_5_feature_cca", eval::bar_figure("Local CCA of each feature with head motion", "local CCA",
-                                                         feature_kinds(), series),
-                 "Fig. 3.5: local CCA of each feature with head motion");
-  // Figs. 3.7-3.9: per-subject test NMSE and local CCA of each system (post-filtered).
+  rep.add_figure("fig_3_5_feature_cca", eval::bar_figure("Local CCA of each feature with head motion (test set)",
+                                                         "local CCA", fig_kinds, series),
+                 "Fig. 3.5: local CCA of each feature with head motion (test recordings)");
+  // Fig. 3.7: per-subject NMSE and local CCA of each system (post-filtered), test and training
+  // recordings, and each regressor's training and validation loss by epoch
+  // (RUN/models/<subject>/<system>/metrics.jsonl, the full network's epochs).
   std::vector<std::string> names;
   for (const auto& s : subjects) names.push_back(s.name);
-  for (const std::string metric : {"nmse", "local_cca"}) {
-    std::vector<std::pair<std::string, std::vector<double>>> bars;
-    for (const auto& [sys, kind] : systems()) {
-      std::vector<double> v;
-      for (const auto& s : subjects) v.push_back(results[s.name][sys]["postfilter"]["test"][metric].get<double>());
-      bars.push_back({sys, v});
+  for (const std::string part : {"test", "train"})
+    for (const std::string metric : {"nmse", "local_cca"}) {
+      std::vector<std::pair<std::string, std::vector<double>>> bars;
+      for (const auto& [sys, kind] : systems()) {
+        std::vector<double> v;
+        for (const auto& s : subjects) v.push_back(number(results[s.name][sys]["postfilter"][part][metric]));
+        bars.push_back({sys, v});
+      }
+      const std::string suffix = part == "test" ? "" : "_train";
+      rep.add_figure("subjects_" + metric + suffix,
+                     eval::bar_figure((part == "test" ? "Test " : "Training ") + metric + " per subject", metric, names, bars),
+                     "Fig. 3.7: per-subject " + part + " " + metric + " of each system (post-filtered)");
     }
-    rep.add_figure("subjects_" + metric, eval::bar_figure("Test " + metric + " per subject", metric, names, bars),
-                   "Per-subject test " + metric + " of each system (post-filtered)");
+  json fig37 = json::object();
+  for (const auto& s : subjects) {
+    eval::Plot tl("Training loss by epoch (subject " + s.name + ")", "epoch", "normalised MSE");
+    eval::Plot vl("Validation loss by epoch (subject " + s.name + ")", "epoch", "normalised MSE");
+    size_t k = 0;
+    for (const auto& [sys, kind] : systems()) {
+      const std::string log = runner.run_dir() + "/models/" + s.name + "/" + sys + "/metrics.jsonl";
+      std::vector<double> epoch, train_loss, valid_loss;
+      std::ifstream in(log);
+      std::string line;
+      while (std::getline(in, line)) {
+        const auto m = json::parse(line, nullptr, false);
+        if (m.is_discarded()) throw IoError(log, "not a JSON line: " + line);
+        if (m.value("stage", "") != "full") continue;
+        epoch.push_back(m["epoch"].get<double>());
+        train_loss.push_back(number(m["train_loss"]));
+        valid_loss.push_back(m.contains("valid_loss") ? number(m["valid_loss"]) : std::nan(""));
+      }
+      fig37[s.name][sys] = {{"epoch", epoch}, {"train_loss", train_loss}, {"valid_loss", valid_loss}};
+      const auto& color = eval::palette()[++k % eval::palette().size()];
+      tl.line(epoch, train_loss, color, sys);
+      vl.line(epoch, valid_loss, color, sys);
+    }
+    eval::Figure f;
+    f.add(tl, 260).add(vl, 260);
+    rep.add_figure("fig_3_7_training_" + s.name, f,
+                   "Fig. 3.7, training: each regressor's training and validation loss by epoch (subject " + s.name + ")");
   }
-  // Trajectories, peaks and kinematic histograms of one held-out recording.
-  {
-    const auto& s = subjects.front();
+  // Figs. 3.8-3.11: trajectories, peaks and kinematic histograms of the first held-out recording
+  // of every subject, for every system with the post-filter.
+  eval::EvalOptions eo;
+  eo.fps = c.fps;
+  eo.local_cca.window = c.cca_window;
+  eo.local_cca.hop = c.cca_hop;
+  eo.twv.false_alarms = c.twv_false_alarms;
+  json examples = json::object();
+  for (const auto& s : subjects) {
     const auto& q = s.parts.at("test").at("wave").front();
     const auto ref = s.motion_norm.invert(q.y, torch::kFloat32);
-    const auto pred = core::read_npy(runner.path("predictions/" + s.name + "/M_CCCAE/postfiltered/" + q.id + ".npy"));
-    eval::EvalOptions eo;
-    eo.fps = c.fps;
-    eo.local_cca.window = c.cca_window;
-    eo.local_cca.hop = c.cca_hop;
-    eo.twv.false_alarms = c.twv_false_alarms;
-    const auto e = eval::evaluate(ref, pred, {"rx", "ry", "rz"}, q.speaking, eo);
-    rep.add_text("Held-out recording " + q.id + " of subject " + s.name + ", M_CCCAE with the post-filter:");
-    eval::add_evaluation(rep, e, ref, pred, q.speaking, {"rx", "ry", "rz"}, "example_");
+    for (const auto& [sys, kind] : systems()) {
+      const auto pred = core::read_npy(runner.path("predictions/" + s.name + "/" + sys + "/postfiltered/" + q.id + ".npy"));
+      const auto e = eval::evaluate(ref, pred, {"rx", "ry", "rz"}, q.speaking, eo);
+      rep.add_text("Held-out recording " + q.id + " of subject " + s.name + ", " + sys + " with the post-filter:");
+      eval::add_evaluation(rep, e, ref, pred, q.speaking, {"rx", "ry", "rz"}, "example_" + s.name + "_" + sys);
+      examples[s.name][sys] = eval::summarise({e}).to_json();
+      examples[s.name][sys]["recording"] = q.id;
+    }
   }
   // A viewer per held-out recording (docs/viewer.md): the reference beside every system's
   // post-filtered prediction, with the target speaker's speech.
@@ -231,7 +288,8 @@ json write_report(const Config& c, const std::vector<data::PreparedData>& subjec
   json benchmarks = json::object();
   for (const auto& [name, b] : in.benchmarks) benchmarks[name] = b;
   rep.results() = {{"protocol", protocol}, {"analysis", analysis}, {"benchmarks", benchmarks}, {"embedding", embedding},
-                   {"results", results}, {"tsne", tsne_json}};
+                   {"results", results}, {"tsne", tsne_json},
+                   {"figures", {{"fig_3_5", fig35}, {"fig_3_7_training", fig37}, {"examples", examples}}}};
   rep.write(runner.run_dir());
   return json{{"markdown", runner.run_dir() + "/results.md"}, {"json", runner.run_dir() + "/results.json"}};
 }

@@ -95,17 +95,14 @@ json analysis(const Config& c, const std::vector<data::PreparedData>& subjects, 
   json j;
   for (const auto& s : subjects)
     for (const auto& kind : feature_kinds()) {
-      std::vector<data::Sequence> all;
-      for (const auto& part : data::split_parts())
-        for (const auto& q : s.parts.at(part).at(kind)) {
-          all.push_back(q);
-          // What the score is computed on, for tests/cli/recipe_numbers.py.
-          const std::string stem = dir + "/" + s.name + "/";
-          core::write_npy(runner.path(stem + kind + "/" + part + "_" + q.id + ".npy"), q.x.to(torch::kFloat32));
-          if (kind == "wave")
-            core::write_npy(runner.path(stem + "motion/" + part + "_" + q.id + ".npy"), q.y.to(torch::kFloat32));
-        }
-      j["feature_cca"][s.name][kind] = feature_cca(all, c.cca_window, c.cca_hop);
+      const auto& test = s.parts.at("test").at(kind);
+      for (const auto& q : test) {
+        // What the score is computed on, for tests/cli/recipe_numbers.py.
+        const std::string stem = dir + "/" + s.name + "/";
+        core::write_npy(runner.path(stem + kind + "/test_" + q.id + ".npy"), q.x.to(torch::kFloat32));
+        if (kind == "wave") core::write_npy(runner.path(stem + "motion/test_" + q.id + ".npy"), q.y.to(torch::kFloat32));
+      }
+      j["feature_cca"][s.name][kind] = feature_cca(test, c.cca_window, c.cca_hop);
     }
   // Chance: ground truth of subject s against the motion of another subject (unsynchronised).
   eval::LocalCcaOptions o;

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <optional>
+#include <tuple>
 
 #include "libmotion/core/tensor_io.h"
 #include "libmotion/eval/kinematics.h"
@@ -45,7 +46,9 @@ json write_report(const Config& c, const std::vector<CorpusRun>& corpora,
                "Protocol (docs/fidelity.md): head rotation relative to each recording's mean orientation; "
                "features at 4 kHz; TWV counts every unmatched predicted peak as a false alarm. Corpora:" +
                corpora_text);
-  json fig43 = json::object(), fig44 = json::object();
+  // Figs. 4.3 and 4.4 (per-subject test NMSE and local CCA of every system) and the head
+  // kinematics (speed and acceleration distributions, not a thesis figure).
+  json fig43 = json::object(), fig44 = json::object(), kinematics = json::object();
   eval::MarkdownTable summary;
   summary.caption = "Chapter 4 summary: test NMSE / local CCA / TWV per system and corpus (mean over subjects)";
   summary.header = {"System"};
@@ -81,13 +84,14 @@ json write_report(const Config& c, const std::vector<CorpusRun>& corpora,
       row.push_back(eval::format_value(opt(m.local_cca)));
       row.push_back(eval::format_value(opt(m.twv.twv)));
     }
-    // Fig. 4.3 data: per-subject test NMSE and local CCA of every system.
+    // Figs. 4.3 and 4.4 data: per-subject test NMSE (4.3) and local CCA (4.4) of every system.
     for (const auto& s : run.subjects)
       for (const auto& sys : c.systems) {
         const auto& te = evaluation[run.name][s.name]["systems"][sys.name]["test"];
-        fig43[run.name][s.name][sys.name] = {{"nmse", te["nmse"]}, {"local_cca", te["local_cca"]}};
+        fig43[run.name][s.name][sys.name] = te["nmse"];
+        fig44[run.name][s.name][sys.name] = te["local_cca"];
       }
-    // Fig. 4.4 data: speed and acceleration distributions of the head rotation on the test
+    // Kinematics data: speed and acceleration distributions of the head rotation on the test
     // segments (pooled over subjects), ground truth against every system, shared bin edges.
     for (const auto& [qname, order] : std::vector<std::pair<std::string, int64_t>>{{"speed", 1}, {"acceleration", 2}}) {
       std::map<std::string, std::vector<torch::Tensor>> vals;
@@ -102,9 +106,9 @@ json write_report(const Config& c, const std::vector<CorpusRun>& corpora,
       if (!(hi > 0)) hi = 1;
       for (const auto& [k, v] : vals) {
         auto h = eval::histogram(torch::cat(v), 0, hi, c.bins);
-        fig44[run.name][qname]["edges"] = h.edges;
-        fig44[run.name][qname]["p"][k] = h.p;
-        fig44[run.name][qname]["mean"][k] = torch::cat(v).mean().item<double>();
+        kinematics[run.name][qname]["edges"] = h.edges;
+        kinematics[run.name][qname]["p"][k] = h.p;
+        kinematics[run.name][qname]["mean"][k] = torch::cat(v).mean().item<double>();
       }
     }
   }
@@ -115,34 +119,36 @@ json write_report(const Config& c, const std::vector<CorpusRun>& corpora,
   }
   rep.add_table("table_4_summary", summary);
 
-  // Fig. 4.3: one panel per metric, subjects of every corpus on x, one bar per system.
+  // Figs. 4.3 (NMSE) and 4.4 (local CCA): subjects of every corpus on x, one bar per system.
   {
     std::vector<std::string> cats;
     for (const auto& run : corpora)
       for (const auto& s : run.subjects) cats.push_back(run.name + "/" + s.name);
-    eval::Figure f;
-    for (const auto& [metric, label] : std::vector<std::pair<std::string, std::string>>{{"nmse", "NMSE"}, {"local_cca", "local CCA"}}) {
+    for (const auto& [name, label, data] : std::vector<std::tuple<std::string, std::string, const json*>>{
+             {"fig_4_3", "NMSE", &fig43}, {"fig_4_4", "local CCA", &fig44}}) {
       std::vector<std::pair<std::string, std::vector<double>>> series;
       for (const auto& sys : c.systems) {
         std::vector<double> v;
         for (const auto& run : corpora)
           for (const auto& s : run.subjects) {
-            const auto& x = fig43[run.name][s.name][sys.name][metric];
+            const auto& x = (*data)[run.name][s.name][sys.name];
             v.push_back(x.is_number() ? x.get<double>() : std::nan(""));
           }
         series.push_back({sys.name, v});
       }
+      eval::Figure f;
       f.add(eval::Plot("Test " + label + " per subject", "subject", label).bars(cats, series), 320);
+      rep.add_figure(name, f, (name == "fig_4_3" ? "Fig. 4.3" : "Fig. 4.4") + std::string(": per-subject test ") +
+                                  label + " of every system");
     }
-    rep.add_figure("fig_4_3", f, "Fig. 4.3: per-subject test NMSE and local CCA of every system");
   }
-  // Fig. 4.4: per corpus and quantity, the ground truth against each regressor, one panel per feature.
+  // Head kinematics: per corpus and quantity, the ground truth against each regressor, one panel per feature.
   {
     eval::Figure f;
     const auto& pal = eval::palette();
     for (const auto& run : corpora)
       for (const std::string qname : {"speed", "acceleration"}) {
-        const auto& d = fig44[run.name][qname];
+        const auto& d = kinematics[run.name][qname];
         const auto edges = d["edges"].get<std::vector<double>>();
         for (const auto& l : c.labels) {
           eval::Plot p(run.name + ": head " + qname + " distribution, " + l + " features",
@@ -155,7 +161,7 @@ json write_report(const Config& c, const std::vector<CorpusRun>& corpora,
           f.add(p, 240);
         }
       }
-    rep.add_figure("fig_4_4", f, "Fig. 4.4: distributions of head speed and acceleration, ground truth against M / MR / MR2 (test segments)");
+    rep.add_figure("head_kinematics", f, "Distributions of head speed and acceleration, ground truth against M / MR / MR2 (test segments)");
   }
   // A viewer per held-out segment (docs/viewer.md): the reference beside the systems of the
   // subjective test, with the target speaker's speech.
@@ -184,7 +190,7 @@ json write_report(const Config& c, const std::vector<CorpusRun>& corpora,
   for (const auto& [k, v] : embedding) emb_out[k] = v;
   for (const auto& [k, v] : evaluation) ev_out[k] = v;
   rep.results() = {{"embedding", emb_out}, {"evaluation", ev_out},
-                   {"figures", {{"fig_4_3", fig43}, {"fig_4_4", fig44}}}, {"stimuli", stimuli}};
+                   {"figures", {{"fig_4_3", fig43}, {"fig_4_4", fig44}, {"head_kinematics", kinematics}}}, {"stimuli", stimuli}};
   rep.write(out);
   return json{{"markdown", out + "/results.md"}, {"json", out + "/results.json"}};
 }

@@ -43,6 +43,18 @@ PY
 for k in prosody fbank mfcc wave wav_ae wav_cccae; do
   grep -q "<circle" "run1/figures/tsne_$k.svg" || fail "t-SNE figure of $k missing or empty"
 done
+# Item 8's figures: fig. 3.5 with the embeddings' bars, fig. 3.7's training panels, figs. 3.8-3.11
+# for every subject and system (their data recomputed above by recipe_numbers.py).
+grep -q ">wav_cccae<" run1/figures/fig_3_5_feature_cca.svg || fail "fig. 3.5 lacks the Wav_CCCAE bars"
+for s in A B; do
+  [ "$(grep -c "<polyline" "run1/figures/fig_3_7_training_$s.svg")" -ge 8 ] || fail "fig. 3.7 training panels of $s: fewer than 8 curves"
+  for sys in M_waveform M_MFCC M_AE M_CCCAE; do
+    for f in trajectories peaks kinematics; do
+      [ -s "run1/figures/example_${s}_${sys}_$f.svg" ] || fail "no example_${s}_${sys}_$f.svg"
+    done
+  done
+done
+for m in nmse local_cca; do [ -s "run1/figures/subjects_${m}_train.svg" ] || fail "no training bars of $m"; done
 model=$(sed -n 's/^model: *//p' out1.txt)
 motion=$(sed -n 's/^motion: *//p' out1.txt)
 [ -s "$model" ] || fail "model file '$model' missing"

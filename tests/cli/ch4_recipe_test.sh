@@ -69,22 +69,27 @@ for i, name in enumerate(systems):
         vals = [ev[corpus][s]["systems"][name]["test"]["nmse"] for s in subjects[corpus]]
         assert abs(float(summary["rows"][i][1 + 3 * j]) - sum(vals) / len(vals)) < 6e-4, (name, corpus)
 
-# Figure data: fig 4.3 per subject and system; fig 4.4 histograms on shared edges summing to 1.
+# Figure data: figs 4.3 (NMSE) and 4.4 (local CCA) per subject and system, the thesis's two
+# figures; the head kinematics as histograms on shared edges summing to 1.
 f43 = r["figures"]["fig_4_3"]
 f44 = r["figures"]["fig_4_4"]
+kin = r["figures"]["head_kinematics"]
 for corpus, subs in subjects.items():
     for s in subs:
         for name in systems:
-            assert f43[corpus][s][name]["nmse"] == ev[corpus][s]["systems"][name]["test"]["nmse"]
+            assert f43[corpus][s][name] == ev[corpus][s]["systems"][name]["test"]["nmse"]
+            assert f44[corpus][s][name] == ev[corpus][s]["systems"][name]["test"]["local_cca"]
     for q in ("speed", "acceleration"):
-        d = f44[corpus][q]
+        d = kin[corpus][q]
         assert len(d["edges"]) == 21, len(d["edges"])
         assert sorted(d["p"]) == sorted(systems + ["ground_truth"]), sorted(d["p"])
         for k, p in d["p"].items():
             assert len(p) == 20 and abs(sum(p) - 1) < 1e-9, (corpus, q, k, sum(p))
-for fig in ("fig_4_3", "fig_4_4"):
+for fig in ("fig_4_3", "fig_4_4", "head_kinematics"):
     root = ET.parse(os.path.join(run, "figures", fig + ".svg")).getroot()
     assert root.tag.endswith("svg"), root.tag
+md = open(os.path.join(run, "results.md")).read()
+assert "Fig. 4.3: per-subject test NMSE" in md and "Fig. 4.4: per-subject test local CCA" in md
 
 # Stimuli: the manifest, every file, the audio against the corpus WAV, the ground truth against
 # the generator's head rotations (rec*_head.csv, rad), the systems against their predictions.

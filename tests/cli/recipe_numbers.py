@@ -202,6 +202,43 @@ def ch3(run):
         for s in b["subjects"]:
             if "%s %s" % (name, s) not in rows:
                 fail("Table 3.4 has no row for %s %s" % (name, s))
+    # Fig. 3.5 on the test recordings: the width-`width` AE and CCCAE embeddings (standardised on
+    # their training segments, as the recipe attaches them) against the analysis's motion; the
+    # feature kinds are the analysis's values.
+    fig35 = r["figures"]["fig_3_5"]
+    for s in r["results"]:
+        y = {k[len("test_"):]: v for k, v in arrays(os.path.join(main, s, "motion")).items()}
+        train_ids = stems(os.path.join(run, "predictions", s, "reference", "train"))
+        for kind, name in (("wav_ae", "ae%d" % width), ("wav_cccae", "cccae%d" % width)):
+            folder = os.path.join(run, "embeddings", s, name)
+            train = [np.load(os.path.join(folder, i + ".npy")) for i in train_ids]
+            x = dict(zip(sorted(y), standardise(train, [np.load(os.path.join(folder, i + ".npy")) for i in sorted(y)])))
+            ccas = [local_cca(x[i], y[i], window, hop, reg=1e-6) for i in sorted(y) if len(y[i]) >= window]
+            close("%s %s test local CCA (fig. 3.5)" % (s, kind), fig35[s][kind], float(np.mean(ccas)), 1e-4)
+        for kind, v in r["analysis"]["feature_cca"][s].items():
+            close("%s %s fig. 3.5 bar = analysis" % (s, kind), fig35[s][kind], v, 1e-12)
+    # Fig. 3.7's training panels: every full-network epoch of each regressor's metrics.jsonl.
+    for s, by_sys in r["figures"]["fig_3_7_training"].items():
+        for sysname, curve in by_sys.items():
+            lines = [json.loads(l) for l in open(os.path.join(run, "models", s, sysname, "metrics.jsonl"))]
+            full = [m for m in lines if m["stage"] == "full"]
+            if curve["epoch"] != [m["epoch"] for m in full] or not full:
+                fail("%s %s: fig. 3.7 epochs %r, metrics.jsonl %r" % (s, sysname, curve["epoch"], [m["epoch"] for m in full]))
+            for key in ("train_loss", "valid_loss"):
+                for got, m in zip(curve[key], full):
+                    close("%s %s epoch %d %s (fig. 3.7)" % (s, sysname, m["epoch"], key), got, m[key], 1e-12)
+    # Figs. 3.8-3.11: the first test recording of every subject, every system post-filtered.
+    for s, by_sys in r["figures"]["examples"].items():
+        pdir = os.path.join(run, "predictions", s)
+        ref = reference(run, s)["test"]
+        for sysname, ex in by_sys.items():
+            i = ex["recording"]
+            if i != sorted(ref)[0]:
+                fail("%s %s: the example is %s, not the first test recording" % (s, sysname, i))
+            pred = arrays(os.path.join(pdir, sysname, "postfiltered"), [i])
+            check_scores("%s %s example %s (figs. 3.8-3.11)" % (s, sysname, i), ex, {i: ref[i]}, pred, window, hop)
+            check_peaks_twv("%s %s example %s" % (s, sysname, i), ex["twv"], {i: ref[i]}, pred,
+                            arrays(os.path.join(pdir, "speaking", "test"), [i]), false_alarms)
     subjects = sorted(r["results"])
     if len(subjects) > 1:
         # Table 3.4: chance level = local CCA of subject i's first test recording against the
