@@ -126,6 +126,30 @@ def standardised(ref, part):
     return dict(zip(names, standardise(list(ref["train"].values()), [ref[part][i] for i in names])))
 
 
+def check_analysis(label, analysis, folders, window, hop):
+    """Fig. 3.5's feature CCA and Table 3.4's chance level of the subjects of one corpus's
+    `analysis` (results.json), from the standardised features and motion the analysis saved
+    (<folder>/<subject>/<kind>/<part>_<id>.npy; folders[0] is the corpus's own, the others hold
+    chance partners)."""
+    for s, kinds in analysis["feature_cca"].items():
+        y = arrays(os.path.join(folders[0], s, "motion"))
+        if not y:
+            fail("%s %s: no saved analysis motion" % (label, s))
+        for kind, got in kinds.items():
+            x = arrays(os.path.join(folders[0], s, kind), y)
+            ccas = [local_cca(x[i], y[i], window, hop, reg=1e-6) for i in sorted(y) if len(y[i]) >= window]
+            close("%s %s %s feature local CCA (fig. 3.5)" % (label, s, kind), got, float(np.mean(ccas)), 1e-5)
+    for s, partner in analysis.get("chance_partner", {}).items():
+        mine = arrays(os.path.join(folders[0], s, "motion"))
+        other = next(arrays(os.path.join(f, partner, "motion")) for f in folders
+                     if os.path.isdir(os.path.join(f, partner, "motion")))
+        a = mine[sorted(k for k in mine if k.startswith("test_"))[0]]
+        b = other[sorted(k for k in other if k.startswith("test_"))[-1]]
+        n = min(len(a), len(b))
+        want = local_cca(a[:n], b[:n], window, hop, reg=1e-6)
+        close("%s %s chance local CCA against %s (table 3.4)" % (label, s, partner), analysis["chance"][s], want, 1e-6)
+
+
 def ch3(run):
     r = load_results(run, "results", "analysis", "embedding")
     false_alarms = protocol(r, "twv_false_alarms", ("every_unmatched", "outside_guard"))
@@ -169,6 +193,52 @@ def ch3(run):
                 if ccas:
                     close("%s %s %s bottleneck local CCA (table 3.1)" % (s, name, part), cell["cca"],
                           float(np.mean(ccas)), 1e-6)
+    # Fig. 3.5 and Table 3.4 of the main corpus and of every corpus under `benchmarks`.
+    main = os.path.join(run, "analysis")
+    check_analysis("main", r["analysis"], [main], window, hop)
+    for name, b in r.get("benchmarks", {}).items():
+        check_analysis(name, b["analysis"], [os.path.join(run, "benchmarks", name, "analysis"), main], window, hop)
+        rows = {row[0]: row[1] for row in r["tables"]["table_3_4"]["rows"]}
+        for s in b["subjects"]:
+            if "%s %s" % (name, s) not in rows:
+                fail("Table 3.4 has no row for %s %s" % (name, s))
+    # Fig. 3.5 on the test recordings: the width-`width` AE and CCCAE embeddings (standardised on
+    # their training segments, as the recipe attaches them) against the analysis's motion; the
+    # feature kinds are the analysis's values.
+    fig35 = r["figures"]["fig_3_5"]
+    for s in r["results"]:
+        y = {k[len("test_"):]: v for k, v in arrays(os.path.join(main, s, "motion")).items()}
+        train_ids = stems(os.path.join(run, "predictions", s, "reference", "train"))
+        for kind, name in (("wav_ae", "ae%d" % width), ("wav_cccae", "cccae%d" % width)):
+            folder = os.path.join(run, "embeddings", s, name)
+            train = [np.load(os.path.join(folder, i + ".npy")) for i in train_ids]
+            x = dict(zip(sorted(y), standardise(train, [np.load(os.path.join(folder, i + ".npy")) for i in sorted(y)])))
+            ccas = [local_cca(x[i], y[i], window, hop, reg=1e-6) for i in sorted(y) if len(y[i]) >= window]
+            close("%s %s test local CCA (fig. 3.5)" % (s, kind), fig35[s][kind], float(np.mean(ccas)), 1e-4)
+        for kind, v in r["analysis"]["feature_cca"][s].items():
+            close("%s %s fig. 3.5 bar = analysis" % (s, kind), fig35[s][kind], v, 1e-12)
+    # Fig. 3.7's training panels: every full-network epoch of each regressor's metrics.jsonl.
+    for s, by_sys in r["figures"]["fig_3_7_training"].items():
+        for sysname, curve in by_sys.items():
+            lines = [json.loads(l) for l in open(os.path.join(run, "models", s, sysname, "metrics.jsonl"))]
+            full = [m for m in lines if m["stage"] == "full"]
+            if curve["epoch"] != [m["epoch"] for m in full] or not full:
+                fail("%s %s: fig. 3.7 epochs %r, metrics.jsonl %r" % (s, sysname, curve["epoch"], [m["epoch"] for m in full]))
+            for key in ("train_loss", "valid_loss"):
+                for got, m in zip(curve[key], full):
+                    close("%s %s epoch %d %s (fig. 3.7)" % (s, sysname, m["epoch"], key), got, m[key], 1e-12)
+    # Figs. 3.8-3.11: the first test recording of every subject, every system post-filtered.
+    for s, by_sys in r["figures"]["examples"].items():
+        pdir = os.path.join(run, "predictions", s)
+        ref = reference(run, s)["test"]
+        for sysname, ex in by_sys.items():
+            i = ex["recording"]
+            if i != sorted(ref)[0]:
+                fail("%s %s: the example is %s, not the first test recording" % (s, sysname, i))
+            pred = arrays(os.path.join(pdir, sysname, "postfiltered"), [i])
+            check_scores("%s %s example %s (figs. 3.8-3.11)" % (s, sysname, i), ex, {i: ref[i]}, pred, window, hop)
+            check_peaks_twv("%s %s example %s" % (s, sysname, i), ex["twv"], {i: ref[i]}, pred,
+                            arrays(os.path.join(pdir, "speaking", "test"), [i]), false_alarms)
     subjects = sorted(r["results"])
     if len(subjects) > 1:
         # Table 3.4: chance level = local CCA of subject i's first test recording against the
