@@ -31,6 +31,11 @@ if [ "$what" = all ] || [ "$what" = asan ]; then
   dir=${MOTION_ASAN_BUILD_DIR:-$root/build-asan}
   configure "$dir" "-fsanitize=address,undefined -fno-sanitize-recover=undefined"
   cmake --build "$dir" -j "$jobs" >&2
+  # The tests that build a project against the installed libmotion (consumer.find_package,
+  # example.own_trainer) configure it with CMake, which takes its first flags from CXXFLAGS and
+  # LDFLAGS: the instrumented library links only into an instrumented program.
+  export CXXFLAGS="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
+  export LDFLAGS="-fsanitize=address,undefined -fno-sanitize-recover=undefined"
   # LibTorch is not instrumented: its allocations are ASan's, its own checks stay as they are.
   # A leak report from a test process is a failure (detect_leaks=1).
   export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1}

@@ -156,7 +156,11 @@ async def good():
     return np.array(rows)
 
 async def main():
-    rss0, hwm0 = mem()
+    # Under AddressSanitizer (scripts/sanitize.sh) freed blocks wait in its quarantine (256 MB by
+    # default) before reuse, so the first round's frees raise resident memory by up to that much:
+    # growth is then counted from the end of the first round.
+    asan = "libasan" in open("/proc/%d/maps" % pid).read()
+    rounds = [mem()]
     for _ in range(3):
         for _ in range(5):
             await vanish()
@@ -173,12 +177,17 @@ async def main():
         await expect_close(lambda ws: ws.send("garbage"), 1008)
         await never_reads()
         flood(60)
+        rounds.append(mem())
     await asyncio.sleep(0.5)
     got = await good()
     ref = np.load("ref.npy")
     assert got.shape == ref.shape and np.abs(got - ref).max() <= 1e-6, (got.shape, ref.shape)
     rss1, hwm1 = mem()
-    print("server memory through 3 rounds of faults: VmRSS %.1f -> %.1f MB, VmHWM %.1f -> %.1f MB" % (rss0, rss1, hwm0, hwm1))
+    print("server memory through 3 rounds of faults: VmRSS %s -> %.1f MB, VmHWM %s -> %.1f MB%s"
+          % (" -> ".join("%.1f" % m[0] for m in rounds), rss1,
+             " -> ".join("%.1f" % m[1] for m in rounds), hwm1,
+             " (AddressSanitizer: counted from the first round)" if asan else ""))
+    rss0, hwm0 = rounds[1] if asan else rounds[0]
     assert rss1 - rss0 < 64 and hwm1 - hwm0 < 64, "the server's memory grew by more than 64 MB"
 
 asyncio.run(main())
