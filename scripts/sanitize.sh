@@ -29,18 +29,18 @@ configure() {  # build-dir, sanitizer flags
 status=0
 if [ "$what" = all ] || [ "$what" = asan ]; then
   dir=${MOTION_ASAN_BUILD_DIR:-$root/build-asan}
-  configure "$dir" "-fsanitize=address,undefined -fno-sanitize-recover=undefined"
+  flags="-fsanitize=address,undefined -fno-sanitize-recover=undefined"
+  configure "$dir" "$flags"
   cmake --build "$dir" -j "$jobs" >&2
   # The tests that build a project against the installed libmotion (consumer.find_package,
   # example.own_trainer) configure it with CMake, which takes its first flags from CXXFLAGS and
   # LDFLAGS: the instrumented library links only into an instrumented program.
-  export CXXFLAGS="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
-  export LDFLAGS="-fsanitize=address,undefined -fno-sanitize-recover=undefined"
+  export CXXFLAGS="$flags -fno-omit-frame-pointer" LDFLAGS=$flags
   # LibTorch is not instrumented: its allocations are ASan's, its own checks stay as they are.
   # A leak report from a test process is a failure (detect_leaks=1).
   export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1}
   export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
-  args=(-LE slow --output-on-failure -j 2)
+  args=(-LE slow --output-on-failure --no-tests=error -j 2)  # a regex matching nothing fails
   [ -n "${MOTION_SANITIZE_TESTS:-}" ] && args+=(-R "$MOTION_SANITIZE_TESTS")
   echo "sanitize: ASan + UBSan: ctest ${args[*]}" >&2
   ctest --test-dir "$dir" "${args[@]}" || status=1
