@@ -26,7 +26,23 @@ ConfigNode ConfigNode::load_file(const std::string& path) {
 
 namespace {
 
-// Counts the nodes of `root` as a reader walking it sees them, each alias expanded, and
+// YAML allows an implicit key of at most 1024 characters (YAML 1.2, section 7.4.2), and
+// yaml-cpp's emitter writes every block-map key implicitly, escaping control bytes (a NUL takes
+// four characters): a key over the limit as written, which its parser takes as a quoted scalar
+// over several lines, would make `dump()` write a document that does not load again. A
+// configuration key is a name, so such a key is refused.
+void check_key_length(const YAML::Node& key, const std::string& name) {
+  if (!key.IsScalar() || key.Scalar().size() <= 256) return;  // at most four characters a byte
+  YAML::Emitter e;
+  e << key;
+  if (e.size() <= 1024) return;
+  const auto m = key.Mark();
+  throw ConfigError(name, m.is_null() ? 0 : m.line + 1, "",
+                    "a map key of " + std::to_string(e.size()) +
+                        " characters as YAML writes it (a key is a name; YAML allows at most 1024)");
+}
+
+// Counts the nodes of `root` as a reader walking it sees them (and checks each key's length), each alias expanded, and
 // throws once there are more than the limit: aliases make a 1 kB "billion laughs" document
 // expand to 10^9 nodes, and an anchor referring to itself to infinitely many (docs/limits.md).
 // Iterative, so a cyclic or deep document cannot exhaust the stack.
@@ -53,6 +69,7 @@ void check_expanded_size(const YAML::Node& root, const std::string& name) {
       for (const auto& e : n) meet(e);
     } else {
       for (const auto& kv : n) {
+        check_key_length(kv.first, name);
         meet(kv.first);
         meet(kv.second);
       }
@@ -84,12 +101,14 @@ void ConfigNode::apply_override(const std::string& assignment) {
   } catch (const YAML::Exception& e) {
     throw UsageError("--set " + key + ": value is not valid YAML: " + e.msg);
   }
+  check_expanded_size(value, "--set " + key);
   if (!node_.IsMap()) node_ = YAML::Node(YAML::NodeType::Map);
   // yaml-cpp nodes are handles: walk with copies that share the tree.
   std::vector<std::string> parts;
   std::stringstream ss(key);
   for (std::string p; std::getline(ss, p, '.');) {
     if (p.empty()) throw UsageError("--set: empty component in key '" + key + "'");
+    check_key_length(YAML::Node(p), "--set");
     parts.push_back(p);
   }
   std::vector<YAML::Node> chain{node_};

@@ -132,7 +132,7 @@ std::vector<Interval> read_trinity_transcript(const std::string& path) {
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse_error, or out_of_range for 1e999
     throw ParseError(path, 0, std::string("malformed JSON: ") + e.what());
   }
   if (!j.is_array()) throw ParseError(path, 0, "expected a JSON list of transcript entries");

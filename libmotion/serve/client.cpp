@@ -162,7 +162,7 @@ nlohmann::json Client::start(const nlohmann::json& options) {
   send_text(msg.dump());
   const Message m = read();
   const auto j = nlohmann::json::parse(m.payload, nullptr, false);
-  if (m.binary || j.is_discarded() || j.value("type", "") != "ready")
+  if (m.binary || !j.is_object() || j.value("type", "") != "ready")
     throw ProtocolError("start refused: " + m.payload.substr(0, 300));
   return j;
 }
@@ -176,7 +176,10 @@ Frames Client::end(nlohmann::json* end_message) {
   send_text("{\"type\":\"end\"}");
   Frames f = parse_frames(read());
   const Message m = read();
-  if (end_message) *end_message = nlohmann::json::parse(m.payload);
+  if (end_message) {
+    *end_message = nlohmann::json::parse(m.payload, nullptr, false);
+    if (m.binary || !end_message->is_object()) throw ProtocolError("end message is not a JSON object: " + m.payload.substr(0, 300));
+  }
   // The server closes after the end message: answer its close.
   try {
     read();

@@ -37,6 +37,21 @@ std::set<std::string> shown_conditions(const Study& s) {
 
 std::string map_file(const Study& s) { return s.folder + "/private/pages.json"; }
 
+// The page map (`motion study build` writes it): clip/condition key -> page file name. A file
+// that is not that (edited, truncated by a full disk) is one error naming it.
+json read_page_map(const std::string& path) {
+  json map;
+  try {
+    map = json::parse(core::read_file(path));
+  } catch (const json::exception& e) {
+    throw IoError(path, std::string("page map is not valid JSON: ") + e.what());
+  }
+  if (!map.is_object()) throw IoError(path, "page map must be a JSON object of page names");
+  for (const auto& [k, v] : map.items())
+    if (!v.is_string()) throw IoError(path, "page map entry '" + k + "' is not a page name");
+  return map;
+}
+
 // application/x-www-form-urlencoded -> fields (a repeated key keeps the last value).
 std::map<std::string, std::string> parse_form(const std::string& body) {
   std::map<std::string, std::string> out;
@@ -129,7 +144,7 @@ int64_t build_pages(const Study& study) {
   fs::create_directories(study.folder + "/pages");
   fs::create_directories(study.folder + "/private");
   json map = json::object();
-  if (fs::exists(map_file(study))) map = json::parse(core::read_file(map_file(study)));
+  if (fs::exists(map_file(study))) map = read_page_map(map_file(study));
   const auto conditions = shown_conditions(study);
   std::vector<std::tuple<std::string, std::string, std::string, bool>> todo;  // key, motion, clip audio, with audio
   for (const auto& c : study.clips) {
@@ -161,7 +176,7 @@ StudyApp::StudyApp(Study study, std::string database)
       pages_dir_(fs::weakly_canonical(study_.folder + "/pages").string()) {
   if (!fs::exists(map_file(study_)))
     throw IoError(map_file(study_), "no page map: run `motion study build` on the study first");
-  const auto map = json::parse(core::read_file(map_file(study_)));
+  const auto map = read_page_map(map_file(study_));
   for (const auto& [k, v] : map.items()) names_[k] = v.get<std::string>();
   for (const auto& c : study_.clips)
     for (const auto& cond : shown_conditions(study_))

@@ -70,6 +70,23 @@ TEST_CASE("YAML syntax errors carry the line", "[config]") {
   }
 }
 
+TEST_CASE("a key longer than YAML's 1024 characters as written is refused with its line", "[config]") {
+  // YAML 1.2 section 7.4.2 limits an implicit key to 1024 characters. yaml-cpp's parser counts
+  // the characters of the text, its emitter (ConfigNode::dump) writes a control byte as a
+  // four-character escape: 300 raw NUL bytes in a quoted key are 302 characters to read but
+  // "\x00" 300 times in double quotes, 1202 characters, to write, which would not load again.
+  const std::string nuls = "a: 1\n'" + std::string(300, '\0') + "': 2\n";
+  CHECK_THROWS_WITH(ConfigNode::load_string(nuls, "nul.yaml"),
+                    "nul.yaml:2: a map key of 1202 characters as YAML writes it (a key is a name; "
+                    "YAML allows at most 1024)");
+  const std::string longest(1024, 'k');
+  const auto root = ConfigNode::load_string("a: 1\n" + longest + ": 2\n", "ok.yaml");
+  const auto again = ConfigNode::load_string(root.dump(), "dumped.yaml");
+  CHECK(again.required<int>(longest) == 2);
+  auto set = ConfigNode::load_string("a: 1\n", "set.yaml");
+  CHECK_THROWS_AS(set.apply_override(std::string(1100, 'k') + "=1"), motion::ConfigError);
+}
+
 TEST_CASE("missing required key and missing file", "[config]") {
   auto root = ConfigNode::load_string("a: 1\n", "x.yaml");
   CHECK_THROWS_WITH(root.required<int>("b"), "x.yaml:1: b: required key is missing");

@@ -74,6 +74,7 @@ TEST_CASE("normaliser files: JSON and NPY round trips, bad files", "[core][norma
   bad("d.json", "{\"mean\": [1], \"std\": [1], \"sdt\": 3}");
   bad("e.json", "{\"mean\": [1], \"std\": [1");
   bad("f.json", "{\"mean\": [\"x\"], \"std\": [1]}");
+  bad("g.json", "{\"mean\": [1e999], \"std\": [1]}");  // past double: JSON's out_of_range, not a parse error
   CHECK_THROWS_AS(n.save((dir / "x.txt").string()), IoError);
   fs::remove_all(dir);
 }

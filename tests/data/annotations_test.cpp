@@ -135,4 +135,7 @@ TEST_CASE("Trinity transcript JSON: words and word-gap merging", "[annotations]"
       R"([{"alternatives": [{"words": [{"start_time": "1.2q", "end_time": "2s"}]}]}])")),
       motion::ParseError);
   CHECK_THROWS_AS(read_trinity_transcript(write("b3.json", R"({"a": 1})")), motion::ParseError);
+  // A number past double is JSON's out_of_range, not a parse error: still one error naming the file.
+  CHECK_THROWS_WITH(read_trinity_transcript(write("b4.json", R"([{"alternatives": [{"words": [{"start_time": 1e999}]}]}])")),
+                    Catch::Contains("b4.json") && Catch::Contains("number overflow"));
 }
