@@ -207,8 +207,30 @@ std::string ConfigNode::key_path(const std::string& key) const {
   return path_.empty() ? key : path_ + "." + key;
 }
 
+namespace {
+
+// yaml-cpp's emitter writes a scalar that begins with "---" or "..." plain; at the start of a
+// line, where a root scalar or a key of the root map stands, that reads as a document marker
+// (YAML 1.2, section 9.1.2) and the dump would not load again.
+bool marker_at_line_start(const YAML::Node& root) {
+  auto marker = [](const YAML::Node& n) {
+    if (!n.IsScalar()) return false;
+    const std::string& s = n.Scalar();
+    return s.rfind("---", 0) == 0 || s.rfind("...", 0) == 0;
+  };
+  if (marker(root)) return true;
+  if (root.IsMap())
+    for (const auto& kv : root)
+      if (marker(kv.first)) return true;
+  return false;
+}
+
+}  // namespace
+
 std::string ConfigNode::dump() const {
   YAML::Emitter e;
+  // Such a document is written with every string double-quoted (it loads to the same values).
+  if (marker_at_line_start(node_)) e.SetStringFormat(YAML::DoubleQuoted);
   e << node_;
   return e.c_str();
 }

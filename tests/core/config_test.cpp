@@ -87,6 +87,21 @@ TEST_CASE("a key longer than YAML's 1024 characters as written is refused with i
   CHECK_THROWS_AS(set.apply_override(std::string(1100, 'k') + "=1"), motion::ConfigError);
 }
 
+TEST_CASE("dump() quotes a root scalar or root key that reads as a document marker", "[config]") {
+  // A plain "--- x" or "... x" at the start of a line is a document marker (YAML 1.2, section
+  // 9.1.2); yaml-cpp's emitter writes such scalars plain unless told to quote.
+  const auto scalar = ConfigNode::load_string("'--- &x [1, *x]'\n", "s.yaml");
+  CHECK_NOTHROW(ConfigNode::load_string(scalar.dump(), "dumped.yaml"));
+  REQUIRE(scalar.dump().front() == '"');
+  const auto keys = ConfigNode::load_string("'--- k': 1\n'... j': [2, 3]\nplain: 4\n", "k.yaml");
+  const auto again = ConfigNode::load_string(keys.dump(), "dumped.yaml");
+  CHECK(again.required<int>("--- k") == 1);
+  CHECK(again.required<std::vector<int>>("... j") == std::vector<int>{2, 3});
+  CHECK(again.required<int>("plain") == 4);
+  // Anything else is dumped as before, unquoted.
+  CHECK(ConfigNode::load_string("a: x\nb: [1, 2]\n", "p.yaml").dump() == "a: x\nb: [1, 2]");
+}
+
 TEST_CASE("missing required key and missing file", "[config]") {
   auto root = ConfigNode::load_string("a: 1\n", "x.yaml");
   CHECK_THROWS_WITH(root.required<int>("b"), "x.yaml:1: b: required key is missing");
