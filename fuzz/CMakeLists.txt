@@ -23,6 +23,7 @@ configure_file(${MOTION_ROOT}/libmotion/core/version.h.in ${PROJECT_BINARY_DIR}/
 # The readers and what they call, nothing else: every harness links this.
 set(MOTION_FUZZ_SOURCES
   core/atomic_file.cpp core/config.cpp core/error.cpp core/limits.cpp core/line_reader.cpp
+  core/parallel.cpp  # without OpenMP here: the loops run on one thread, as the fuzzers do
   core/tensor_io.cpp motion/bvh.cpp motion/clip.cpp motion/readers.cpp motion/rotations.cpp
   audio/io.cpp core/normalizer.cpp data/annotations.cpp
   # the exported-model loader, the streamer and the serve protocol (harnesses model, serve)

@@ -23,6 +23,19 @@ set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/cpu/adam_kernel.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/cpu/blas_threads.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/cpu/adam_kernel.cpp PROPERTIES
   COMPILE_OPTIONS "-fno-math-errno")
+# libmotion's parallel loops (core/parallel.h): at::parallel_for splits work only where it is
+# compiled with OpenMP, as LibTorch is (Debian's libtorch_cpu runs on GCC's libgomp), so the one
+# file that instantiates it is, and the library links libgomp for its GOMP_* calls. No precompiled
+# header: it was made without -fopenmp. Another compiler builds the loops serial.
+set(MOTION_PARALLEL_SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/core/parallel.cpp)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(${MOTION_PARALLEL_SOURCE} PROPERTIES SKIP_PRECOMPILE_HEADERS ON
+    COMPILE_OPTIONS "-fopenmp")
+  target_link_libraries(motion PUBLIC gomp)
+else()
+  set_source_files_properties(${MOTION_PARALLEL_SOURCE} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+  message(STATUS "libmotion: ${CMAKE_CXX_COMPILER_ID} is not GCC: core::parallel_for runs on one thread")
+endif()
 
 # The browser viewer (eval/viewer.h): three.js r111 from Debian's libjs-three and the page's own
 # files under eval/viewer/ are compiled into the library, so `motion view` writes self-contained

@@ -48,10 +48,10 @@ fi
 if [ "$what" = all ] || [ "$what" = tsan ]; then
   dir=${MOTION_TSAN_BUILD_DIR:-$root/build-tsan}
   configure "$dir" "-fsanitize=thread"
-  # The threaded parts: thread settings, the fused Adam update on at::parallel_for, the LSTM
-  # layer's BLAS thread switch, the feature cache's concurrent writers and the corpus
-  # generation jobs through the loader.
-  tests=${MOTION_TSAN_TESTS:-"test_core:[threads] test_train:[optim] test_cpu:[lstm] test_data:[cache],[datagen]"}
+  # The threaded parts: core::parallel_for and thread settings, the fused Adam update on it, the
+  # LSTM layer's BLAS thread switch, the feature cache's concurrent writers, the corpus
+  # generation jobs through the loader, and the server's I/O and session threads.
+  tests=${MOTION_TSAN_TESTS:-"test_core:[threads] test_train:[optim] test_cpu:[lstm] test_data:[cache],[datagen] test_serve:[server]"}
   targets=()
   for t in $tests; do targets+=(--target "${t%%:*}"); done
   cmake --build "$dir" -j "$jobs" "${targets[@]}" >&2

@@ -1,12 +1,12 @@
 #include "libmotion/nn/network.h"
 
-#include <ATen/Parallel.h>
 #include <torch/torch.h>
 
 #include <algorithm>
 #include <vector>
 
 #include "libmotion/core/error.h"
+#include "libmotion/core/parallel.h"
 
 namespace motion::nn {
 
@@ -27,8 +27,8 @@ std::vector<double> inverse_variance(const torch::Tensor& variance, int64_t d) {
 template <typename T>
 double weighted_square_sum(const T* p, const T* t, const double* w, int64_t rows, int64_t d) {
   std::vector<double> row(static_cast<size_t>(rows));
-  at::parallel_for(0, rows, std::max<int64_t>(1, 16384 / std::max<int64_t>(d, 1)),
-                   [&](int64_t r0, int64_t r1) {
+  core::parallel_for(0, rows, std::max<int64_t>(1, 16384 / std::max<int64_t>(d, 1)),
+                     [&](int64_t r0, int64_t r1) {
     for (int64_t r = r0; r < r1; ++r) {
       const T* pr = p + r * d;
       const T* tr = t + r * d;
@@ -54,8 +54,8 @@ double weighted_square_sum(const T* p, const T* t, const double* w, int64_t rows
 // out = (p − t)·c_j over rows of D contiguous values.
 template <typename T>
 void scaled_difference(const T* p, const T* t, const T* c, T* out, int64_t rows, int64_t d) {
-  at::parallel_for(0, rows, std::max<int64_t>(1, 16384 / std::max<int64_t>(d, 1)),
-                   [&](int64_t r0, int64_t r1) {
+  core::parallel_for(0, rows, std::max<int64_t>(1, 16384 / std::max<int64_t>(d, 1)),
+                     [&](int64_t r0, int64_t r1) {
     for (int64_t r = r0; r < r1; ++r) {
       const T* pr = p + r * d;
       const T* tr = t + r * d;

@@ -1,27 +1,27 @@
 #include "libmotion/train/optim.h"
 
-#include <ATen/Parallel.h>
 #include <c10/util/string_utils.h>
 #include <torch/torch.h>
 
 #include <cmath>
 #include <vector>
 
+#include "libmotion/core/parallel.h"
 #include "libmotion/cpu/adam_kernel.h"
 
 namespace motion::train {
 
 namespace {
 
-// Below this many elements per thread, at::parallel_for uses fewer threads.
+// Below this many elements per thread, core::parallel_for uses fewer threads.
 constexpr int64_t kMinElementsPerThread = int64_t{1} << 18;
 
 template <typename T>
 void update(const std::vector<cpu::AdamSpan<T>>& spans) {
   int64_t total = 0;
   for (const auto& s : spans) total += s.n;
-  at::parallel_for(0, total, kMinElementsPerThread,
-                   [&spans](int64_t b, int64_t e) { cpu::adam_update(spans, b, e); });
+  core::parallel_for(0, total, kMinElementsPerThread,
+                     [&spans](int64_t b, int64_t e) { cpu::adam_update(spans, b, e); });
 }
 
 }  // namespace

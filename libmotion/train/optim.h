@@ -10,7 +10,7 @@
 //   p ← p − lr/(1−β1^t) · m / (√v / √(1−β2^t) + ε)
 //
 // float32 / float64 contiguous CPU tensors take the fused path (cpu/adam_kernel.h: one
-// vectorised loop over all of them, split by at::parallel_for over LibTorch's intra-op
+// vectorised loop over all of them, split by core::parallel_for over LibTorch's intra-op
 // threads); anything else (and amsgrad) falls back to torch::optim::Adam's update, one tensor
 // at a time. The result does not depend on the thread count. zero_grad_to_none() drops the
 // gradients (set to none) instead of zeroing them, so backward writes fresh gradients rather

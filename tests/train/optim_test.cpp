@@ -68,7 +68,8 @@ TEST_CASE("FusedAdam gives the same result on any number of threads", "[train][o
   auto ref = make();
   torch::optim::Adam plain(ref, o);
   steps(plain, ref);
-  // The update is split by at::parallel_for over LibTorch's intra-op threads.
+  // The update is split by core::parallel_for over LibTorch's intra-op threads (two shares on
+  // two threads here: tests/core/parallel_test.cpp checks that they run at once).
   const int saved = torch::get_num_threads();
   torch::set_num_threads(1);
   auto one = make();

@@ -1,6 +1,5 @@
 #include "libmotion/data/synth/corpus.h"
 
-#include <ATen/Parallel.h>
 #include <torch/torch.h>
 
 #include <nlohmann/json.hpp>
@@ -17,6 +16,7 @@
 #include "libmotion/audio/io.h"
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/error.h"
+#include "libmotion/core/parallel.h"
 #include "libmotion/data/synth/body.h"
 #include "libmotion/data/synth/fixed.h"
 #include "libmotion/data/synth/rng.h"
@@ -157,11 +157,11 @@ void run_tasks(const std::vector<Task>& tasks, int jobs, std::vector<std::vector
       }
     }
   };
-  // Up to `jobs` workers on LibTorch's intra-op threads (at::parallel_for, the library's one
-  // threading mechanism: core/threads.h), each taking the next task from the shared counter.
+  // Up to `jobs` workers on LibTorch's intra-op threads (core::parallel_for, the library's one
+  // threading mechanism: core/parallel.h), each taking the next task from the shared counter.
   const int64_t n = std::max<int64_t>(
       1, std::min<int64_t>({jobs, static_cast<int64_t>(tasks.size()), at::get_num_threads()}));
-  at::parallel_for(0, n, 1, [&](int64_t b, int64_t e) {
+  core::parallel_for(0, n, 1, [&](int64_t b, int64_t e) {
     for (int64_t k = b; k < e; ++k) worker();
   });
   if (error) std::rethrow_exception(error);
