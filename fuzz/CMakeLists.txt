@@ -33,7 +33,7 @@ set(MOTION_FUZZ_SOURCES
   export/from_run.cpp export/spec_io.cpp linalg/cca.cpp cpu/blas_threads.cpp cpu/lstm.cpp
   motion/smoothing.cpp data/windows.cpp nn/batch_shards.cpp nn/cca_loss.cpp nn/cccae.cpp
   nn/double_dcccae.cpp nn/factory.cpp nn/frame_to_sequence.cpp nn/layers.cpp nn/network.cpp
-  nn/postfilter.cpp nn/regressor.cpp nn/run_sequence.cpp nn/weights.cpp)
+  nn/parameter_budget.cpp nn/postfilter.cpp nn/regressor.cpp nn/run_sequence.cpp nn/weights.cpp)
 list(TRANSFORM MOTION_FUZZ_SOURCES PREPEND ${MOTION_ROOT}/libmotion/)
 add_library(motion_fuzz_lib STATIC ${MOTION_FUZZ_SOURCES})
 target_include_directories(motion_fuzz_lib PUBLIC ${MOTION_ROOT} ${MOTION_ROOT}/tests ${PROJECT_BINARY_DIR}/generated)

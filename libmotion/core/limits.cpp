@@ -36,6 +36,7 @@ void apply_environment() {
   read_env("MOTION_MAX_AUDIO_SAMPLES", l.audio_samples);
   read_env("MOTION_MAX_YAML_NODES", l.yaml_nodes);
   read_env("MOTION_MAX_LINE_BYTES", l.line_bytes);
+  read_env("MOTION_MAX_NETWORK_PARAMETERS", l.network_parameters);
 }
 
 }  // namespace

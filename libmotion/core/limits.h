@@ -17,6 +17,7 @@ struct InputLimits {
   int64_t audio_samples = 2'000'000'000;  // MOTION_MAX_AUDIO_SAMPLES: frames x channels (8 GB as float)
   int64_t yaml_nodes = 100'000;         // MOTION_MAX_YAML_NODES: nodes with aliases expanded
   int64_t line_bytes = 16 << 20;        // MOTION_MAX_LINE_BYTES: one CSV line
+  int64_t network_parameters = 200'000'000;  // MOTION_MAX_NETWORK_PARAMETERS: per module (800 MB as float)
 };
 
 // The limits in force: the defaults above, overridden by the environment variables named

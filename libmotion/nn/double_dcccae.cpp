@@ -4,6 +4,7 @@
 
 #include "libmotion/core/error.h"
 #include "libmotion/nn/batch_shards.h"
+#include "libmotion/nn/parameter_budget.h"
 
 namespace motion::nn {
 
@@ -20,6 +21,11 @@ DoubleDcccaeImpl::DoubleDcccaeImpl(const DoubleDcccaeOptions& o) : options_(o) {
     throw UsageError("double_dcccae: CCA weights must be >= 0");
   if (o.wave_context() < 0 || o.motion_frames() < 1)
     throw UsageError("double_dcccae: wave_context >= 0 and motion_frames >= 1 required");
+  // The views' sizes (double_dcccae.h) are products of options: checked before they are used.
+  const int64_t frames = window_frames(o.wave_context(), "double_dcccae: wave_context");
+  checked_size(o.wave_frame_dim(), frames, "double_dcccae: wave_frame_dim x wave frames");
+  checked_size(o.motion_dim(), frames, "double_dcccae: motion_dim x wave frames");
+  checked_size(o.motion_dim(), o.motion_frames(), "double_dcccae: motion_dim x motion_frames");
   if (o.wave_view() == WaveView::kStack &&
       (o.block_before() < o.wave_context() || o.block_after() < o.wave_context()))
     throw UsageError("double_dcccae: a block of " + std::to_string(o.motion_frames()) +

@@ -3,10 +3,12 @@
 #include <torch/torch.h>
 
 #include "libmotion/core/error.h"
+#include "libmotion/nn/parameter_budget.h"
 
 namespace motion::nn {
 
 FrameToSequenceImpl::FrameToSequenceImpl(const FrameToSequenceOptions& o) : options_(o) {
+  checked_size(o.motion_frames(), o.motion_dim(), "frame_to_sequence: motion_frames x motion_dim");
   std::vector<int64_t> f{o.wave_embedding()};
   for (auto h : o.hidden()) f.push_back(h);
   f.push_back(o.motion_embedding());

@@ -3,6 +3,7 @@
 #include <torch/torch.h>
 
 #include "libmotion/core/error.h"
+#include "libmotion/nn/parameter_budget.h"
 
 namespace motion::nn {
 
@@ -48,6 +49,9 @@ MlpImpl::MlpImpl(const MlpOptions& options) : options_(options) {
     if (v <= 0) throw ShapeError("Mlp: layer sizes must be positive, got " + std::to_string(v));
   if (options_.dropout() < 0 || options_.dropout() >= 1)
     throw UsageError("Mlp: dropout must be in [0, 1)");
+  ParameterBudget budget("Mlp");
+  for (size_t i = 0; i + 1 < s.size(); ++i) budget.linear(s[i], s[i + 1]);
+  budget.check();
   for (size_t i = 0; i + 1 < s.size(); ++i)
     layers_.push_back(
         register_module("layer" + std::to_string(i), torch::nn::Linear(s[i], s[i + 1])));

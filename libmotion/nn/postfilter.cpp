@@ -5,12 +5,14 @@
 #include <cmath>
 
 #include "libmotion/core/error.h"
+#include "libmotion/nn/parameter_budget.h"
 
 namespace motion::nn {
 
 PostFilterAeImpl::PostFilterAeImpl(const PostFilterOptions& o) : options_(o) {
   if (o.window() < 1 || o.dim() < 1 || o.hop() < 1 || o.hop() > o.window())
     throw UsageError("postfilter: need window, dim >= 1 and 1 <= hop <= window");
+  checked_size(o.window(), o.dim(), "postfilter: window x dim");  // values(); the Mlp counts the rest
   std::vector<int64_t> s{o.values()};
   for (auto h : o.hidden()) s.push_back(h);
   s.push_back(o.bottleneck());

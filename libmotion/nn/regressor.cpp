@@ -4,6 +4,7 @@
 
 #include "libmotion/core/error.h"
 #include "libmotion/cpu/lstm.h"
+#include "libmotion/nn/parameter_budget.h"
 
 namespace motion::nn {
 
@@ -45,6 +46,26 @@ RegressorImpl::RegressorImpl(const RegressorOptions& options) : options_(options
   if (o.hidden().empty()) throw UsageError("regressor: needs at least one hidden layer");
   if (o.recurrent() && o.sequence_length() < 1)
     throw UsageError("regressor: sequence_length must be >= 1 for a recurrent regressor");
+  // Every size counted before anything is allocated (nn/parameter_budget.h); the option
+  // products below cannot overflow once input_dim and output_values have been checked here.
+  {
+    const int64_t in0 = checked_size(o.feature_dim(), window_frames(o.context(), "regressor: context"),
+                                     "regressor: feature_dim x context frames");
+    const int64_t out = checked_size(o.output_dim(), window_frames(o.output_context(), "regressor: output_context"),
+                                     "regressor: output_dim x output frames");
+    ParameterBudget budget("regressor");
+    int64_t width = in0;
+    for (const auto& spec : o.hidden()) {
+      if (spec.units <= 0) throw UsageError("regressor: layer sizes must be positive");
+      if (spec.kind == LayerSpec::Kind::kLstm) budget.lstm(width, spec.units);
+      else budget.linear(width, spec.units);
+      width = spec.units;
+    }
+    budget.linear(width, out);
+    if (!o.recurrent())
+      for (size_t i = 0; i + 1 < o.hidden().size(); ++i) budget.linear(o.hidden()[i].units, out);
+    budget.check();
+  }
   int64_t in = o.input_dim();
   for (size_t i = 0; i < o.hidden().size(); ++i) {
     const auto& spec = o.hidden()[i];
