@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "libmotion/core/limits.h"
@@ -32,11 +33,17 @@ namespace {
 // over several lines, would make `dump()` write a document that does not load again. A
 // configuration key is a name, so such a key is refused.
 void check_key_length(const YAML::Node& key, const std::string& name) {
-  if (!key.IsScalar() || key.Scalar().size() <= 256) return;  // at most four characters a byte
+  const auto m = key.Mark();
+  // Configuration keys are names: a null or collection key ("~: x", "? [a]: x") is refused at
+  // load, before a reader looks it up as a string it is not, and before dump() writes it as an
+  // explicit key ("? ..."), which yaml-cpp's emitter does not always write loadably.
+  if (!key.IsScalar())
+    throw ConfigError(name, m.is_null() ? 0 : m.line + 1, "",
+                      "a map key must be a plain name, not a " + std::string(key.IsNull() ? "null" : "collection"));
+  if (key.Scalar().size() <= 256) return;  // at most four characters a byte
   YAML::Emitter e;
   e << key;
   if (e.size() <= 1024) return;
-  const auto m = key.Mark();
   throw ConfigError(name, m.is_null() ? 0 : m.line + 1, "",
                     "a map key of " + std::to_string(e.size()) +
                         " characters as YAML writes it (a key is a name; YAML allows at most 1024)");
@@ -53,7 +60,20 @@ void check_expanded_size(const YAML::Node& root, const std::string& name) {
   // its size follows the text's nesting and width, not the expansion.
   std::vector<YAML::Node> todo;
   if (root.IsMap() || root.IsSequence()) todo.push_back(root);
+  // YAML text is Unicode (YAML 1.2, section 5.2); yaml-cpp passes bytes that are not UTF-8
+  // through into scalars, and its emitter then writes documents that do not load again.
+  auto check_text = [&](const YAML::Node& n) {
+    if (!n.IsScalar()) return;
+    try {
+      (void)nlohmann::json(n.Scalar()).dump();  // RFC 3629 validation (strict by default)
+    } catch (const nlohmann::json::type_error&) {
+      const auto m = n.Mark();
+      throw ConfigError(name, m.is_null() ? 0 : m.line + 1, "", "text that is not UTF-8 (YAML is Unicode)");
+    }
+  };
+  check_text(root);
   auto meet = [&](const YAML::Node& n) {
+    check_text(n);
     if (++count > limit) {
       const auto m = n.Mark();
       throw ConfigError(name, m.is_null() ? 0 : m.line + 1, "",

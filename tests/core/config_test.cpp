@@ -102,6 +102,20 @@ TEST_CASE("dump() quotes a root scalar or root key that reads as a document mark
   CHECK(ConfigNode::load_string("a: x\nb: [1, 2]\n", "p.yaml").dump() == "a: x\nb: [1, 2]");
 }
 
+TEST_CASE("null and collection keys and text that is not UTF-8 are refused at load", "[config]") {
+  CHECK_THROWS_WITH(ConfigNode::load_string("a: 1\n~: 2\n", "n.yaml"),
+                    "n.yaml:2: a map key must be a plain name, not a null");
+  CHECK_THROWS_WITH(ConfigNode::load_string("a:\n  ? [x]\n  : 2\n", "c.yaml"),
+                    "c.yaml:2: a map key must be a plain name, not a collection");
+  // 0xD9 opens a two-byte sequence; '[' cannot continue it (RFC 3629).
+  CHECK_THROWS_WITH(ConfigNode::load_string("a: 1\nb: \"2\xd9[\"\n", "u.yaml"),
+                    "u.yaml:2: text that is not UTF-8 (YAML is Unicode)");
+  CHECK_THROWS_WITH(ConfigNode::load_string("\"\xff\"\n", "r.yaml"), "r.yaml:1: text that is not UTF-8 (YAML is Unicode)");
+  const auto ok = ConfigNode::load_string("name: \"Jos\xc3\xa9 \xe2\x86\x92 \xf0\x9f\x99\x82\"\n", "ok.yaml");
+  CHECK(ok.required<std::string>("name") == "Jos\xc3\xa9 \xe2\x86\x92 \xf0\x9f\x99\x82");
+  CHECK_NOTHROW(ConfigNode::load_string(ok.dump(), "dumped.yaml"));
+}
+
 TEST_CASE("missing required key and missing file", "[config]") {
   auto root = ConfigNode::load_string("a: 1\n", "x.yaml");
   CHECK_THROWS_WITH(root.required<int>("b"), "x.yaml:1: b: required key is missing");
