@@ -215,7 +215,7 @@ void search_scales(const double* p, int64_t n, int64_t L, AmpdKernel kernel, Amp
     const int64_t floor_count = best;
     // A row whose bound is ≤ the best count of an earlier scale cannot be the (first) argmax;
     // neither can one abandoned by count_row (c_k ≤ floor_count).
-    core::parallel_for(k0, k1, 1, [&](int64_t b, int64_t e) {
+    core::parallel_for(k0, k1, 4, [&](int64_t b, int64_t e) {  // blocks of up to 4 rows: inline
       for (int64_t k = b; k < e; ++k)
         if (bound[k] > floor_count) counts[k] = counter(k, floor_count, compared[k]);
     });
