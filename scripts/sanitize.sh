@@ -52,11 +52,13 @@ if [ "$what" = all ] || [ "$what" = tsan ]; then
   # LSTM layer's BLAS thread switch, the feature cache's concurrent writers, the corpus
   # generation jobs through the loader, and the server's I/O and session threads.
   tests=${MOTION_TSAN_TESTS:-"test_core:[threads] test_train:[optim] test_cpu:[lstm] test_data:[cache],[datagen] test_serve:[server]"}
-  targets=()
+  targets=(--target motion_cli)  # the server tests compare with `motion synth --stream`
   for t in $tests; do targets+=(--target "${t%%:*}"); done
   cmake --build "$dir" -j "$jobs" "${targets[@]}" >&2
   # OpenMP (libgomp) and LibTorch are not instrumented: their own synchronisation is invisible
   # to TSan, so reports inside them alone are suppressed (scripts/tsan.supp); ours are not.
+  # core::parallel_for runs its chunks on std::threads in this build (core/parallel.cpp), so
+  # races between chunks are reported rather than suppressed with libgomp's.
   export TSAN_OPTIONS=${TSAN_OPTIONS:-halt_on_error=1:second_deadlock_stack=1:suppressions=$root/scripts/tsan.supp}
   for t in $tests; do
     target=${t%%:*} filter=${t#*:}
