@@ -1,5 +1,5 @@
 #pragma once
-// Thread settings of LibTorch, as configuration. LibTorch's intra-op threads (at::parallel_for,
+// Thread settings of LibTorch, as configuration. LibTorch's intra-op threads (core::parallel_for,
 // which libmotion's own loops use too) are the one threading mechanism of the library; OpenBLAS
 // runs threads of its own beside them (cpu/blas_threads.h). Defaults: the fastest measured on
 // the 2-core reference machine for each thesis network (network_thread_defaults()), printed
