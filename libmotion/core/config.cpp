@@ -40,12 +40,20 @@ void check_key_length(const YAML::Node& key, const std::string& name) {
   if (!key.IsScalar())
     throw ConfigError(name, m.is_null() ? 0 : m.line + 1, "",
                       "a map key must be a plain name, not a " + std::string(key.IsNull() ? "null" : "collection"));
-  if (key.Scalar().size() <= 256) return;  // at most four characters a byte
-  YAML::Emitter e;
-  e << key;
-  if (e.size() <= 1024) return;
+  // A byte takes at most four characters in any style ("\x00"), plus two quotes.
+  if (key.Scalar().size() <= 255) return;
+  // As dump() may write it: plain or as yaml-cpp chooses, single-quoted (in a flow map), or
+  // double-quoted (every string, when dump() quotes a document marker).
+  size_t longest = 0;
+  for (auto style : {YAML::Auto, YAML::SingleQuoted, YAML::DoubleQuoted}) {
+    YAML::Emitter e;
+    if (style != YAML::Auto) e << style;
+    e << key.Scalar();
+    longest = std::max(longest, e.size());
+  }
+  if (longest <= 1024) return;
   throw ConfigError(name, m.is_null() ? 0 : m.line + 1, "",
-                    "a map key of " + std::to_string(e.size()) +
+                    "a map key of " + std::to_string(longest) +
                         " characters as YAML writes it (a key is a name; YAML allows at most 1024)");
 }
 

@@ -3,6 +3,10 @@
 #include <ATen/Parallel.h>
 
 #if defined(__SANITIZE_THREAD__)
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 #include <algorithm>
 #include <exception>
 #include <mutex>
@@ -22,7 +26,10 @@ thread_local bool in_region = false;
 // join and reports every value handed into the region as a race (40 reports for one FusedAdam
 // test, among which a real race drowns; docs/fuzzing.md, "What TSan does not see"). Threads it
 // creates and joins itself it can follow, so a race between two chunks is reported. The split
-// is at::parallel_for's: min(threads, ceil(n / grain)) chunks of ceil(n / chunks) indices.
+// is at::parallel_for's: min(threads, ceil(n / grain)) chunks of ceil(n / chunks) indices, and
+// so is what a chunk sees: at::get_thread_num() is its index, and LibTorch's operators inside it
+// run on one thread (OpenMP's team size for the chunk's thread set to 1), as they do inside an
+// OpenMP region, where at::in_parallel_region() holds.
 void parallel_for(int64_t begin, int64_t end, int64_t grain, const std::function<void(int64_t, int64_t)>& body) {
   if (begin >= end) return;
   const int64_t n = end - begin, threads = at::get_num_threads();
@@ -36,18 +43,34 @@ void parallel_for(int64_t begin, int64_t end, int64_t grain, const std::function
   std::mutex m;
   auto run = [&](int64_t b, int64_t e) {
     in_region = true;
+    at::internal::ThreadIdGuard id(static_cast<int>((b - begin) / size));
+#ifdef _OPENMP
+    const int team = omp_get_max_threads();
+    omp_set_num_threads(1);
+#endif
     try {
       body(b, e);
     } catch (...) {
       std::lock_guard<std::mutex> lock(m);
       if (!error) error = std::current_exception();
     }
+#ifdef _OPENMP
+    omp_set_num_threads(team);
+#endif
     in_region = false;
   };
   std::vector<std::thread> workers;
-  for (int64_t b = begin + size; b < end; b += size) workers.emplace_back(run, b, std::min(end, b + size));
+  auto join = [&] {
+    for (auto& w : workers) w.join();
+  };
+  try {
+    for (int64_t b = begin + size; b < end; b += size) workers.emplace_back(run, b, std::min(end, b + size));
+  } catch (...) {  // a thread that cannot be started: the started ones end first
+    join();
+    throw;
+  }
   run(begin, std::min(end, begin + size));
-  for (auto& w : workers) w.join();
+  join();
   if (error) std::rethrow_exception(error);
 }
 #else

@@ -99,6 +99,8 @@ PipelineSpec read_pipeline_file(const std::string& yaml_path) {
     } else if (kind == "window_filter") {
       s.check_keys({"kind", "name", "window", "hop", "weights", "layers"});
       const int64_t window = s.required<int64_t>("window");
+      // Bounded before the weights are made from it (the streamer's bound on a stage size).
+      if (window < 1 || window > (int64_t{1} << 24)) s.fail("window", "must be a whole number in [1, 2^24]");
       std::string weights = "sine2";
       s.get("weights", weights);
       torch::Tensor w;

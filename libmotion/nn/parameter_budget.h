@@ -27,7 +27,8 @@ class ParameterBudget {
 };
 
 // a·b for a layer size made of two options (a frame's values times the frames of a context):
-// UsageError "<what>: a x b is too large" when it does not fit in 64 bits. a, b >= 0.
+// UsageError "<what>: a x b is not a layer size" when either is negative or the product does
+// not fit in 64 bits.
 int64_t checked_size(int64_t a, int64_t b, const std::string& what);
 // 2·context + 1, the frames of a ±context window, checked the same way.
 int64_t window_frames(int64_t context, const std::string& what);

@@ -162,7 +162,7 @@ nlohmann::json Client::start(const nlohmann::json& options) {
   send_text(msg.dump());
   const Message m = read();
   const auto j = nlohmann::json::parse(m.payload, nullptr, false);
-  if (m.binary || !j.is_object() || j.value("type", "") != "ready")
+  if (m.binary || !j.is_object() || !j.contains("type") || j["type"] != "ready")
     throw ProtocolError("start refused: " + m.payload.substr(0, 300));
   return j;
 }
@@ -177,8 +177,9 @@ Frames Client::end(nlohmann::json* end_message) {
   Frames f = parse_frames(read());
   const Message m = read();
   if (end_message) {
-    *end_message = nlohmann::json::parse(m.payload, nullptr, false);
-    if (m.binary || !end_message->is_object()) throw ProtocolError("end message is not a JSON object: " + m.payload.substr(0, 300));
+    auto j = nlohmann::json::parse(m.payload, nullptr, false);
+    if (m.binary || !j.is_object()) throw ProtocolError("end message is not a JSON object: " + m.payload.substr(0, 300));
+    *end_message = std::move(j);
   }
   // The server closes after the end message: answer its close.
   try {

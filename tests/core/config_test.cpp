@@ -79,10 +79,21 @@ TEST_CASE("a key longer than YAML's 1024 characters as written is refused with i
   CHECK_THROWS_WITH(ConfigNode::load_string(nuls, "nul.yaml"),
                     "nul.yaml:2: a map key of 1202 characters as YAML writes it (a key is a name; "
                     "YAML allows at most 1024)");
-  const std::string longest(1024, 'k');
+  // 256 NULs: 256 x 4 + 2 = 1026 characters double-quoted, the first length past the limit.
+  CHECK_THROWS_WITH(ConfigNode::load_string("a: 1\n'" + std::string(256, '\0') + "': 2\n", "n256.yaml"),
+                    Catch::StartsWith("n256.yaml:2: a map key of 1026 characters"));
+  // dump() may double-quote every string (a document marker, below): 1022 plain characters
+  // and two quotes are the longest key accepted.
+  const std::string longest(1022, 'k');
   const auto root = ConfigNode::load_string("a: 1\n" + longest + ": 2\n", "ok.yaml");
   const auto again = ConfigNode::load_string(root.dump(), "dumped.yaml");
   CHECK(again.required<int>(longest) == 2);
+  CHECK_THROWS_WITH(ConfigNode::load_string(std::string(1023, 'k') + ": 2\n", "k1023.yaml"),
+                    Catch::StartsWith("k1023.yaml:1: a map key of 1025 characters"));
+  // 600 single quotes in a double-quoted key, 602 characters to read: yaml-cpp writes the key
+  // single-quoted, every quote doubled, 1 202 characters.
+  CHECK_THROWS_WITH(ConfigNode::load_string("\"" + std::string(600, '\'') + "\": 1\n", "q.yaml"),
+                    Catch::StartsWith("q.yaml:1: a map key of 1202 characters"));
   auto set = ConfigNode::load_string("a: 1\n", "set.yaml");
   CHECK_THROWS_AS(set.apply_override(std::string(1100, 'k') + "=1"), motion::ConfigError);
 }

@@ -1,6 +1,7 @@
 // core::parallel_for (core/parallel.h): libmotion's loops on LibTorch's intra-op threads.
 #include <torch/torch.h>
 
+#include <ATen/Parallel.h>
 #include <catch2/catch.hpp>
 
 #include <atomic>
@@ -26,7 +27,13 @@ struct ThreadCount {
 }  // namespace
 
 TEST_CASE("parallel_for runs its chunks on as many threads as LibTorch has", "[threads]") {
-  CHECK(motion::core::parallel_loops_enabled());  // GCC builds it with OpenMP (libmotion/CMakeLists.txt)
+#if !defined(__GNUC__) || defined(__clang__)
+  if (!motion::core::parallel_loops_enabled()) {
+    WARN("built without OpenMP (libmotion/CMakeLists.txt: GCC only): parallel_for is serial");
+    return;
+  }
+#endif
+  REQUIRE(motion::core::parallel_loops_enabled());  // GCC builds it with OpenMP
   ThreadCount two(2);
   // Two chunks that each wait (at most 5 s) until both have started: only two threads at once
   // see both arrive; chunks run one after the other see one.
@@ -48,6 +55,16 @@ TEST_CASE("parallel_for runs its chunks on as many threads as LibTorch has", "[t
   });
   CHECK(ids.size() == 2);
   CHECK(saw == std::vector<int>{2, 2});
+  // The region is LibTorch's own: inside a chunk its operators would run inline (a parallel
+  // region, or a team of one under TSan's threads) and the chunk has its thread number; a
+  // second OpenMP runtime, or none, would show neither.
+  std::vector<int> inline_ops(2, 0), number(2, -1);
+  parallel_for(0, 2, 1, [&](int64_t b, int64_t) {
+    inline_ops[static_cast<size_t>(b)] = at::in_parallel_region() || at::get_num_threads() == 1;
+    number[static_cast<size_t>(b)] = at::get_thread_num();
+  });
+  CHECK(inline_ops == std::vector<int>{1, 1});
+  CHECK(number == std::vector<int>{0, 1});
 }
 
 TEST_CASE("parallel_for visits every index once; grain and nesting", "[threads]") {
@@ -90,7 +107,9 @@ TEST_CASE("parallel_for rethrows a chunk's exception after the loop", "[threads]
   CHECK_THROWS_AS(parallel_for(0, 2, 1,
                                [&](int64_t b, int64_t) {
                                  if (b == 0) throw motion::ParseError("x.csv", 3, "bad");
+                                 std::this_thread::sleep_for(std::chrono::milliseconds(100));
                                  ++done;
                                }),
                   motion::ParseError);
+  CHECK(done.load() == 1);  // the other chunk ended before the exception came back
 }
