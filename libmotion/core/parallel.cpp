@@ -45,6 +45,7 @@ void parallel_for(int64_t begin, int64_t end, int64_t grain, const std::function
     in_region = true;
     at::internal::ThreadIdGuard id(static_cast<int>((b - begin) / size));
 #ifdef _OPENMP
+    at::internal::lazy_init_num_threads();  // a new thread's first LibTorch call would reset the team
     const int team = omp_get_max_threads();
     omp_set_num_threads(1);
 #endif
