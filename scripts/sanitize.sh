@@ -4,7 +4,7 @@
 # folders (build-asan/, build-tsan/ or $MOTION_ASAN_BUILD_DIR, $MOTION_TSAN_BUILD_DIR).
 #
 #   bash scripts/sanitize.sh            both
-#   bash scripts/sanitize.sh asan       the default suite (ctest -LE slow) under ASan + UBSan
+#   bash scripts/sanitize.sh asan       the default suite (ctest) under ASan + UBSan
 #   bash scripts/sanitize.sh tsan       the threaded tests under TSan
 #
 # MOTION_SANITIZE_TESTS (a ctest -R regex) narrows the ASan run, e.g. '^unit\.(core|motion)$';
@@ -40,7 +40,7 @@ if [ "$what" = all ] || [ "$what" = asan ]; then
   # A leak report from a test process is a failure (detect_leaks=1).
   export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1}
   export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
-  args=(-LE slow --output-on-failure --no-tests=error -j 2)  # a regex matching nothing fails
+  args=(--output-on-failure --no-tests=error -j 2)  # a regex matching nothing fails
   [ -n "${MOTION_SANITIZE_TESTS:-}" ] && args+=(-R "$MOTION_SANITIZE_TESTS")
   echo "sanitize: ASan + UBSan: ctest ${args[*]}" >&2
   ctest --test-dir "$dir" "${args[@]}" || status=1

@@ -9,9 +9,8 @@ target_link_libraries(motion_catch_main PUBLIC Catch2::Catch2)
 target_include_directories(motion_catch_main PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 
 # One Catch2 executable per library domain: tests/<domain>/*_test.cpp -> test_<domain>.
-# CTest runs the default selection (no [slow] tests) and, for a domain whose sources tag any test
-# [slow], those in a second entry (label slow). `--warn NoTests` makes a filter that selects
-# nothing a failure, not an empty pass.
+# CTest runs every test case of each domain in one entry; long runs live in scripts/ and bench/,
+# not here. `--warn NoTests` makes a program that selects nothing a failure, not an empty pass.
 file(GLOB MOTION_TEST_DOMAINS LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}
      CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
 foreach(domain ${MOTION_TEST_DOMAINS})
@@ -29,23 +28,9 @@ foreach(domain ${MOTION_TEST_DOMAINS})
     MOTION_CLI="${PROJECT_BINARY_DIR}/bin/motion")
   target_compile_options(${target} PRIVATE ${MOTION_WARNINGS})
   motion_use_pch(${target})
-  add_test(NAME unit.${domain} COMMAND ${target} "~[slow]" --order lex --warn NoTests)
+  add_test(NAME unit.${domain} COMMAND ${target} --order lex --warn NoTests)
   set_tests_properties(unit.${domain} PROPERTIES LABELS "unit;${domain}" TIMEOUT 900
     SKIP_RETURN_CODE 77)
-  # A tag added to or removed from a source re-runs CMake, which re-reads the tags.
-  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${sources})
-  set(has_slow FALSE)
-  foreach(source ${sources})
-    file(STRINGS ${source} slow_lines REGEX "\"[^\"]*\\[slow\\][^\"]*\"")
-    if(slow_lines)
-      set(has_slow TRUE)
-    endif()
-  endforeach()
-  if(has_slow)
-    add_test(NAME unit.${domain}.slow COMMAND ${target} "[slow]" --order lex --warn NoTests)
-    set_tests_properties(unit.${domain}.slow PROPERTIES LABELS "slow;${domain}" TIMEOUT 1800
-      SKIP_RETURN_CODE 77)
-  endif()
 endforeach()
 
 # CLI smoke tests: tests/cli/*_test.sh, run with MOTION (the executable), MOTION_PYTHON,
