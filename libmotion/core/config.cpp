@@ -57,10 +57,11 @@ void check_key_length(const YAML::Node& key, const std::string& name) {
                         " characters as YAML writes it (a key is a name; YAML allows at most 1024)");
 }
 
-// Counts the nodes of `root` as a reader walking it sees them (and checks each key's length), each alias expanded, and
+// Counts the nodes of `root` as a reader walking it sees them, each alias expanded, and
 // throws once there are more than the limit: aliases make a 1 kB "billion laughs" document
 // expand to 10^9 nodes, and an anchor referring to itself to infinitely many (docs/limits.md).
-// Iterative, so a cyclic or deep document cannot exhaust the stack.
+// Every scalar and key is checked on the way. Iterative, so a cyclic or deep document cannot
+// exhaust the stack.
 void check_expanded_size(const YAML::Node& root, const std::string& name) {
   const int64_t limit = input_limits().yaml_nodes;
   int64_t count = 1;

@@ -37,7 +37,8 @@ void parallel_for(int64_t begin, int64_t end, int64_t grain, const std::function
     body(begin, end);
     return;
   }
-  const int64_t chunks = std::min<int64_t>(threads, (n + std::max<int64_t>(grain, 1) - 1) / std::max<int64_t>(grain, 1));
+  const int64_t g = std::max<int64_t>(grain, 1);
+  const int64_t chunks = std::min<int64_t>(threads, (n + g - 1) / g);
   const int64_t size = (n + chunks - 1) / chunks;
   std::exception_ptr error;
   std::mutex m;

@@ -68,8 +68,7 @@ RegressorImpl::RegressorImpl(const RegressorOptions& options) : options_(options
   }
   int64_t in = o.input_dim();
   for (size_t i = 0; i < o.hidden().size(); ++i) {
-    const auto& spec = o.hidden()[i];
-    if (spec.units <= 0) throw UsageError("regressor: layer sizes must be positive");
+    const auto& spec = o.hidden()[i];  // sizes checked with the budget above
     const std::string name = "hidden" + std::to_string(i);
     if (spec.kind == LayerSpec::Kind::kLstm) {
       lstm_.push_back(register_module(
