@@ -43,10 +43,44 @@ target_compile_options(motion_fuzz_lib PUBLIC ${MOTION_SANITIZE} -fsanitize=fuzz
 target_link_options(motion_fuzz_lib PUBLIC -fsanitize=address,undefined)
 target_precompile_headers(motion_fuzz_lib PRIVATE <torch/torch.h> <string> <vector>)
 
+# The config harness reads through every configuration struct, the recipes' included: their
+# readers sit beside the code they configure, so it links the rest of the library and the
+# recipes' sources (the linker keeps what the readers reach). Built only for fuzz_config.
+file(GLOB_RECURSE MOTION_FUZZ_REST CONFIGURE_DEPENDS ${MOTION_ROOT}/libmotion/*.cpp)
+list(REMOVE_ITEM MOTION_FUZZ_REST ${MOTION_FUZZ_SOURCES})
+file(GLOB MOTION_FUZZ_RECIPES CONFIGURE_DEPENDS ${MOTION_ROOT}/recipes/common/*.cpp
+  ${MOTION_ROOT}/recipes/head/*.cpp ${MOTION_ROOT}/recipes/ch*/*.cpp)
+list(FILTER MOTION_FUZZ_RECIPES EXCLUDE REGEX "/main\\.cpp$")
+# The viewer's embedded scripts, generated as libmotion/CMakeLists.txt does.
+set(MOTION_THREE_JS_DIR /usr/share/javascript/three)
+set(MOTION_FUZZ_VIEWER_FILES
+  three_min_js=${MOTION_THREE_JS_DIR}/three.min.js
+  orbit_controls_js=${MOTION_THREE_JS_DIR}/examples/js/controls/OrbitControls.js
+  viewer_html=${MOTION_ROOT}/libmotion/eval/viewer/viewer.html
+  viewer_css=${MOTION_ROOT}/libmotion/eval/viewer/viewer.css
+  viewer_js=${MOTION_ROOT}/libmotion/eval/viewer/viewer.js
+  live_js=${MOTION_ROOT}/libmotion/eval/viewer/live.js)
+set(MOTION_FUZZ_VIEWER_ASSETS ${PROJECT_BINARY_DIR}/generated/libmotion/eval/viewer_assets.cpp)
+string(REPLACE ";" "|" MOTION_FUZZ_VIEWER_ARG "${MOTION_FUZZ_VIEWER_FILES}")
+add_custom_command(OUTPUT ${MOTION_FUZZ_VIEWER_ASSETS}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${MOTION_FUZZ_VIEWER_ASSETS} -DNAMESPACE=motion::eval::viewer_assets
+          "-DFILES=${MOTION_FUZZ_VIEWER_ARG}" -P ${MOTION_ROOT}/cmake/EmbedText.cmake
+  DEPENDS ${MOTION_ROOT}/cmake/EmbedText.cmake VERBATIM)
+add_library(motion_fuzz_rest STATIC EXCLUDE_FROM_ALL ${MOTION_FUZZ_REST} ${MOTION_FUZZ_RECIPES}
+  ${MOTION_FUZZ_VIEWER_ASSETS})
+find_package(CLI11 REQUIRED)
+target_link_libraries(motion_fuzz_rest PUBLIC motion_fuzz_lib spdlog::spdlog CLI11::CLI11 PkgConfig::xxhash
+  SQLite::SQLite3)
+target_compile_definitions(motion_fuzz_rest PRIVATE MOTION_RECIPE_SOURCE_DIR="${MOTION_ROOT}/recipes")
+target_precompile_headers(motion_fuzz_rest REUSE_FROM motion_fuzz_lib)
+set_source_files_properties(${MOTION_FUZZ_VIEWER_ASSETS} ${MOTION_ROOT}/libmotion/cpu/adam_kernel.cpp
+  PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+
 # One executable per harness: fuzz/<name>.cpp -> fuzz_<name>.
-foreach(name bvh csv npy yaml audio iemocap uoe transcripts normalizer model serve manifest)
+foreach(name bvh csv npy yaml audio iemocap uoe transcripts normalizer model serve manifest pipeline config)
   add_executable(fuzz_${name} ${name}.cpp)
   target_link_libraries(fuzz_${name} PRIVATE motion_fuzz_lib)
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
   target_precompile_headers(fuzz_${name} REUSE_FROM motion_fuzz_lib)
 endforeach()
+target_link_libraries(fuzz_config PRIVATE motion_fuzz_rest)

@@ -17,7 +17,7 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${MOTION_FUZZ_BUILD_DIR:-$root/build-fuzz}
 seconds=${2:-60}
-all=(bvh csv npy yaml audio iemocap uoe transcripts normalizer model serve manifest)
+all=(bvh csv npy yaml audio iemocap uoe transcripts normalizer model serve manifest pipeline config)
 if [ $# -ge 1 ] && [ "$1" != all ]; then harnesses=("$1"); else harnesses=("${all[@]}"); fi
 for h in "${harnesses[@]}"; do
   [ -f "$root/fuzz/$h.cpp" ] || { echo "fuzz: no harness '$h' (have: ${all[*]})" >&2; exit 2; }

@@ -33,6 +33,15 @@ foreach(domain ${MOTION_TEST_DOMAINS})
     SKIP_RETURN_CODE 77)
 endforeach()
 
+# The fuzz replay's config harness reads the recipes' configurations too
+# (tests/common/fuzz_targets_config.h).
+foreach(recipe ch3_head_waveform ch4_head_lstm ch5_body_ddcccae)
+  if(NOT TARGET motion_recipe_${recipe})
+    message(FATAL_ERROR "the tests need the recipes (MOTION_BUILD_RECIPES=ON): test_fuzz links motion_recipe_${recipe}")
+  endif()
+  target_link_libraries(test_fuzz PRIVATE motion_recipe_${recipe})
+endforeach()
+
 # CLI smoke tests: tests/cli/*_test.sh, run with MOTION (the executable), MOTION_PYTHON,
 # MOTION_SOURCE_DIR and a private scratch folder. A script exits 77 ("skipped") when a reference
 # tool is missing and MOTION_ALLOW_SKIP=1 (tests/cli/common.sh); without it, it fails.

@@ -113,9 +113,9 @@ void Report::write(const std::string& run_dir) const {
   std::error_code ec;
   fs::create_directories(fs::path(run_dir) / "figures", ec);
   if (ec) throw IoError(run_dir, "cannot create the run directory: " + ec.message());
-  for (const auto& [name, svg] : figures_)
-    core::write_file_atomic((fs::path(run_dir) / "figures" / (name + ".svg")).string(),
-                            [&](std::ostream& o) { o << svg; });
+  for (const auto& figure : figures_)  // not a structured binding: C++17 lambdas cannot capture one
+    core::write_file_atomic((fs::path(run_dir) / "figures" / (figure.first + ".svg")).string(),
+                            [&](std::ostream& o) { o << figure.second; });
   if (!viewers_.empty()) {
     fs::create_directories(fs::path(run_dir) / "viewers", ec);
     if (ec) throw IoError(run_dir, "cannot create the viewers folder: " + ec.message());

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <system_error>
 
 #include "libmotion/core/config.h"
 #include "libmotion/core/error.h"
@@ -19,7 +20,8 @@ struct Reader {
   torch::Tensor tensor(const core::ConfigNode& node, const std::string& key) const {
     const std::string rel = node.required<std::string>(key);
     const std::filesystem::path p = dir / rel;
-    if (!std::filesystem::exists(p)) node.fail(key, "no such file: " + p.string());
+    std::error_code ec;  // a name the system refuses (too long, no access) as well
+    if (!std::filesystem::exists(p, ec)) node.fail(key, "no such file: " + p.string());
     try {
       return core::read_npy(p.string()).to(torch::kFloat32);
     } catch (const Error& e) {
@@ -65,7 +67,10 @@ PipelineSpec read_pipeline_file(const std::string& yaml_path) {
   PipelineSpec spec;
   spec.sample_rate = root.required<double>("sample_rate");
   spec.fps = root.required<double>("fps");
-  root.get("channels", spec.channels);
+  // The names of the output's values (meta.json, CSV columns): required, one per value (found
+  // by the pipeline harness, docs/fuzzing.md: without them a model gave nameless columns).
+  spec.channels = root.required<std::vector<std::string>>("channels");
+  if (spec.channels.empty()) root.fail("channels", "at least one channel name is needed");
   root.get("representation", spec.representation);
   if (root.has("info")) {
     // The info block is free YAML; store it as text-valued JSON.

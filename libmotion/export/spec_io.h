@@ -4,7 +4,7 @@
 //
 //   sample_rate: 4000
 //   fps: 100
-//   channels: [rx, ry, rz]
+//   channels: [rx, ry, rz]                       # required: one name per output value
 //   representation: rotvec
 //   info: {...}                                   # optional, copied into meta.json
 //   stages:

@@ -55,15 +55,20 @@ torch::Tensor KernelFilter::apply(const torch::Tensor& x) {
 }
 
 std::unique_ptr<KernelFilter> moving_average_filter(int64_t width) {
-  if (width < 1 || width % 2 == 0)
-    throw UsageError("moving_average: width must be odd and >= 1, got " + std::to_string(width));
+  if (width < 1 || width % 2 == 0 || width > kMaxFilterWidth)
+    throw UsageError("moving_average: width must be odd, >= 1 and <= " + std::to_string(kMaxFilterWidth) +
+                     ", got " + std::to_string(width));
   return std::make_unique<KernelFilter>("moving_average",
                                         torch::full({width}, 1.0 / width, torch::kDouble));
 }
 
 std::unique_ptr<KernelFilter> gaussian_filter(double sigma, double truncate) {
-  if (!(sigma > 0) || !(truncate > 0) || !std::isfinite(sigma))
-    throw UsageError("gaussian: sigma and truncate must be positive");
+  if (!(sigma > 0) || !(truncate > 0) || !std::isfinite(sigma) || !std::isfinite(truncate))
+    throw UsageError("gaussian: sigma and truncate must be positive and finite");
+  // The kernel has 2r + 1 taps.
+  if (!(truncate * sigma + 0.5 < (kMaxFilterWidth + 1) / 2))
+    throw UsageError("gaussian: truncate x sigma must stay under " + std::to_string(kMaxFilterWidth / 2) +
+                     " frames (the kernel's radius)");
   const auto r = static_cast<int64_t>(truncate * sigma + 0.5);
   auto n = torch::arange(-r, r + 1, torch::kDouble);
   auto k = torch::exp(-0.5 * n.pow(2) / (sigma * sigma));
@@ -71,9 +76,12 @@ std::unique_ptr<KernelFilter> gaussian_filter(double sigma, double truncate) {
 }
 
 std::unique_ptr<KernelFilter> savitzky_golay_filter(int64_t window, int64_t order) {
-  if (window < 1 || window % 2 == 0 || order < 0 || order >= window)
-    throw UsageError("savitzky_golay: window must be odd and larger than order (window " +
-                     std::to_string(window) + ", order " + std::to_string(order) + ")");
+  if (window < 1 || window % 2 == 0 || order < 0 || order >= window || window > kMaxFilterWidth ||
+      order > kMaxSavitzkyGolayOrder)
+    throw UsageError("savitzky_golay: window must be odd, larger than order and <= " +
+                     std::to_string(kMaxFilterWidth) + ", order in [0, " +
+                     std::to_string(kMaxSavitzkyGolayOrder) + "] (window " + std::to_string(window) +
+                     ", order " + std::to_string(order) + ")");
   const int64_t m = window / 2;
   auto j = torch::arange(-m, m + 1, torch::kDouble).unsqueeze(1);       // [W, 1]
   auto v = j.pow(torch::arange(order + 1, torch::kDouble).unsqueeze(0));  // [W, p+1]
@@ -88,10 +96,8 @@ class IdentityFilter : public MotionFilter {
   torch::Tensor apply(const torch::Tensor& x) override { return x; }
   std::string name() const override { return "none"; }
 };
-}  // namespace
 
-std::unique_ptr<MotionFilter> make_filter(const core::ConfigNode& node) {
-  const auto type = node.required<std::string>("type");
+std::unique_ptr<MotionFilter> make_filter_of_type(const core::ConfigNode& node, const std::string& type) {
   if (type == "none") {
     node.check_keys({"type"});
     return std::make_unique<IdentityFilter>();
@@ -114,6 +120,19 @@ std::unique_ptr<MotionFilter> make_filter(const core::ConfigNode& node) {
   }
   node.fail("type", "unknown filter '" + type +
                         "' (expected none, moving_average, gaussian or savitzky_golay)");
+}
+
+}  // namespace
+
+std::unique_ptr<MotionFilter> make_filter(const core::ConfigNode& node) {
+  const auto type = node.required<std::string>("type");
+  try {
+    return make_filter_of_type(node, type);
+  } catch (const ConfigError&) {
+    throw;
+  } catch (const UsageError& e) {
+    node.fail("", e.what());  // a value the factory refuses: locate it at the filter's node
+  }
 }
 
 }  // namespace motion::motion

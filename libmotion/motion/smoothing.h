@@ -45,6 +45,11 @@ class KernelFilter : public MotionFilter {
   torch::Tensor kernel_;
 };
 
+// The widest kernel a classical filter may have (9 minutes at 120 fps) and the highest
+// Savitzky–Golay order: each factory refuses more with a UsageError before allocating it.
+inline constexpr int64_t kMaxFilterWidth = 65535;
+inline constexpr int64_t kMaxSavitzkyGolayOrder = 16;
+
 // Mean over `width` frames centred on t (width odd, >= 1).
 std::unique_ptr<KernelFilter> moving_average_filter(int64_t width);
 // Gaussian of standard deviation `sigma` frames, truncated at radius round(truncate·sigma)
@@ -56,7 +61,8 @@ std::unique_ptr<KernelFilter> savitzky_golay_filter(int64_t window, int64_t orde
 
 // A classical filter from configuration: {type: moving_average, width: 5},
 // {type: gaussian, sigma: 2.0[, truncate: 4]}, {type: savitzky_golay, window: 11[, order: 3]},
-// {type: none}. ConfigError naming the key for unknown types or keys.
+// {type: none}. ConfigError naming the file and key for unknown types or keys and for values
+// the factories above refuse.
 std::unique_ptr<MotionFilter> make_filter(const core::ConfigNode& node);
 
 }  // namespace motion::motion

@@ -9,6 +9,7 @@
 #include "libmotion/eval/evaluate.h"
 #include "libmotion/eval/report.h"
 #include "libmotion/eval/summary.h"
+#include "libmotion/motion/smoothing.h"
 #include "libmotion/nn/postfilter.h"
 #include "libmotion/nn/run_sequence.h"
 #include "libmotion/train/train_or_reuse.h"
@@ -33,13 +34,34 @@ Config Config::from_config(const core::ConfigNode& cfg) {
   c.tsne.perplexity = ts.required<double>("perplexity");
   c.tsne.iterations = ts.required<int64_t>("iterations");
   c.tsne.seed = ts.required<uint64_t>("seed");
-  c.tsne.validate();
+  try {
+    c.tsne.validate();
+  } catch (const UsageError& e) {
+    ts.fail("", e.what());
+  }
   c.cccae = cfg.child("cccae");
   c.cccae.check_keys({"model", "widths", "width", "train"});
   c.regressor = cfg.child("regressor");
   c.regressor.check_keys({"model", "hidden", "train"});
   c.postfilter = cfg.child("postfilter");
   c.postfilter.check_keys({"model", "train", "moving_average", "gaussian_sigma", "savgol_window"});
+  // The classical filters the post-filter stage compares with (ch. 3), refused here rather
+  // than after the training stages.
+  try {
+    motion::moving_average_filter(c.postfilter.required<int64_t>("moving_average"));
+  } catch (const UsageError& e) {
+    c.postfilter.fail("moving_average", e.what());
+  }
+  try {
+    motion::gaussian_filter(c.postfilter.required<double>("gaussian_sigma"));
+  } catch (const UsageError& e) {
+    c.postfilter.fail("gaussian_sigma", e.what());
+  }
+  try {
+    motion::savitzky_golay_filter(c.postfilter.required<int64_t>("savgol_window"), 3);
+  } catch (const UsageError& e) {
+    c.postfilter.fail("savgol_window", e.what());
+  }
   c.widths = c.cccae.required<std::vector<int64_t>>("widths");
   c.width = c.cccae.required<int64_t>("width");
   c.regressor_hidden = c.regressor.required<std::vector<int64_t>>("hidden");

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
+#include <system_error>
 
 #include "libmotion/core/atomic_file.h"
 #include "libmotion/core/error.h"
@@ -124,7 +125,8 @@ std::vector<CorpusRun> read_corpora(const core::ConfigNode& cfg, const std::stri
     run.spec = CorpusSpec::from_config(c.child("corpus"));
     run.split = c.child("split");
     c.get("embeddings_from", run.embeddings_from);
-    if (!run.embeddings_from.empty() && !fs::is_regular_file(run.embeddings_from))
+    std::error_code ec;
+    if (!run.embeddings_from.empty() && !fs::is_regular_file(run.embeddings_from, ec))
       c.fail("embeddings_from", "'" + run.embeddings_from + "' is not a file (a chapter-3 run's embeddings.json)");
     run.runner = std::make_unique<StageRunner>(make_runner(out + "/" + name));
     corpora.push_back(std::move(run));

@@ -1,6 +1,7 @@
 #include <torch/torch.h>
 
 #include <filesystem>
+#include <system_error>
 
 #include "libmotion/audio/io.h"
 #include "libmotion/audio/onsets.h"
@@ -75,8 +76,10 @@ Context Context::from_config(const ConfigNode& cfg, const std::string& out) {
   c.synth_rep = c.sy.required<std::string>("representation");
   if (c.synth_rep != "rotvec") c.sy.fail("representation", "BVH output needs joint rotations: expected rotvec");
   c.sy.get("audio", c.extra_audio);
-  for (const auto& a : c.extra_audio)
-    if (!fs::exists(a)) c.sy.fail("audio", "audio file '" + a + "' does not exist");
+  for (const auto& a : c.extra_audio) {
+    std::error_code ec;  // a name the system refuses (too long, no access) as well
+    if (!fs::exists(a, ec)) c.sy.fail("audio", "audio file '" + a + "' does not exist");
+  }
   c.lc = data::LoadConfig::from_config(cfg.child("data"));
   c.lc.validate();
   c.lc.cache_dir = out + "/cache";

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <filesystem>
+#include <system_error>
 
 #include "libmotion/core/error.h"
 #include "libmotion/core/hash.h"
@@ -10,6 +11,20 @@
 
 namespace motion::recipes {
 namespace fs = std::filesystem;
+
+namespace {
+
+data::synth::CorpusOptions synthetic_options(const CorpusSpec& spec) {
+  data::synth::CorpusOptions o;
+  o.layout = data::synth::parse_layout(spec.layout);
+  o.subjects = spec.subjects;
+  o.recordings = spec.recordings;
+  o.minutes = spec.minutes;
+  o.seed = spec.seed;
+  return o;
+}
+
+}  // namespace
 
 CorpusSpec CorpusSpec::from_config(const core::ConfigNode& node) {
   CorpusSpec c;
@@ -24,8 +39,17 @@ CorpusSpec CorpusSpec::from_config(const core::ConfigNode& node) {
   syn.get("seed", c.seed);
   if (c.layout != "uoe" && c.layout != "iemocap" && c.layout != "trinity")
     node.fail("layout", "unknown layout '" + c.layout + "' (expected uoe, iemocap or trinity)");
-  if (!c.root.empty() && !fs::is_directory(c.root))
+  std::error_code ec;  // a name the system refuses (too long, no access) is not a folder either
+  if (!c.root.empty() && !fs::is_directory(c.root, ec))
     node.fail("root", "corpus root '" + c.root + "' is not a folder");
+  if (c.root.empty()) {
+    // The synthetic corpus's sizes, checked here rather than when its first stage runs.
+    try {
+      synthetic_options(c).validate();
+    } catch (const UsageError& e) {
+      syn.fail("", e.what());
+    }
+  }
   return c;
 }
 
@@ -38,12 +62,7 @@ std::string CorpusSpec::key() const {
 std::string prepare_corpus(const CorpusSpec& spec, const std::string& run_dir) {
   if (!spec.root.empty()) return spec.root;
   const std::string root = (fs::path(run_dir) / "corpus").string();
-  data::synth::CorpusOptions o;
-  o.layout = data::synth::parse_layout(spec.layout);
-  o.subjects = spec.subjects;
-  o.recordings = spec.recordings;
-  o.minutes = spec.minutes;
-  o.seed = spec.seed;
+  const data::synth::CorpusOptions o = synthetic_options(spec);
   o.validate();
   const auto summary = data::synth::write_corpus(root, o);
   spdlog::info("synthetic {} corpus: {} recordings, {:.1f} min, in {}", spec.layout,

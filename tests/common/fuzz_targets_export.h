@@ -22,6 +22,7 @@
 #include "libmotion/export/from_run.h"
 #include "libmotion/export/model.h"
 #include "libmotion/export/skeleton.h"
+#include "libmotion/export/spec_io.h"
 #include "libmotion/export/stream.h"
 #include "libmotion/serve/client.h"
 #include "libmotion/serve/session.h"
@@ -197,6 +198,19 @@ inline const std::string& head_run_dir(const std::string& scratch) {
   return dir;
 }
 
+// A pipeline a reader accepted runs (run_reference on 0.3 s of a test signal) into frames of
+// one value per channel, or refuses the signal with a ::motion::Error.
+inline void check_runs(const ::motion::exporting::PipelineSpec& spec, const std::string& what) {
+  torch::Tensor out;
+  try {
+    out = ::motion::exporting::run_reference(spec, ::motion::test::test_waveform(1200));
+  } catch (const ::motion::Error&) {
+    return;
+  }
+  if (out.dim() != 2 || out.size(1) != static_cast<int64_t>(spec.channels.size()))
+    throw Finding(what + " gave frames of another width than its channels");
+}
+
 // A run directory's export.yaml (export/from_run.h): the input replaces the manifest of the
 // run directory above, which exporting::run_pipeline then loads as `motion export --run` does;
 // a pipeline it accepts must run (run_reference on 0.3 s of a test signal) into frames of one
@@ -210,14 +224,50 @@ inline void run_manifest(const uint8_t* data, size_t size, const std::string& sc
   } catch (const ::motion::Error&) {
     return;
   }
-  torch::Tensor out;
+  check_runs(spec, "a run directory's pipeline");
+}
+
+// A pipeline file (`motion export --pipeline`, export/spec_io.h): the input is the YAML, read
+// with exporting::read_pipeline_file from a folder of small NPY tensors made once per process
+// (pipeline_dir below); it may refuse only with a ::motion::Error, and a pipeline it accepts
+// must run (run_reference on 0.3 s of a test signal) into frames of one value per channel.
+inline const std::string& pipeline_dir(const std::string& scratch) {
+  static const std::string dir = [&] {
+    const std::string d = scratch + "/pipeline";
+    std::filesystem::create_directories(d);
+    torch::manual_seed(11);
+    // name -> shape: the head pipeline of tests/export/make_pipeline.py at its sizes (100-sample
+    // frames, a 5-value embedding, +-25 frames of context, a 50/25 post-filter over 3 channels),
+    // with an LSTM regressor's tensors beside the dense one's.
+    const std::pair<const char*, std::vector<int64_t>> tensors[] = {
+        {"in_mean", {100}},   {"in_std", {100}},      {"enc0_w", {16, 100}},  {"enc0_b", {16}},
+        {"enc1_w", {5, 16}},  {"enc1_b", {5}},        {"emb_mean", {5}},      {"emb_std", {5}},
+        {"reg0_w", {24, 255}}, {"reg0_b", {24}},      {"reg1_w", {8, 24}},    {"reg1_b", {8}},
+        {"lstm_w_ih", {48, 255}}, {"lstm_w_hh", {48, 12}}, {"lstm_b_ih", {48}}, {"lstm_b_hh", {48}},
+        {"lreg1_w", {8, 12}}, {"reg2_w", {3, 8}},     {"reg2_b", {3}},        {"pf0_w", {16, 150}},
+        {"pf0_b", {16}},      {"pf1_w", {150, 16}},   {"pf1_b", {150}},       {"out_mean", {3}},
+        {"out_std", {3}},     {"win50", {50}}};
+    for (const auto& [name, shape] : tensors) {
+      torch::Tensor t = torch::randn(shape, torch::kFloat32) * 0.2;
+      const std::string n = name;
+      if (n.find("std") != std::string::npos || n == "win50") t = t.abs() + 0.1;
+      ::motion::core::write_npy(d + "/" + n + ".npy", t);
+    }
+    return d;
+  }();
+  return dir;
+}
+
+inline void pipeline_file(const uint8_t* data, size_t size, const std::string& scratch) {
+  const std::string path = pipeline_dir(scratch) + "/pipeline.yaml";
+  write_bytes(path, data, size);
+  ::motion::exporting::PipelineSpec spec;
   try {
-    out = ::motion::exporting::run_reference(spec, ::motion::test::test_waveform(1200));
+    spec = ::motion::exporting::read_pipeline_file(path);
   } catch (const ::motion::Error&) {
     return;
   }
-  if (out.dim() != 2 || out.size(1) != static_cast<int64_t>(spec.channels.size()))
-    throw Finding("a run directory's pipeline gave frames of another width than its channels");
+  check_runs(spec, "a pipeline file's pipeline");
 }
 
 }  // namespace motion::fuzz

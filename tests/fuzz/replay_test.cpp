@@ -13,6 +13,7 @@
 
 #include "common/scratch_dir.h"
 #include "common/fuzz_targets.h"
+#include "common/fuzz_targets_config.h"
 #include "common/fuzz_targets_export.h"
 
 namespace fs = std::filesystem;
@@ -27,7 +28,8 @@ const std::map<std::string, Target>& targets() {
       {"yaml", motion::fuzz::yaml},       {"audio", motion::fuzz::audio}, {"iemocap", motion::fuzz::iemocap},
       {"uoe", motion::fuzz::uoe},         {"transcripts", motion::fuzz::transcripts},
       {"normalizer", motion::fuzz::normalizer},   {"model", motion::fuzz::model_meta},
-      {"serve", motion::fuzz::serve_session},     {"manifest", motion::fuzz::run_manifest}};
+      {"serve", motion::fuzz::serve_session},     {"manifest", motion::fuzz::run_manifest},
+      {"pipeline", motion::fuzz::pipeline_file}, {"config", motion::fuzz::config}};
   return t;
 }
 
@@ -102,6 +104,21 @@ TEST_CASE("fuzz findings are refused with an error naming the file", "[fuzz]") {
                              "{\"index\":1,\"time\":0.01,\"values\":[1,2]}]}",
                              "[\"frames\"]", "{\"type\":7}"})
       CHECK_THROWS_AS(::motion::serve::parse_frames({false, text}), ::motion::serve::ProtocolError);
+  }
+  SECTION("config: a corpus root whose name the system refuses, values refused only later") {
+    const auto doc = [](const std::string& text) { return ::motion::core::ConfigNode::load_string(text, "in.yaml"); };
+    // A name of over 255 bytes (with a NUL in it, which ends the message as what() shows it):
+    // std::filesystem's status() threw filesystem_error (ENAMETOOLONG).
+    const std::string text = read_fixture("config/crash_corpus_root_name_too_long.yaml");
+    CHECK_THROWS_WITH(::motion::recipes::CorpusSpec::from_config(doc(text).child("corpus")),
+                      Catch::StartsWith("in.yaml:6: corpus.root: corpus root '"));
+    // A synthetic corpus's sizes were checked only when its first stage ran.
+    CHECK_THROWS_WITH(::motion::recipes::CorpusSpec::from_config(
+                          doc("layout: uoe\nsynthetic: {subjects: 2, recordings: 3, minutes: -1}\n")),
+                      Catch::Contains("in.yaml") && Catch::Contains("--minutes"));
+    // A filter's factory refusal passed through make_filter without the file.
+    CHECK_THROWS_WITH(::motion::motion::make_filter(doc("type: savitzky_golay\nwindow: 4\n")),
+                      Catch::Contains("in.yaml") && Catch::Contains("window must be odd"));
   }
   SECTION("export.yaml with a collection key where a key is looked up") {
     const fs::path run = fs::path(motion::fuzz::head_run_dir(scratch.string()));

@@ -1,6 +1,7 @@
 // motion/smoothing.h: overlap-add and the classical filters, against scipy's outputs kept in
 // tests/fixtures/nn (tests/fixtures/nn/make_filters.py regenerates them).
 #include <catch2/catch.hpp>
+#include <limits>
 #include <torch/torch.h>
 
 #include "libmotion/core/config.h"
@@ -88,4 +89,24 @@ TEST_CASE("Filter configuration is strict", "[smoothing]") {
   CHECK_THROWS_AS(make_filter(core::ConfigNode::load_string("type: median\n")), ConfigError);
   CHECK_THROWS_AS(moving_average_filter(4), UsageError);
   CHECK_THROWS_AS(savitzky_golay_filter(3, 3), UsageError);
+  // A value the factory refuses is a ConfigError naming the file and the filter's line.
+  CHECK_THROWS_WITH(make_filter(core::ConfigNode::load_string("x: 1\nf: {type: moving_average, width: 4}\n",
+                                                              "smooth.yaml")
+                                    .child("f")),
+                    Catch::Contains("smooth.yaml:2") && Catch::Contains("width must be odd"));
+}
+
+TEST_CASE("Filter kernels are bounded before they are allocated", "[smoothing]") {
+  // The widest kernel is kMaxFilterWidth taps; one more (or a radius that would need more) is
+  // refused, whatever the width, sigma or truncation asks for.
+  CHECK(moving_average_filter(kMaxFilterWidth)->kernel().size(0) == kMaxFilterWidth);
+  CHECK_THROWS_AS(moving_average_filter(kMaxFilterWidth + 2), UsageError);
+  CHECK_THROWS_AS(moving_average_filter(int64_t{1} << 40), UsageError);
+  CHECK(gaussian_filter(8000, 4.0)->kernel().size(0) == 64001);  // radius round(4 x 8000)
+  CHECK_THROWS_AS(gaussian_filter(8192, 4.0), UsageError);      // radius 32768
+  CHECK_THROWS_AS(gaussian_filter(1e300, 4.0), UsageError);
+  CHECK_THROWS_AS(gaussian_filter(2.0, std::numeric_limits<double>::infinity()), UsageError);
+  CHECK_THROWS_AS(savitzky_golay_filter(kMaxFilterWidth + 2, 3), UsageError);
+  CHECK_THROWS_AS(savitzky_golay_filter(101, kMaxSavitzkyGolayOrder + 1), UsageError);
+  CHECK(savitzky_golay_filter(101, kMaxSavitzkyGolayOrder)->kernel().size(0) == 101);
 }
