@@ -52,7 +52,7 @@ file(GLOB MOTION_FUZZ_RECIPES CONFIGURE_DEPENDS ${MOTION_ROOT}/recipes/common/*.
   ${MOTION_ROOT}/recipes/head/*.cpp ${MOTION_ROOT}/recipes/ch*/*.cpp)
 list(FILTER MOTION_FUZZ_RECIPES EXCLUDE REGEX "/main\\.cpp$")
 # The viewer's embedded scripts, generated as libmotion/CMakeLists.txt does.
-set(MOTION_THREE_JS_DIR /usr/share/javascript/three)
+set(MOTION_THREE_JS_DIR /usr/share/javascript/three CACHE PATH "three.js r111 (Debian package libjs-three)")
 set(MOTION_FUZZ_VIEWER_FILES
   three_min_js=${MOTION_THREE_JS_DIR}/three.min.js
   orbit_controls_js=${MOTION_THREE_JS_DIR}/examples/js/controls/OrbitControls.js
@@ -60,12 +60,14 @@ set(MOTION_FUZZ_VIEWER_FILES
   viewer_css=${MOTION_ROOT}/libmotion/eval/viewer/viewer.css
   viewer_js=${MOTION_ROOT}/libmotion/eval/viewer/viewer.js
   live_js=${MOTION_ROOT}/libmotion/eval/viewer/live.js)
+set(MOTION_FUZZ_VIEWER_DEPENDS ${MOTION_FUZZ_VIEWER_FILES})
+list(TRANSFORM MOTION_FUZZ_VIEWER_DEPENDS REPLACE "^[^=]*=" "")
 set(MOTION_FUZZ_VIEWER_ASSETS ${PROJECT_BINARY_DIR}/generated/libmotion/eval/viewer_assets.cpp)
 string(REPLACE ";" "|" MOTION_FUZZ_VIEWER_ARG "${MOTION_FUZZ_VIEWER_FILES}")
 add_custom_command(OUTPUT ${MOTION_FUZZ_VIEWER_ASSETS}
   COMMAND ${CMAKE_COMMAND} -DOUT=${MOTION_FUZZ_VIEWER_ASSETS} -DNAMESPACE=motion::eval::viewer_assets
           "-DFILES=${MOTION_FUZZ_VIEWER_ARG}" -P ${MOTION_ROOT}/cmake/EmbedText.cmake
-  DEPENDS ${MOTION_ROOT}/cmake/EmbedText.cmake VERBATIM)
+  DEPENDS ${MOTION_FUZZ_VIEWER_DEPENDS} ${MOTION_ROOT}/cmake/EmbedText.cmake VERBATIM)
 add_library(motion_fuzz_rest STATIC EXCLUDE_FROM_ALL ${MOTION_FUZZ_REST} ${MOTION_FUZZ_RECIPES}
   ${MOTION_FUZZ_VIEWER_ASSETS})
 find_package(CLI11 REQUIRED)

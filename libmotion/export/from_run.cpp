@@ -59,10 +59,17 @@ void check_normalizers(const std::string& system, const core::Normalizer& wave,
     if (!n->fitted()) throw ShapeError(system + ": the " + what + " normaliser is not fitted");
 }
 
+// Whether a file named in export.yaml exists; a name the system refuses (too long, no access)
+// counts as missing, so it gets the reader's IoError rather than std::filesystem's exception.
+bool exists(const std::string& path) {
+  std::error_code ec;
+  return fs::exists(path, ec);
+}
+
 // <prefix>_mean.npy and <prefix>_std.npy: [D] each (any floating dtype, read as float64), std > 0.
 core::Normalizer read_normalizer(const std::string& prefix) {
   for (const char* part : {"_mean.npy", "_std.npy"})
-    if (!fs::exists(prefix + part)) throw IoError(prefix + part, "missing (a normaliser of the run)");
+    if (!exists(prefix + part)) throw IoError(prefix + part, "missing (a normaliser of the run)");
   const auto mean = core::read_npy(prefix + "_mean.npy"), std = core::read_npy(prefix + "_std.npy");
   if (mean.dim() != 1 || std.sizes() != mean.sizes())
     throw IoError(prefix + "_std.npy", "normaliser mean and std must both be [D] of one size, got " +
@@ -89,7 +96,7 @@ std::shared_ptr<nn::NetworkImpl> load_network(const core::ConfigNode& model, con
   if (net->kind() != want_kind)
     model.fail("type", key + " must be a " + want_kind + " network, got '" + net->kind() + "'");
   const std::string weights = join(dir, "model.pt");
-  if (!fs::exists(weights)) throw IoError(weights, "missing: the trained weights of the " + key);
+  if (!exists(weights)) throw IoError(weights, "missing: the trained weights of the " + key);
   nn::load_weights(*net, weights);  // IoError naming the file and any tensor of another shape
   net->eval();
   return net;
@@ -163,7 +170,7 @@ template <class Manifest>
 void check_weights(const std::string& run_dir, const Manifest& m) {
   for (const auto* d : {&m.encoder_dir, &m.regressor_dir, &m.postfilter_dir}) {
     const std::string weights = join(join(run_dir, *d), "model.pt");
-    if (!fs::exists(weights)) throw IoError(weights, "missing: train the network before writing the manifest");
+    if (!exists(weights)) throw IoError(weights, "missing: train the network before writing the manifest");
   }
 }
 
@@ -446,7 +453,7 @@ void write_body_run_manifest(const std::string& run_dir, const BodyRunManifest& 
   root["columns"] = cols;
   if (!m.skeleton.empty()) {
     const std::string file = join(run_dir, m.skeleton);
-    if (!fs::exists(file)) throw IoError(file, "missing (the run's skeleton)");
+    if (!exists(file)) throw IoError(file, "missing (the run's skeleton)");
     skeleton_text(motion::read_bvh(file), m.channels, m.fps, file);  // the joints are there
     root["skeleton"] = m.skeleton;
   }
@@ -467,7 +474,7 @@ BodySystem load_body_run(const std::string& run_dir) {
   if (s.channels.empty()) cfg.fail("channels", "no channels");
   if (cfg.has("skeleton")) {
     const std::string file = join(run_dir, cfg.required<std::string>("skeleton"));
-    if (!fs::exists(file)) throw IoError(file, "missing (the skeleton export.yaml names)");
+    if (!exists(file)) throw IoError(file, "missing (the skeleton export.yaml names)");
     s.skeleton = skeleton_text(motion::read_bvh(file), s.channels, s.fps, file);
   }
   std::string edir, rdir, pdir;
@@ -490,7 +497,7 @@ BodySystem load_body_run(const std::string& run_dir) {
   }
   s.modelled = torch::tensor(idx, torch::kLong);
   const std::string values = join(run_dir, cols.required<std::string>("values"));
-  if (!fs::exists(values)) throw IoError(values, "missing (the values of the unmodelled columns)");
+  if (!exists(values)) throw IoError(values, "missing (the values of the unmodelled columns)");
   s.values = core::read_npy(values).to(torch::kFloat64);
   if (s.values.dim() != 1 || s.values.size(0) != static_cast<int64_t>(s.channels.size()))
     throw IoError(values, "expected [" + std::to_string(s.channels.size()) + "] values, got " + c10::str(s.values.sizes()));

@@ -67,10 +67,7 @@ PipelineSpec read_pipeline_file(const std::string& yaml_path) {
   PipelineSpec spec;
   spec.sample_rate = root.required<double>("sample_rate");
   spec.fps = root.required<double>("fps");
-  // The names of the output's values (meta.json, CSV columns): required, one per value (found
-  // by the pipeline harness, docs/fuzzing.md: without them a model gave nameless columns).
-  spec.channels = root.required<std::vector<std::string>>("channels");
-  if (spec.channels.empty()) root.fail("channels", "at least one channel name is needed");
+  root.get("channels", spec.channels);  // none: the export names them c0, c1, ... (model.cpp)
   root.get("representation", spec.representation);
   if (root.has("info")) {
     // The info block is free YAML; store it as text-valued JSON.

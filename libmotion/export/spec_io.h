@@ -4,7 +4,7 @@
 //
 //   sample_rate: 4000
 //   fps: 100
-//   channels: [rx, ry, rz]                       # required: one name per output value
+//   channels: [rx, ry, rz]                       # optional: the export names them c0, c1, ...
 //   representation: rotvec
 //   info: {...}                                   # optional, copied into meta.json
 //   stages:

@@ -150,7 +150,8 @@ std::map<std::string, std::string> reused_embeddings(const CorpusRun& c, const s
     if (!subjects.contains(subject) || !subjects[subject].contains(n) || !subjects[subject][n].is_string())
       throw IoError(c.embeddings_from, "corpora." + c.name + ".embeddings_from: no " + n + " of subject " + subject);
     const std::string dir = (base / subjects[subject][n].get<std::string>()).string();
-    if (!fs::exists(dir + "/model.pt"))
+    std::error_code ec;  // a name the system refuses (too long, no access) as well
+    if (!fs::exists(dir + "/model.pt", ec))
       throw IoError(dir + "/model.pt", "corpora." + c.name + ".embeddings_from: no trained " + n +
                                            " of subject " + subject + " in that run");
     out[n] = dir;

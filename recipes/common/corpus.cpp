@@ -47,7 +47,12 @@ CorpusSpec CorpusSpec::from_config(const core::ConfigNode& node) {
     try {
       synthetic_options(c).validate();
     } catch (const UsageError& e) {
-      syn.fail("", e.what());
+      // CorpusOptions names its command-line flag ("--minutes: ..."): located at the key instead.
+      const std::string m = e.what();
+      const auto colon = m.find(": ");
+      if (m.rfind("--", 0) == 0 && colon != std::string::npos)
+        syn.fail(m.substr(2, colon - 2), m.substr(colon + 2));
+      syn.fail("", m);
     }
   }
   return c;

@@ -199,7 +199,8 @@ inline const std::string& head_run_dir(const std::string& scratch) {
 }
 
 // A pipeline a reader accepted runs (run_reference on 0.3 s of a test signal) into frames of
-// one value per channel, or refuses the signal with a ::motion::Error.
+// one value per channel (of output_dim() values when it names none: the export then names them
+// c0, c1, ...), or refuses the signal with a ::motion::Error.
 inline void check_runs(const ::motion::exporting::PipelineSpec& spec, const std::string& what) {
   torch::Tensor out;
   try {
@@ -207,7 +208,8 @@ inline void check_runs(const ::motion::exporting::PipelineSpec& spec, const std:
   } catch (const ::motion::Error&) {
     return;
   }
-  if (out.dim() != 2 || out.size(1) != static_cast<int64_t>(spec.channels.size()))
+  const int64_t width = spec.channels.empty() ? spec.output_dim() : static_cast<int64_t>(spec.channels.size());
+  if (out.dim() != 2 || out.size(1) != width)
     throw Finding(what + " gave frames of another width than its channels");
 }
 

@@ -115,7 +115,7 @@ TEST_CASE("fuzz findings are refused with an error naming the file", "[fuzz]") {
     // A synthetic corpus's sizes were checked only when its first stage ran.
     CHECK_THROWS_WITH(::motion::recipes::CorpusSpec::from_config(
                           doc("layout: uoe\nsynthetic: {subjects: 2, recordings: 3, minutes: -1}\n")),
-                      Catch::Contains("in.yaml") && Catch::Contains("--minutes"));
+                      Catch::Contains("in.yaml:2: synthetic.minutes: a recording must last"));
     // A filter's factory refusal passed through make_filter without the file.
     CHECK_THROWS_WITH(::motion::motion::make_filter(doc("type: savitzky_golay\nwindow: 4\n")),
                       Catch::Contains("in.yaml") && Catch::Contains("window must be odd"));
