@@ -128,10 +128,10 @@ nlohmann::json yaml_to_json(const YAML::Node& n) {
 
 // export.yaml of a run directory with format, format_version and a known system checked.
 core::ConfigNode open_manifest(const std::string& run_dir) {
-  std::error_code ec;  // a name the system refuses (too long, no access): the same errors
+  std::error_code ec;  // a name the system refuses (too long, no access): the same error
   if (!fs::is_directory(run_dir, ec)) throw IoError(run_dir, "not a directory");
   const std::string path = join(run_dir, kRunManifest);
-  if (!fs::exists(path, ec))
+  if (!exists(path))
     throw IoError(run_dir, std::string("no ") + kRunManifest +
                                ": not an exportable run directory (a recipe's export stage writes it "
                                "beside the trained networks; docs/export.md)");

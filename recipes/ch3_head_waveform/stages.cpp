@@ -47,21 +47,16 @@ Config Config::from_config(const core::ConfigNode& cfg) {
   c.postfilter.check_keys({"model", "train", "moving_average", "gaussian_sigma", "savgol_window"});
   // The classical filters the post-filter stage compares with (ch. 3), refused here rather
   // than after the training stages.
-  try {
-    motion::moving_average_filter(c.postfilter.required<int64_t>("moving_average"));
-  } catch (const UsageError& e) {
-    c.postfilter.fail("moving_average", e.what());
-  }
-  try {
-    motion::gaussian_filter(c.postfilter.required<double>("gaussian_sigma"));
-  } catch (const UsageError& e) {
-    c.postfilter.fail("gaussian_sigma", e.what());
-  }
-  try {
-    motion::savitzky_golay_filter(c.postfilter.required<int64_t>("savgol_window"), 3);
-  } catch (const UsageError& e) {
-    c.postfilter.fail("savgol_window", e.what());
-  }
+  const auto check_filter = [&](const char* key, const auto& make) {
+    try {
+      make();
+    } catch (const UsageError& e) {
+      c.postfilter.fail(key, e.what());
+    }
+  };
+  check_filter("moving_average", [&] { motion::moving_average_filter(c.postfilter.required<int64_t>("moving_average")); });
+  check_filter("gaussian_sigma", [&] { motion::gaussian_filter(c.postfilter.required<double>("gaussian_sigma")); });
+  check_filter("savgol_window", [&] { motion::savitzky_golay_filter(c.postfilter.required<int64_t>("savgol_window"), 3); });
   c.widths = c.cccae.required<std::vector<int64_t>>("widths");
   c.width = c.cccae.required<int64_t>("width");
   c.regressor_hidden = c.regressor.required<std::vector<int64_t>>("hidden");
