@@ -44,6 +44,7 @@
 #include <filesystem>
 
 #include "libmotion/core/threads.h"
+#include "libmotion/cpu/malloc_tuning.h"
 #include "libmotion/export/from_run.h"
 #include "libmotion/export/model.h"
 #include "libmotion/export/stream.h"
@@ -414,4 +415,13 @@ BENCHMARK(BM_Load)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+// The malloc settings every motion process runs with (cpu/malloc_tuning.h; MOTION_MALLOC=system
+// for glibc's defaults).
+int main(int argc, char** argv) {
+  benchmark::AddCustomContext("malloc", motion::cpu::tune_malloc().description);
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

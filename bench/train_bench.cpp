@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "libmotion/cpu/blas_threads.h"
+#include "libmotion/cpu/malloc_tuning.h"
 #include "libmotion/nn/cccae.h"
 #include "libmotion/nn/double_dcccae.h"
 #include "libmotion/nn/frame_to_sequence.h"
@@ -341,7 +342,10 @@ BENCHMARK(BM_FrameToSequence)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime(
 BENCHMARK(BM_NormalizedMse)->ArgName("fused")->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_DoubleDcccae)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->Iterations(1)->Unit(benchmark::kMillisecond);
 // The BLAS's own thread count (OpenBLAS: one per CPU unless OPENBLAS_NUM_THREADS says otherwise).
+// The malloc settings every motion process runs with (cpu/malloc_tuning.h; MOTION_MALLOC=system
+// for glibc's defaults).
 int main(int argc, char** argv) {
+  benchmark::AddCustomContext("malloc", motion::cpu::tune_malloc().description);
   benchmark::AddCustomContext("blas_threads", std::to_string(motion::cpu::blas_threads()));
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;

@@ -1,15 +1,16 @@
-// `motion info`: versions, the BLAS library actually loaded, thread settings and the
-// measured default thread settings of each network.
+// `motion info`: versions, the BLAS library actually loaded, thread settings, the malloc
+// settings (cpu/malloc_tuning.h) and the measured default thread settings of each network.
 #include <torch/torch.h>
 
 #include "command.h"
 #include "libmotion/cpu/blas_threads.h"
+#include "libmotion/cpu/malloc_tuning.h"
 #include "libmotion/core/threads.h"
 #include "libmotion/core/version.h"
 
 namespace {
 
-motion::app::Registrar reg("info", "Print versions, the loaded BLAS and thread settings as JSON",
+motion::app::Registrar reg("info", "Print versions, the loaded BLAS, thread and malloc settings as JSON",
                            [](CLI::App&) -> motion::app::Runner {
                              return [] {
                                // A matmul makes sure the BLAS is loaded before it is reported.
@@ -23,6 +24,8 @@ motion::app::Registrar reg("info", "Print versions, the loaded BLAS and thread s
                                j["threads"] = {{"intra_op", torch::get_num_threads()},
                                                {"inter_op", torch::get_num_interop_threads()},
                                                {"blas", motion::cpu::blas_threads()}};
+                               const auto malloc = motion::cpu::malloc_tuning();
+                               j["malloc"] = {{"tuned", malloc.applied}, {"settings", malloc.description}};
                                // The defaults per network (core/threads.h), as measured.
                                nlohmann::json per;
                                for (const auto& [name, intra] : motion::core::network_thread_defaults())

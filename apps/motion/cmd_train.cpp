@@ -10,6 +10,7 @@
 #include <spdlog/spdlog.h>
 
 #include <csignal>
+#include <cstdlib>
 
 #include "command.h"
 #include "libmotion/train/train_from_config.h"
@@ -56,7 +57,7 @@ motion::app::Registrar reg(
                      "Seconds a rank waits at rendezvous or for a peer in a collective before it "
                      "stops with an error")
           ->check(CLI::PositiveNumber);
-      return [o] {
+      return [o, &sub] {
         if (o->world_size > 0) {
           o->run.dist = {};
           o->run.dist.world_size = o->world_size;
@@ -69,6 +70,8 @@ motion::app::Registrar reg(
         }
         o->run.dist.timeout_seconds = o->timeout;
         o->run.dist.validate();
+        // No thread count given: the network's measured default (core/threads.h).
+        o->run.network_threads = sub.get_parent()->count("--threads") == 0 && std::getenv("MOTION_INTRA_OP_THREADS") == nullptr;
         if (o->progress) o->run.progress = 1;
         if (o->no_progress) o->run.progress = 0;
         if (o->stop_at_step > 0)

@@ -5,6 +5,7 @@
 #include <map>
 
 #include "command.h"
+#include "libmotion/cpu/malloc_tuning.h"
 #include "libmotion/core/error.h"
 #include "libmotion/core/exit_status.h"
 #include "libmotion/core/logging.h"
@@ -49,6 +50,8 @@ int main(int argc, char** argv) {
                                    : verbose ? motion::core::Verbosity::kVerbose
                                              : motion::core::Verbosity::kNormal);
   try {
+    // glibc keeps LibTorch's large tensors in the heap (cpu/malloc_tuning.h).
+    motion::cpu::tune_malloc();
     auto threads = motion::core::ThreadConfig::from_env();
     if (intra > 0) threads.intra_op = intra;
     if (inter > 0) threads.inter_op = inter;

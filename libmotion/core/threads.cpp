@@ -9,13 +9,20 @@
 namespace motion::core {
 
 const std::vector<std::pair<std::string, int>>& network_thread_defaults() {
-  // docs/performance.md, "Threads": one intra-op thread, OpenBLAS's own threads on the second
-  // core (MR2 1.7x less CPU per step than at 2 threads in paired rounds); a network measured
-  // faster at 2 gets 2 here.
+  // docs/performance.md, "Threads" (bench/results/2026-12-18-train-3rounds-malloc.log, wall
+  // per step at 1 / 2 intra-op threads, median of 3 rounds): one intra-op thread with OpenBLAS's
+  // own threads on the second core is faster for every network (FNN M 151 / 245 ms, MR 631 /
+  // 701) but the double DCCCAE (6 740 / 5 532 ms), which gets 2.
   static const std::vector<std::pair<std::string, int>> table{
       {"cccae", 1}, {"regressor_m", 1}, {"regressor_mr", 1}, {"regressor_mr2", 1},
-      {"postfilter", 1}, {"frame_to_sequence", 1}, {"double_dcccae", 1}};
+      {"postfilter", 1}, {"frame_to_sequence", 1}, {"double_dcccae", 2}};
   return table;
+}
+
+int network_intra_op_default(const std::string& kind) {
+  for (const auto& [name, threads] : network_thread_defaults())
+    if (name == kind || (kind == "regressor" && name.rfind("regressor_", 0) == 0)) return threads;
+  return 1;
 }
 
 ThreadConfig ThreadConfig::from_config(const ConfigNode& node) {

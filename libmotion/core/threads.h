@@ -30,6 +30,9 @@ struct ThreadConfig {
 // (network, intra-op threads): the default intra-op thread count of each thesis network's
 // training step, as measured (docs/performance.md, "Threads").
 const std::vector<std::pair<std::string, int>>& network_thread_defaults();
+// The default for a network of kind `kind` (nn::Network::kind(): "regressor" stands for all
+// regressor_* rows, which agree); 1 for a kind the table does not list.
+int network_intra_op_default(const std::string& kind);
 
 // The BLAS library actually mapped into this process (from /proc/self/maps), as a path,
 // or "unknown".

@@ -15,6 +15,7 @@
 #include "libmotion/core/error.h"
 #include "libmotion/core/logging.h"
 #include "libmotion/core/normalizer.h"
+#include "libmotion/core/threads.h"
 #include "libmotion/data/corpus.h"
 #include "libmotion/data/prepare.h"
 #include "libmotion/data/windows.h"
@@ -332,6 +333,11 @@ RunSummary run_training(const RunOptions& ro) {
 
   torch::manual_seed(topt.seed);  // weight initialisation
   auto model = nn::build_network(cfg.child("model"));
+  if (ro.network_threads) {
+    const int threads = core::network_intra_op_default(model->kind());
+    torch::set_num_threads(threads);
+    spdlog::info("train: {} intra-op thread(s), the measured default for a {} (core/threads.h)", threads, model->kind());
+  }
   const auto layout = model->layout();
   const bool need_x = !layout.target_is_input;
 

@@ -12,6 +12,7 @@
 #include "libmotion/core/hash.h"
 #include "libmotion/core/logging.h"
 #include "libmotion/core/threads.h"
+#include "libmotion/cpu/malloc_tuning.h"
 #include "libmotion/dist/process_group.h"
 #include "libmotion/train/train_or_reuse.h"
 #include "recipes/common/models.h"
@@ -130,6 +131,7 @@ int run(int argc, char** argv, const RecipeInfo& info, const std::function<int(R
       r.config.apply_override("corpora." + root.substr(0, eq) + ".corpus.root=" + root.substr(eq + 1));
     }
     r.config.check_keys(info.keys);
+    cpu::tune_malloc();  // LibTorch's large tensors stay in glibc's heap (cpu/malloc_tuning.h)
     core::ThreadConfig::from_config(r.config.child("threads")).apply();
     if (group.distributed()) {
       if (!r.only.empty())

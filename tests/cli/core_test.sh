@@ -23,7 +23,13 @@ d = j["default_threads"]
 assert set(d) == {"cccae", "regressor_m", "regressor_mr", "regressor_mr2", "postfilter",
                   "frame_to_sequence", "double_dcccae"}, d
 assert all(v["intra_op"] in (1, 2) for v in d.values()), d
+assert j["malloc"] == {"tuned": True, "settings": "mmap_threshold=33554432 trim_threshold=1073741824 top_pad=268435456"}, j
 PY
+for off in "MOTION_MALLOC=system" "GLIBC_TUNABLES=glibc.malloc.top_pad=0"; do
+  info3=$(env "$off" "$MOTION" info)
+  "$MOTION_PYTHON" -c 'import json, sys; m = json.loads(sys.argv[1])["malloc"]; assert not m["tuned"] and m["settings"] == sys.argv[2], m' \
+    "$info3" "$( [ "${off%%=*}" = MOTION_MALLOC ] && echo "$off" || echo "GLIBC_TUNABLES sets malloc")" || fail "$off: malloc still tuned"
+done
 info2=$(MOTION_INTRA_OP_THREADS=2 "$MOTION" info)
 "$MOTION_PYTHON" -c 'import json, sys; assert json.loads(sys.argv[1])["threads"]["intra_op"] == 2' "$info2" \
   || fail "env threads"
@@ -37,4 +43,8 @@ MOTION_INTRA_OP_THREADS=x "$MOTION" info >out.txt 2>err.txt; rc=$?
 [ $rc -eq 1 ] || fail "bad env exit $rc, expected 1"
 [ "$(wc -l <err.txt)" -eq 1 ] || fail "expected one error line, got: $(cat err.txt)"
 grep -q MOTION_INTRA_OP_THREADS err.txt || fail "error does not name the variable"
+MOTION_MALLOC=fast "$MOTION" info >out.txt 2>err.txt; rc=$?
+[ $rc -eq 1 ] || fail "bad MOTION_MALLOC exit $rc, expected 1"
+[ "$(wc -l <err.txt)" -eq 1 ] && grep -q MOTION_MALLOC err.txt || fail "bad MOTION_MALLOC: $(cat err.txt)"
+[ ! -s out.txt ] || fail "bad MOTION_MALLOC printed output"
 finish "core CLI: ok"

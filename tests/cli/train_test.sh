@@ -181,6 +181,11 @@ grep -q "valid: \[rec02\]" cfg_fnn_held.yaml || fail "cfg_fnn_held.yaml: the spl
   { cat fnn_held.log >&2; fail "corpus stage fnn_held"; }
 stage lstm '{type: regressor, feature_dim: 3, context: 2, output_dim: 3, hidden: [lstm16, 8], sequence_length: 50}' ''
 stage cccae '{type: cccae, input_dim: 33, context: 5, hidden: [16], bottleneck: 4, target_context: 0}' ''
+# No --threads: each network trains on its measured default (core/threads.h, printed by
+# motion info), and says so.
+grep -q "train: 1 intra-op thread(s), the measured default for a regressor" fnn.log run_fnn/train.log ||
+  fail "the FNN run does not report its default threads"
+grep -q "the measured default for a cccae" cccae.log run_cccae/train.log || fail "the CCCAE run does not report its default threads"
 stage postfilter '{type: postfilter, window: 10, hop: 5, dim: 3, hidden: [32], bottleneck: 8}' \
   '\n  windows: {hop: 5, speaking_only: false}'
 grep -q "$PWD/corpus" run_fnn/config.yaml || fail "corpus root not resolved in config.yaml"

@@ -34,13 +34,18 @@ TEST_CASE("thread config applies and rejects bad values", "[threads]") {
   // The thread keys that went with the hand-written thread pool are unknown keys now.
   auto old = ConfigNode::load_string("intra_op: 1\noptimizer: 2\n", "t.yaml");
   CHECK_THROWS_WITH(ThreadConfig::from_config(old), Catch::Contains("optimizer"));
-  // The measured defaults (docs/performance.md, "Threads") are those of ThreadConfig: one
-  // intra-op thread for every thesis network.
+  // The measured defaults (docs/performance.md, "Threads"): one intra-op thread for every
+  // thesis network but the double DCCCAE; a kind's default is its row's ("regressor" stands
+  // for the regressor_* rows).
   CHECK(network_thread_defaults().size() == 7);
   for (const auto& [name, intra] : network_thread_defaults()) {
     INFO(name);
-    CHECK(intra == ThreadConfig().intra_op);
+    CHECK(intra == (name == "double_dcccae" ? 2 : ThreadConfig().intra_op));
+    if (name.rfind("regressor_", 0) != 0) CHECK(network_intra_op_default(name) == intra);
   }
+  CHECK(network_intra_op_default("regressor") == 1);
+  CHECK(network_intra_op_default("double_dcccae") == 2);
+  CHECK(network_intra_op_default("no_such_network") == 1);
 }
 
 TEST_CASE("hashes are stable, content-based and distinguish inputs", "[hash]") {
