@@ -12,15 +12,34 @@ echo "== $(uptime)"
 echo "== threads: MOTION_INTRA_OP_THREADS=$MOTION_INTRA_OP_THREADS OMP_NUM_THREADS=$OMP_NUM_THREADS OPENBLAS_NUM_THREADS=$OPENBLAS_NUM_THREADS ($(nproc --all) CPUs)"
 tmp=${TMPDIR:-/tmp}
 bench() { "$build/bin/bench_export" "$@" 2>&1 | grep -vE "^\*\*\*|^-{5,}|^Running|^Run on|^CPU Caches|^  L[123]|^Load Average|^Benchmark "; }
+names=(motion_bench_m motion_bench_mr motion_bench_m_demo motion_bench_m_i8 motion_bench_mr_i8 motion_bench_m_demo_i8)
 # One hour of audio per case, C++ (BM_SynthHour) and Python (the same file) in turn, so that
-# the pair sees the same load. MOTION_BENCH_HOUR=0 skips this part (about 20 min).
+# the pair sees the same load; C++ first in odd rounds, Python first in even ones.
+# MOTION_BENCH_HOUR=0 skips this part (about 10 min a round); MOTION_BENCH_HOUR_ROUNDS=R (default
+# 1) repeats it; MOTION_BENCH_HOUR_VARIANTS (default "0 3 1 4 2 5") picks the cases.
 if [ "${MOTION_BENCH_HOUR:-1}" != 0 ]; then
-  names=(motion_bench_m motion_bench_mr motion_bench_m_demo motion_bench_m_i8 motion_bench_mr_i8 motion_bench_m_demo_i8)
   echo "== one hour of audio, interleaved C++ / Python (torch $(/usr/bin/python3 -c 'import torch; print(torch.__version__)')); variants: 0 thesis M, 1 thesis MR, 2 demo M; 3-5 the same int8"
-  for v in 0 3 1 4 2 5; do
-    echo "-- $(uptime)"
-    bench --benchmark_filter="^BM_SynthHour/$v/"
-    /usr/bin/python3 "$root/bench/export_bench.py" --hour "$tmp/${names[$v]}.pt"
+  for r in $(seq "${MOTION_BENCH_HOUR_ROUNDS:-1}"); do
+    for v in ${MOTION_BENCH_HOUR_VARIANTS:-0 3 1 4 2 5}; do
+      echo "-- round $r, $(uptime)"
+      cpp() { bench --benchmark_filter="^BM_SynthHour/$v/"; }
+      py() { /usr/bin/python3 "$root/bench/export_bench.py" --hour "$tmp/${names[$v]}.pt"; }
+      if [ $((r % 2)) -eq 1 ]; then cpp; py; else py; cpp; fi
+    done
+  done
+fi
+# 40 ms streaming chunks, C++ (BM_StreamChunk/40/<v>) and Python (bench/serve_bench.py: the
+# same file chunk by chunk through torch.jit.load, each stage's submodule on the rows the chunk
+# makes available) in turn. MOTION_BENCH_STREAM=0 skips it; MOTION_BENCH_STREAM_ROUNDS (default 3).
+if [ "${MOTION_BENCH_STREAM:-1}" != 0 ]; then
+  echo "== 40 ms streaming chunks, interleaved C++ / Python; variants as above"
+  for r in $(seq "${MOTION_BENCH_STREAM_ROUNDS:-3}"); do
+    for v in 0 3 1 4 2 5; do
+      echo "-- round $r, $(uptime)"
+      cpp() { bench --benchmark_filter="^BM_StreamChunk/40/$v/"; }
+      py() { /usr/bin/python3 "$root/bench/serve_bench.py" "$tmp/${names[$v]}.pt" --seconds 30 --chunk-ms 40; }
+      if [ $((r % 2)) -eq 1 ]; then cpp; py; else py; cpp; fi
+    done
   done
 fi
 echo "== C++ (libmotion)"

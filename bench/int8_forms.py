@@ -3,8 +3,9 @@
 
 usage: OMP_NUM_THREADS=1 python3 bench/int8_forms.py [--kernels]
 Default: fp32 vs per-call dynamic, fixed-range dynamic (the exported form) and static int8 on
-the thesis M regressor (random weights, tanh), one thread, onednn: CPU time, largest
-difference from fp32, and whether 4-row chunks equal the batch. --kernels: one dense layer on
+the thesis M regressor (random weights, tanh), one thread, onednn: CPU time at 6 000 frames,
+wall time per 4-row call (a 40 ms streaming chunk at 100 fps: p50 / p99 over 1 000 calls),
+largest difference from fp32, and whether 4-row chunks equal the batch. --kernels: one dense layer on
 onednn and qnnpack against an exact integer emulation, full (0..255) and reduced (0..127)
 activation range, per-tensor and per-channel weights.
 """
@@ -84,11 +85,21 @@ def cpu(f, n=2):
     f(x); c = time.process_time()
     for _ in range(n): f(x)
     return (time.process_time() - c) / n
+def chunk_ms(f, calls=1000):
+    for a in range(0, 40, 4): f(x[a:a + 4])
+    ms = []
+    for j in range(calls):
+        a = (4 * j) % (x.shape[0] - 4)
+        t0 = time.perf_counter(); f(x[a:a + 4]); ms.append((time.perf_counter() - t0) * 1e3)
+    return sorted(ms)
 print(os.popen('uptime').read().strip())
 with torch.no_grad():
     for r in range(2):
         t = {k: cpu(f) for k, f in (('fp32', fp32), ('dynamic', dyn), ('fixed', fixed), ('static', static))}
         print(' '.join('%s %.2f s (%.0f s/hour, x%.2f)' % (k, v, v / 6000 * 360000, t['fp32'] / v) for k, v in t.items()))
+        for k, f in (('fp32', fp32), ('dynamic', dyn), ('fixed', fixed), ('static', static)):
+            ms = chunk_ms(f)
+            print('  %s, 4-row calls: p50 %.3f ms, p99 %.3f ms' % (k, ms[len(ms) // 2], ms[int(len(ms) * 0.99)]))
     y = fp32(x)
     for k, f in (('dynamic', dyn), ('fixed', fixed), ('static', static)):
         z = f(x)

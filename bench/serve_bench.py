@@ -287,7 +287,11 @@ def main():
         got = torch.cat(parts)
         want = model(x)
     diff = float((got - want).abs().max()) if got.shape == want.shape else float("inf")
-    if not diff <= 1e-4:
+    # int8 files: a float difference of rounding size upstream of an int8 layer (an LSTM run
+    # chunk by chunk against the whole sequence) can move an input across a step of the layer's
+    # 7-bit grid (2/127 for a tanh input), which moves the output by that step times a weight.
+    tol = 5e-3 if "quantization" in meta else 1e-4
+    if not diff <= tol:
         raise SystemExit("%s: the Python streamer's frames differ from the batch forward (max %g, shapes %s %s)"
                          % (a.model, diff, tuple(got.shape), tuple(want.shape)))
     q = lambda v, p: float(np.percentile(v, p, method="inverted_cdf"))  # nearest rank, as bench_serve
