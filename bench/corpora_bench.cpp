@@ -1,4 +1,4 @@
-// Speed of the corpus loaders and of window batching (docs/performance.md, "Corpora").
+// Speed of the corpus loaders and of window batching (docs/performance.md, "Other areas").
 //
 // - LoadCorpus/<layout>: data::load_corpus of a datagen corpus (2 x 2 x 1 min, written once to
 //   $CORPORA_BENCH_DIR, default /dev/shm) with the default wave features, no cache; then the

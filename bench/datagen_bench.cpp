@@ -1,4 +1,4 @@
-// Speed of the synthetic-corpus generator (docs/performance.md, "Synthetic corpora").
+// Speed of the synthetic-corpus generator (docs/performance.md, "Other areas").
 // Per component for one 60 s recording, and whole corpora written to disk. The figure that
 // matters is corpus minutes per second: items_per_second below counts corpus seconds.
 #include <benchmark/benchmark.h>
