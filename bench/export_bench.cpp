@@ -40,6 +40,7 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <iostream>
 #include <chrono>
 #include <filesystem>
 
@@ -418,7 +419,12 @@ BENCHMARK(BM_Load)->Unit(benchmark::kMillisecond);
 // The malloc settings every motion process runs with (cpu/malloc_tuning.h; MOTION_MALLOC=system
 // for glibc's defaults).
 int main(int argc, char** argv) {
-  benchmark::AddCustomContext("malloc", motion::cpu::tune_malloc().description);
+  try {
+    benchmark::AddCustomContext("malloc", motion::cpu::tune_malloc().description);
+  } catch (const std::exception& e) {  // a bad MOTION_MALLOC
+    std::cerr << "bench_export: " << e.what() << std::endl;
+    return 1;
+  }
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();

@@ -15,6 +15,7 @@
 #include <time.h>
 
 #include <algorithm>
+#include <iostream>
 #include <chrono>
 #include <vector>
 
@@ -345,7 +346,12 @@ BENCHMARK(BM_DoubleDcccae)->ArgName("intra_op")->Arg(1)->Arg(2)->UseRealTime()->
 // The malloc settings every motion process runs with (cpu/malloc_tuning.h; MOTION_MALLOC=system
 // for glibc's defaults).
 int main(int argc, char** argv) {
-  benchmark::AddCustomContext("malloc", motion::cpu::tune_malloc().description);
+  try {
+    benchmark::AddCustomContext("malloc", motion::cpu::tune_malloc().description);
+  } catch (const std::exception& e) {  // a bad MOTION_MALLOC
+    std::cerr << "bench_train: " << e.what() << std::endl;
+    return 1;
+  }
   benchmark::AddCustomContext("blas_threads", std::to_string(motion::cpu::blas_threads()));
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;

@@ -70,8 +70,10 @@ motion::app::Registrar reg(
         }
         o->run.dist.timeout_seconds = o->timeout;
         o->run.dist.validate();
-        // No thread count given: the network's measured default (core/threads.h).
-        o->run.network_threads = sub.get_parent()->count("--threads") == 0 && std::getenv("MOTION_INTRA_OP_THREADS") == nullptr;
+        // No thread count given, one process: the network's measured default (core/threads.h).
+        // The ranks of a data-parallel run share the cores and keep one intra-op thread each.
+        o->run.network_threads = sub.get_parent()->count("--threads") == 0 &&
+                                 std::getenv("MOTION_INTRA_OP_THREADS") == nullptr && o->run.dist.world_size <= 1;
         if (o->progress) o->run.progress = 1;
         if (o->no_progress) o->run.progress = 0;
         if (o->stop_at_step > 0)

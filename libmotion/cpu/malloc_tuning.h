@@ -22,7 +22,7 @@ struct MallocTuning {
   bool applied = false;
   // What was set ("mmap_threshold=33554432 trim_threshold=1073741824 top_pad=268435456"), or
   // why nothing was: "MOTION_MALLOC=system", "GLIBC_TUNABLES sets malloc", "not glibc",
-  // "mallopt refused ...".
+  // "sanitizer allocator" (an ASan / TSan build), "mallopt refused ...".
   std::string description;
 };
 

@@ -64,7 +64,7 @@ struct RunOptions {
   int progress = -1;                   // overrides train.progress when >= 0
   // true: the intra-op threads are set to the network's measured default
   // (core::network_intra_op_default of its kind) once the network is built; `motion train`
-  // sets it unless --threads or MOTION_INTRA_OP_THREADS chose a count.
+  // sets it for a one-process run unless --threads or MOTION_INTRA_OP_THREADS chose a count.
   bool network_threads = false;
   // Called after every optimiser step with the global step count (Trainer::set_step_hook);
   // returning false stops the run at once without saving.

@@ -23,7 +23,9 @@ d = j["default_threads"]
 assert set(d) == {"cccae", "regressor_m", "regressor_mr", "regressor_mr2", "postfilter",
                   "frame_to_sequence", "double_dcccae"}, d
 assert all(v["intra_op"] in (1, 2) for v in d.values()), d
-assert j["malloc"] == {"tuned": True, "settings": "mmap_threshold=33554432 trim_threshold=1073741824 top_pad=268435456"}, j
+# tuned, except in a sanitizer build, whose allocator ignores mallopt (cpu/malloc_tuning.h)
+assert j["malloc"] in ({"tuned": True, "settings": "mmap_threshold=33554432 trim_threshold=1073741824 top_pad=268435456"},
+                       {"tuned": False, "settings": "sanitizer allocator"}), j
 PY
 for off in "MOTION_MALLOC=system" "GLIBC_TUNABLES=glibc.malloc.top_pad=0"; do
   info3=$(env "$off" "$MOTION" info)
