@@ -18,12 +18,14 @@ struct Opts {
   std::string pipeline, run, out, quantize, calibration, skeleton;
   std::vector<std::string> int8_stages{"regressor"};
   int calibration_channel = -1;
+  double range_quantile = 0.001;
 };
 
 // --quantize int8: the stages and the calibration audio at the pipeline's rate.
 motion::exporting::Int8Options int8_options(const Opts& o, double sample_rate) {
   motion::exporting::Int8Options q;
   q.stages = o.int8_stages;
+  q.range_quantile = o.range_quantile;
   q.calibration = motion::exporting::load_audio_for_model(o.calibration, sample_rate, o.calibration_channel).samples;
   return q;
 }
@@ -69,6 +71,8 @@ motion::app::Registrar reg("export", "Export a trained pipeline as one TorchScri
                              sub.add_option("--calibration", o->calibration, "Speech audio fixing the int8 input ranges (with --quantize)");
                              sub.add_option("--calibration-channel", o->calibration_channel, "Channel of the calibration audio (default: mix-down)");
                              sub.add_option("--int8-stages", o->int8_stages, "Stages to quantize by name (default: regressor)")->delimiter(',');
+                             sub.add_option("--int8-range-quantile", o->range_quantile,
+                                            "Calibrated input ranges from the Q and 1-Q quantiles (default 0.001; 0: minimum and maximum)");
                              return [o] { return run(*o); };
                            });
 

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "libmotion/core/error.h"
 
@@ -470,8 +471,29 @@ bool has_int8(const PipelineSpec& spec) {
   return false;
 }
 
+namespace {
+
+// The q and 1 - q quantiles of all values of x (linear interpolation between the sorted values,
+// as torch.quantile, which refuses inputs above 2^24 values); q = 0: minimum and maximum.
+std::pair<double, double> quantile_range(const torch::Tensor& x, double q) {
+  const torch::Tensor s = std::get<0>(x.flatten().to(torch::kFloat64).sort());
+  const auto n = s.size(0);
+  auto at = [&](double p) {
+    const double pos = p * static_cast<double>(n - 1);
+    const auto i = static_cast<int64_t>(std::floor(pos));
+    const int64_t j = std::min<int64_t>(i + 1, n - 1);
+    const double a = s[i].item<double>(), b = s[j].item<double>();
+    return a + (b - a) * (pos - static_cast<double>(i));
+  };
+  return {at(q), at(1 - q)};
+}
+
+}  // namespace
+
 PipelineSpec quantize_int8(const PipelineSpec& spec, const Int8Options& options) {
   spec.validate();
+  if (!(options.range_quantile >= 0 && options.range_quantile < 0.5))
+    throw UsageError("int8: the range quantile must be in [0, 0.5), got " + std::to_string(options.range_quantile));
   PipelineSpec out = spec;
   std::vector<size_t> chosen;
   for (const std::string& name : options.stages) {
@@ -526,8 +548,9 @@ PipelineSpec quantize_int8(const PipelineSpec& spec, const Int8Options& options)
         if (!x.defined())
           throw UsageError("int8: " + stage_label(i, s) + " layer " + std::to_string(j) +
                            " takes an unbounded input; its range needs a calibration waveform (--calibration AUDIO)");
-        l.input_lo = x.min().item<float>();
-        l.input_hi = x.max().item<float>();
+        const auto [lo, hi] = quantile_range(x, options.range_quantile);
+        l.input_lo = lo;
+        l.input_hi = hi;
       }
       if (x.defined()) x = run_layers({l}, x);  // the float layer: the next layer's input
       l.int8 = true;

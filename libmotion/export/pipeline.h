@@ -157,9 +157,14 @@ struct Int8Options {
   // layer of each stays float: a handful of weights whose rounding would reach the output).
   std::vector<std::string> stages{"regressor"};
   // Speech at the spec's sample rate that fixes the input range of every int8 layer not fed
-  // by a tanh / sigmoid / LSTM output (those are [-1, 1] / [0, 1]): the minimum and maximum
-  // of its input over this signal.
+  // by a tanh / sigmoid / LSTM output (those are [-1, 1] / [0, 1]): the range_quantile and
+  // 1 - range_quantile quantiles of its input values over this signal (linear interpolation,
+  // as torch.quantile); inputs outside are clamped.
   torch::Tensor calibration;
+  // 0: the minimum and maximum. The default 0.001 (the 0.1 and 99.9 % points) keeps a few
+  // outlying values from widening the 7-bit grid: on the ch3 demo run of 2026-12-18 the
+  // minimum and maximum moved TWV by +0.256, the 0.1 / 99.9 % points by -0.002 (docs/export.md).
+  double range_quantile = 0.001;
 };
 // The spec with those layers marked int8 and their input ranges set. UsageError naming the
 // stage when a listed stage does not exist or is not a network, or when a range needs

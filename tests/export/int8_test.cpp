@@ -60,9 +60,11 @@ TEST_CASE("int8: the file computes the emulated int8 pipeline; ranges, meta.json
     exporting::export_model(q, path);
     const Model model = Model::load(path);
 
-    // The regressor's first dense layer sees the stacked embedding: its range is the minimum
-    // and maximum of the normalised embedding over the calibration signal (stacking with edge
-    // frames adds no value), computed here from the pipeline cut after the embedding stage.
+    // The regressor's first dense layer sees the stacked embedding: its range is the 0.1 and
+    // 99.9 % points of the stacked embedding's values over the calibration signal (the
+    // default range_quantile), here from torch::quantile on the pipeline cut after the
+    // stacking; with range_quantile 0, the minimum and maximum of the normalised embedding
+    // (stacking with edge frames adds no value), from the pipeline cut after the embedding.
     PipelineSpec head = fp32;
     head.stages.resize(4);  // framing, input, encoder, embedding
     head.channels.clear();
@@ -71,8 +73,21 @@ TEST_CASE("int8: the file computes the emulated int8 pipeline; ranges, meta.json
     const size_t first = lstm ? 1 : 0;  // MR: the dense layer after the LSTM
     if (!lstm) {
       REQUIRE(reg[0].int8);
-      REQUIRE(reg[0].input_lo == Approx(emb.min().item<double>()).margin(1e-6));
-      REQUIRE(reg[0].input_hi == Approx(emb.max().item<double>()).margin(1e-6));
+      PipelineSpec stacked = fp32;
+      stacked.stages.resize(5);  // ... and the context stacking
+      stacked.channels.clear();
+      const torch::Tensor in = exporting::run_reference(stacked, all_networks().calibration).flatten().to(torch::kFloat64);
+      REQUIRE(in.numel() < (int64_t{1} << 24));
+      REQUIRE(reg[0].input_lo == Approx(torch::quantile(in, 0.001).item<double>()).margin(1e-6));
+      REQUIRE(reg[0].input_hi == Approx(torch::quantile(in, 0.999).item<double>()).margin(1e-6));
+      REQUIRE(reg[0].input_hi - reg[0].input_lo < (emb.max() - emb.min()).item<double>());
+      Int8Options o = all_networks();
+      o.range_quantile = 0;
+      const auto& r0 = exporting::quantize_int8(fp32, o).stages[5].layers;
+      REQUIRE(r0[0].input_lo == Approx(emb.min().item<double>()).margin(1e-6));
+      REQUIRE(r0[0].input_hi == Approx(emb.max().item<double>()).margin(1e-6));
+      o.range_quantile = 0.5;
+      REQUIRE_THROWS_WITH(exporting::quantize_int8(fp32, o), Catch::Contains("range quantile"));
     } else {
       REQUIRE_FALSE(reg[0].int8);  // the LSTM stays float
       REQUIRE(reg[1].int8);
